@@ -1,0 +1,53 @@
+"""``mi_pcb.bake``: scene -> lit surfels -> octree -> device arrays, with stage timings."""
+
+import drjit as dr
+import numpy as np
+
+from .direct_light import surfel_lighting
+from .octree import build_octree
+from .point_cloud import PointCloud
+from .registry import check_variant
+from .settings import BakeSettings
+from .surfels import sample_surfels
+from .timing import Stopwatch
+
+
+def _host(x):
+    """(N, k) float32 numpy array of a Dr.Jit vector array (or (N,) for a scalar array)."""
+    a = np.asarray(x.numpy(), np.float32)
+    return np.ascontiguousarray(a.T) if a.ndim == 2 else a
+
+
+def bake(scene, settings=None, **params):
+    """Bakes the surfel point cloud of `scene` (an ``mi.Scene``).
+
+    `settings` is a :class:`~mi_pcb.BakeSettings`, or pass its fields as keywords
+    (``surfels=``, ``surfel_mode=``, ``leaf_size=``, ``light_samples=``, ...). Returns a
+    :class:`~mi_pcb.PointCloud` already uploaded to the device; its ``timings`` hold
+    seconds per stage (sampling, direct light, octree, SH, upload).
+    """
+    check_variant()
+    if settings is None:
+        settings = BakeSettings(**params)
+    elif params:
+        raise TypeError('mi_pcb.bake: pass either settings or keyword parameters, not both')
+    watch = Stopwatch()
+
+    with watch.stage('sampling', sync_device=True):
+        s = sample_surfels(scene, settings)
+    with watch.stage('direct light', sync_device=True):
+        light = surfel_lighting(scene, s, settings.light_samples, settings.seed)
+        positions, normals = _host(s.p), _host(s.n)
+        radii = np.sqrt(_host(s.area) / np.pi)
+        albedo, emission, radiance = _host(light.albedo), _host(light.emission), \
+            _host(light.radiance)
+    del s, light
+    octree = build_octree(positions, normals, radii, radiance, settings.leaf_size,
+                          stopwatch=watch)
+    o = octree.order
+    cloud = PointCloud(positions[o], normals[o], radii[o], albedo[o], emission[o],
+                       radiance[o], octree, settings=settings.to_dict())
+    with watch.stage('upload', sync_device=True):
+        cloud.device()
+    cloud.timings = dict(watch.timings)
+    return cloud

@@ -1,0 +1,137 @@
+"""The baked point cloud: surfels in octree (Morton) order plus their octree.
+
+Host arrays (numpy) are the source of truth; :meth:`PointCloud.device` uploads them
+once per variant as flat Dr.Jit arrays for the kernels. Saved as ``.npz``; exported
+as PLY with colours for point-cloud viewers.
+"""
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from .octree import Octree
+
+#: Surfel arrays, each (N, 3) float32 except radii (N,).
+SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance')
+
+FILE_VERSION = 1
+
+
+@dataclass
+class DeviceCloud:
+    """Flat device arrays of a point cloud (struct of arrays), for one variant."""
+    variant: str
+    surfel_count: int
+    node_count: int
+    positions: object    # mi.Point3f
+    normals: object      # mi.Vector3f
+    radii: object        # mi.Float
+    albedo: object       # mi.Color3f
+    emission: object     # mi.Color3f
+    radiance: object     # mi.Color3f
+    bbox_min: object     # mi.Point3f
+    bbox_max: object     # mi.Point3f
+    skip: object         # mi.UInt32
+    start: object        # mi.UInt32
+    count: object        # mi.UInt32
+    is_leaf: object      # mi.Bool
+    area: object         # mi.Float
+    radius_max: object   # mi.Float
+    normal: object       # mi.Vector3f
+    cone_angle: object   # mi.Float
+    sh_area: object      # mi.Float, 9 per node
+    sh_power: object     # mi.Float, 27 per node (channel-major: c * 9 + k)
+
+
+class PointCloud:
+    """Surfels (positions, normals, radii, albedo, emission, radiance) and their octree."""
+
+    def __init__(self, positions, normals, radii, albedo, emission, radiance, octree,
+                 settings=None, timings=None):
+        self.positions = np.asarray(positions, np.float32)
+        self.normals = np.asarray(normals, np.float32)
+        self.radii = np.asarray(radii, np.float32)
+        self.albedo = np.asarray(albedo, np.float32)
+        self.emission = np.asarray(emission, np.float32)
+        self.radiance = np.asarray(radiance, np.float32)
+        self.octree = octree
+        self.settings = dict(settings or {})
+        self.timings = dict(timings or {})
+        self._device = None
+
+    def __len__(self):
+        return len(self.radii)
+
+    @property
+    def areas(self):
+        return np.pi * self.radii.astype(np.float64) ** 2
+
+    def __repr__(self):
+        return (f'PointCloud[surfels={len(self)}, nodes={self.octree.node_count}, '
+                f'settings={self.settings}]')
+
+    # -- device --------------------------------------------------------------------------
+    def device(self):
+        """Flat Dr.Jit arrays of this cloud for the current variant (uploaded once)."""
+        import drjit as dr
+        import mitsuba as mi
+        if self._device is not None and self._device.variant == mi.variant():
+            return self._device
+        t = self.octree
+        f = self._device = DeviceCloud(
+            variant=mi.variant(), surfel_count=len(self), node_count=t.node_count,
+            positions=mi.Point3f(self.positions.T), normals=mi.Vector3f(self.normals.T),
+            radii=mi.Float(self.radii), albedo=mi.Color3f(self.albedo.T),
+            emission=mi.Color3f(self.emission.T), radiance=mi.Color3f(self.radiance.T),
+            bbox_min=mi.Point3f(t.bbox_min.T), bbox_max=mi.Point3f(t.bbox_max.T),
+            skip=mi.UInt32(t.skip.astype(np.uint32)), start=mi.UInt32(t.start.astype(np.uint32)),
+            count=mi.UInt32(t.count.astype(np.uint32)), is_leaf=mi.Bool(t.is_leaf),
+            area=mi.Float(t.area), radius_max=mi.Float(t.radius_max), normal=mi.Vector3f(t.normal.T),
+            cone_angle=mi.Float(t.cone_angle), sh_area=mi.Float(t.sh_area.ravel()),
+            sh_power=mi.Float(t.sh_power.ravel()))
+        dr.eval(*[getattr(f, name) for name in f.__dataclass_fields__
+                  if name not in ('variant', 'surfel_count', 'node_count')])
+        return f
+
+    # -- files ---------------------------------------------------------------------------
+    def save(self, path):
+        """Writes the cloud to a compressed ``.npz`` file."""
+        arrays = {name: getattr(self, name) for name in SURFEL_ARRAYS}
+        arrays.update({'octree_' + name: getattr(self.octree, name) for name in Octree.ARRAYS})
+        meta = {'version': FILE_VERSION, 'settings': self.settings, 'timings': self.timings}
+        np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
+
+    @classmethod
+    def load(cls, path):
+        """Reads a cloud written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data['meta']))
+            if meta.get('version') != FILE_VERSION:
+                raise ValueError(f"mi_pcb: point cloud file '{path}' has version "
+                                 f"{meta.get('version')}, expected {FILE_VERSION}")
+            octree = Octree(**{name: data['octree_' + name] for name in Octree.ARRAYS})
+            return cls(*(data[name] for name in SURFEL_ARRAYS), octree=octree,
+                       settings=meta['settings'], timings=meta['timings'])
+
+    def write_ply(self, path, exposure=1.0):
+        """Binary PLY: position, normal, sRGB colour of (emission + radiance), radius."""
+        linear = np.clip((self.emission + self.radiance) * exposure, 0.0, 1.0)
+        srgb = np.where(linear <= 0.0031308, 12.92 * linear,
+                        1.055 * np.power(linear, 1 / 2.4) - 0.055)
+        vertex = np.empty(len(self), dtype=[
+            ('x', '<f4'), ('y', '<f4'), ('z', '<f4'), ('nx', '<f4'), ('ny', '<f4'),
+            ('nz', '<f4'), ('red', 'u1'), ('green', 'u1'), ('blue', 'u1'), ('radius', '<f4')])
+        for i, axis in enumerate('xyz'):
+            vertex[axis] = self.positions[:, i]
+            vertex['n' + axis] = self.normals[:, i]
+        for i, channel in enumerate(('red', 'green', 'blue')):
+            vertex[channel] = np.round(srgb[:, i] * 255).astype(np.uint8)
+        vertex['radius'] = self.radii
+        header = ['ply', 'format binary_little_endian 1.0', f'element vertex {len(self)}']
+        header += [f'property float {a}' for a in ('x', 'y', 'z', 'nx', 'ny', 'nz')]
+        header += [f'property uchar {c}' for c in ('red', 'green', 'blue')]
+        header += ['property float radius', 'end_header']
+        with open(path, 'wb') as f:
+            f.write(('\n'.join(header) + '\n').encode('ascii'))
+            f.write(vertex.tobytes())

@@ -1,0 +1,112 @@
+"""Ray casts against the surfel discs: through the flat octree, and by brute force.
+
+Both find, per lane, the nearest disc a ray crosses (discs are two-sided for
+occlusion). A disc crossed from its back gets its distance inflated by a small
+fraction of its radius, so that of two coincident discs (the two sides of a two-sided
+material) the one facing the ray wins. The octree walk is one ``dr.while_loop`` per
+lane over the depth-first node array: a node whose bounds the ray misses, or reaches
+only beyond the best hit so far, is skipped (jump to ``skip``); an inner node is
+opened (step to the next index); a leaf queues its surfels, tested one per iteration.
+"""
+
+import drjit as dr
+import mitsuba as mi
+
+#: Marks "no surfel" in hit indices.
+NO_HIT = 0xFFFFFFFF
+
+#: Back-facing hits are pushed back by this fraction of the disc radius.
+BACKFACE_BIAS = 1e-3
+
+
+def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active):
+    """Distance key of surfel j's disc along the ray, and whether it beats best_t."""
+    p = dr.gather(mi.Point3f, cloud.positions, j, active)
+    n = dr.gather(mi.Vector3f, cloud.normals, j, active)
+    r = dr.gather(mi.Float, cloud.radii, j, active) * radius_scale
+    cos = dr.dot(d, n)
+    t = dr.dot(p - o, n) / cos
+    q = o + t * d - p
+    key = t + dr.select(cos > 0, BACKFACE_BIAS * r, 0.0)
+    hit = active & (dr.abs(cos) > 1e-12) & (t > tmin) & (dr.squared_norm(q) <= r * r) \
+        & (key < best_t)
+    return key, hit
+
+
+def _box_entry(bmin, bmax, o, inv_d):
+    """Entry and exit distances of a ray through an axis-aligned box."""
+    t0 = (bmin - o) * inv_d
+    t1 = (bmax - o) * inv_d
+    t_near = dr.max(dr.minimum(t0, t1))
+    t_far = dr.min(dr.maximum(t0, t1))
+    return t_near, t_far
+
+
+def _safe_inverse(d):
+    tiny = 1e-30
+    return dr.rcp(dr.select(dr.abs(d) < tiny, dr.copysign(tiny, d), d))
+
+
+def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True):
+    """Nearest disc along each ray through the octree: (distance key, surfel index).
+
+    The index is NO_HIT where no disc lies in (tmin, tmax). `cloud` is a
+    :class:`~mi_pcb.point_cloud.DeviceCloud`.
+    """
+    o, d = mi.Point3f(o), mi.Vector3f(d)
+    inv_d = _safe_inverse(d)
+    node_count = dr.opaque(mi.UInt32, cloud.node_count)
+    width = dr.width(o)
+    state = (mi.UInt32(0), dr.zeros(mi.UInt32, width), dr.zeros(mi.UInt32, width),
+             dr.zeros(mi.Float, width) + tmax, dr.full(mi.UInt32, NO_HIT, width), mi.UInt32(0))
+
+    def cond(node, j, j_end, best_t, best, visits):
+        return active & ((node < node_count) | (j < j_end))
+
+    def body(node, j, j_end, best_t, best, visits):
+        # Lanes with queued leaf surfels test one disc.
+        in_leaf = j < j_end
+        key, hit = disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, in_leaf)
+        best_t = dr.select(hit, key, best_t)
+        best = dr.select(hit, j, best)
+        j = dr.select(in_leaf, j + 1, j)
+
+        # The other lanes test a node's bounds: skip it, open it, or queue its surfels.
+        at_node = ~in_leaf
+        # Bounds hold the baked discs; enlarged discs need them grown by the excess.
+        grow = dr.gather(mi.Float, cloud.radius_max, node, at_node) * (radius_scale - 1.0)
+        bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, at_node) - grow
+        bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, at_node) + grow
+        t_near, t_far = _box_entry(bmin, bmax, o, inv_d)
+        enter = at_node & (t_far >= dr.maximum(t_near, tmin)) & (t_near < best_t)
+        leaf = dr.gather(mi.Bool, cloud.is_leaf, node, at_node)
+        skip = dr.gather(mi.UInt32, cloud.skip, node, at_node)
+        first = dr.gather(mi.UInt32, cloud.start, node, enter & leaf)
+        j = dr.select(enter & leaf, first, j)
+        j_end = dr.select(enter & leaf, first + dr.gather(mi.UInt32, cloud.count, node,
+                                                          enter & leaf), j_end)
+        node = dr.select(at_node, dr.select(enter & ~leaf, node + 1, skip), node)
+        return node, j, j_end, best_t, best, visits + 1
+
+    node, j, j_end, best_t, best, visits = dr.while_loop(
+        state=state, cond=cond, body=body,
+        labels=('node', 'j', 'j_end', 'best_t', 'best', 'visits'),
+        label='mi_pcb.raycast_octree')
+    return best_t, best, visits
+
+
+def raycast_brute_force(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True):
+    """Reference for :func:`raycast_octree`: tests every disc, in surfel order."""
+    o, d = mi.Point3f(o), mi.Vector3f(d)
+    width = dr.width(o)
+    surfel_count = dr.opaque(mi.UInt32, cloud.surfel_count)
+    state = (mi.UInt32(0), dr.zeros(mi.Float, width) + tmax, dr.full(mi.UInt32, NO_HIT, width))
+
+    def body(j, best_t, best):
+        key, hit = disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, True)
+        return j + 1, dr.select(hit, key, best_t), dr.select(hit, j, best)
+
+    j, best_t, best = dr.while_loop(
+        state=state, cond=lambda j, best_t, best: active & (j < surfel_count), body=body,
+        labels=('j', 'best_t', 'best'), label='mi_pcb.raycast_brute_force')
+    return best_t, best

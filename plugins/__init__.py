@@ -1,0 +1,1 @@
+"""Mitsuba plugins of mi_pcb, one per module; registered by ``mi_pcb.registry``."""

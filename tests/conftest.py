@@ -1,0 +1,34 @@
+"""Shared fixtures: the llvm_ad_rgb variant, kernel-cache clean-up, small scenes."""
+
+import os
+
+import mi_pcb  # noqa: F401  (before drjit: picks a libLLVM >= 16)
+import drjit as dr
+import mitsuba as mi
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCENES = os.path.join(ROOT, 'scenes')
+REFERENCES = os.path.join(ROOT, 'reference_renders')
+
+
+@pytest.fixture(autouse=True)
+def clean_up():
+    """Frees Dr.Jit's caches after each test, as Mitsuba's own suite does."""
+    yield
+    dr.kernel_history_clear()
+    dr.flush_malloc_cache()
+    dr.flush_kernel_cache()
+
+
+@pytest.fixture
+def variant_llvm_ad_rgb():
+    mi.set_variant('llvm_ad_rgb')
+    return 'llvm_ad_rgb'
+
+
+def relmse(x, ref):
+    """relMSE = mean((x - ref)^2 / (ref^2 + 0.01)), as in the project's comparisons."""
+    import numpy as np
+    x, ref = np.asarray(x, np.float64), np.asarray(ref, np.float64)
+    return float(np.mean((x - ref) ** 2 / (ref ** 2 + 0.01)))

@@ -1,0 +1,51 @@
+"""The octree ray-cast against the brute-force all-surfels ray-cast on the same rays."""
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+import pytest
+
+import mi_pcb
+from mi_pcb.raycast import NO_HIT, raycast_brute_force, raycast_octree
+
+from mi_pcb.scenes import cornell_box
+
+
+def random_rays(n, seed):
+    """Half from inside the box in all directions, half from outside towards it."""
+    rng = np.random.default_rng(seed)
+    inside = rng.uniform(-0.9, 0.9, (n // 2, 3))
+    outside = rng.normal(0, 1, (n - n // 2, 3))
+    outside = 4 * outside / np.linalg.norm(outside, axis=1, keepdims=True)
+    o = np.concatenate([inside, outside])
+    target = rng.uniform(-1, 1, (n, 3))
+    d = np.concatenate([rng.normal(0, 1, (n // 2, 3)), target[n // 2:] - o[n // 2:]])
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return mi.Point3f(o.T.astype(np.float32)), mi.Vector3f(d.T.astype(np.float32))
+
+
+@pytest.mark.parametrize('radius_scale', [1.0, 1.5])
+def test01_octree_matches_brute_force(variant_llvm_ad_rgb, radius_scale):
+    cloud = mi_pcb.bake(cornell_box(16), surfels=4000, light_samples=1).device()
+    o, d = random_rays(2000, seed=1)
+    t_tree, i_tree, visits = raycast_octree(cloud, o, d, 0.0, 1e30, radius_scale)
+    t_ref, i_ref = raycast_brute_force(cloud, o, d, 0.0, 1e30, radius_scale)
+    i_tree, i_ref = i_tree.numpy(), i_ref.numpy()
+    assert np.mean(i_ref != NO_HIT) > 0.75   # the box is open at the front
+    assert np.array_equal(i_tree, i_ref)
+    hit = i_ref != NO_HIT
+    assert np.allclose(t_tree.numpy()[hit], t_ref.numpy()[hit], rtol=1e-6)
+    # The walk visits far fewer nodes and surfels than there are surfels.
+    assert visits.numpy().mean() < 0.25 * len(cloud.radii)
+
+
+def test02_bounded_rays_and_misses(variant_llvm_ad_rgb):
+    cloud = mi_pcb.bake(cornell_box(16), surfels=4000, light_samples=1).device()
+    o, d = random_rays(500, seed=2)
+    # With tmax tiny nothing is hit; pointing away from the box from outside misses.
+    _, i_short, _ = raycast_octree(cloud, o, d, 0.0, 1e-6)
+    assert np.all(i_short.numpy() == NO_HIT)
+    away = mi.Vector3f(dr.normalize(o))
+    _, i_away, _ = raycast_octree(cloud, o * 0 + mi.Point3f(0, 0, 5), away * 0 + mi.Vector3f(0, 0, 1),
+                                  0.0, 1e30)
+    assert np.all(i_away.numpy() == NO_HIT)

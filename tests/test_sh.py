@@ -1,0 +1,83 @@
+"""Order-2 spherical harmonics: closed forms and brute-force projection."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mi_pcb.octree import build_octree
+from mi_pcb.sh import clamped_cosine_sh, sh_basis, sh_eval
+
+
+def sphere_quadrature(n_theta=256, n_phi=512):
+    """Directions and weights: Gauss-Legendre in cos(theta), midpoint in phi."""
+    z, wz = np.polynomial.legendre.leggauss(n_theta)
+    phi = (np.arange(n_phi) + 0.5) * (2 * np.pi / n_phi)
+    z, phi = np.meshgrid(z, phi, indexing='ij')
+    s = np.sqrt(1 - z * z)
+    w = np.repeat(wz[:, None], n_phi, axis=1) * (2 * np.pi / n_phi)
+    return (s * np.cos(phi)).ravel(), (s * np.sin(phi)).ravel(), z.ravel(), w.ravel()
+
+
+def project(f, quad):
+    x, y, z, w = quad
+    values = f(x, y, z)
+    return np.array([np.sum(values * b * w) for b in sh_basis(x, y, z)])
+
+
+def test01_basis_is_orthonormal():
+    x, y, z, w = quad = sphere_quadrature(32, 64)
+    basis = np.array(sh_basis(x, y, z))
+    gram = (basis * w) @ basis.T
+    assert np.allclose(gram, np.eye(9), atol=1e-10)
+    assert project(lambda x, y, z: sh_eval(np.arange(9.0), x, y, z), quad) == \
+        pytest.approx(np.arange(9.0), abs=1e-10)
+
+
+def test02_clamped_cosine_closed_form():
+    # Normal +z: only the zonal terms, sqrt(pi)/2, sqrt(pi/3), sqrt(5 pi)/8.
+    c = np.array(clamped_cosine_sh(0.0, 0.0, 1.0))
+    expected = np.zeros(9)
+    expected[[0, 2, 6]] = math.sqrt(math.pi) / 2, math.sqrt(math.pi / 3), \
+        math.sqrt(5 * math.pi) / 8
+    assert c == pytest.approx(expected, abs=1e-12)
+
+
+def test03_clamped_cosine_matches_numeric_projection():
+    quad = sphere_quadrature()
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        n = rng.standard_normal(3)
+        n /= np.linalg.norm(n)
+        numeric = project(lambda x, y, z: np.maximum(0.0, n[0] * x + n[1] * y + n[2] * z),
+                          quad)
+        assert np.array(clamped_cosine_sh(*n)) == pytest.approx(numeric, abs=2e-4)
+
+
+def test04_node_sh_matches_brute_force_integration():
+    rng = np.random.default_rng(4)
+    n = 400
+    p = rng.random((n, 3))
+    nrm = rng.standard_normal((n, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    radii = rng.uniform(0.01, 0.05, n)
+    radiance = rng.random((n, 3))
+    t = build_octree(p, nrm, radii, radiance, leaf_size=4)
+    node = int(rng.choice(np.flatnonzero(~t.is_leaf & (t.count < n))))
+    idx = t.order[t.start[node]:t.start[node] + t.count[node]]
+    quad = sphere_quadrature(192, 384)
+    area = np.pi * radii[idx] ** 2
+
+    def power(channel):
+        def f(x, y, z):
+            cos = np.maximum(0.0, np.outer(nrm[idx, 0], x) + np.outer(nrm[idx, 1], y)
+                             + np.outer(nrm[idx, 2], z))
+            weight = area if channel is None else area * radiance[idx, channel]
+            return weight @ cos
+        return f
+
+    scale = area.sum()
+    assert t.sh_area[node] == pytest.approx(project(power(None), quad), abs=1e-3 * scale)
+    for c in range(3):
+        assert t.sh_power[node, c] == pytest.approx(project(power(c), quad),
+                                                    abs=1e-3 * scale)

@@ -1,0 +1,123 @@
+"""Surfel placement (areas) and direct light (analytic cases)."""
+
+import math
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+import pytest
+
+import mi_pcb
+
+
+
+def shapes_scene():
+    """One of each analytic shape, with its closed-form area."""
+    T = mi.ScalarTransform4f
+    d = {'type': 'scene',
+         'sphere': {'type': 'sphere', 'radius': 0.5, 'center': [3, 0, 0]},
+         'rect': {'type': 'rectangle', 'to_world': T().scale([2, 1, 1])},
+         'cube': {'type': 'cube', 'to_world': T().translate([0, 3, 0]).scale(0.5)},
+         'disk': {'type': 'disk', 'to_world': T().translate([0, -3, 0])},
+         'cylinder': {'type': 'cylinder', 'radius': 0.3, 'p0': [-3, 0, -1], 'p1': [-3, 0, 1]}}
+    area = math.pi + 8.0 + 6.0 + math.pi + 2 * math.pi * 0.3 * 2
+    return mi.load_dict(d), area
+
+
+def test01_area_mode_areas_sum_to_surface_area(variant_llvm_ad_rgb):
+    scene, area = shapes_scene()
+    cloud = mi_pcb.bake(scene, surfels=20000, light_samples=1)
+    assert len(cloud) == pytest.approx(20000, abs=5)
+    assert cloud.areas.sum() == pytest.approx(area, rel=0.01)
+    # Every surfel lies on its shape: here, check the sphere's.
+    on_sphere = np.abs(np.linalg.norm(cloud.positions - [3, 0, 0], axis=1) - 0.5) < 1e-4
+    assert cloud.areas[on_sphere].sum() == pytest.approx(math.pi, rel=0.01)
+
+
+def test02_two_sided_material_gets_back_twins(variant_llvm_ad_rgb):
+    scene = mi.load_dict({'type': 'scene', 'rect': {
+        'type': 'rectangle', 'bsdf': {'type': 'twosided', 'bsdf': {'type': 'diffuse'}}}})
+    cloud = mi_pcb.bake(scene, surfels=1000, light_samples=1)
+    assert len(cloud) == 2000
+    assert np.sum(cloud.normals[:, 2] > 0.99) == 1000
+    assert np.sum(cloud.normals[:, 2] < -0.99) == 1000
+
+
+def test03_camera_mode_footprints_sum_to_area(variant_llvm_ad_rgb):
+    # Two 2x2 squares, one behind the other, both well inside the frustum: camera
+    # rays continue through surfaces, so both get their whole area.
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene',
+        'sensor': {'type': 'perspective', 'fov': 60,
+                   'to_world': T().look_at(origin=[0.3, 0.2, 5], target=[0, 0, 0], up=[0, 1, 0]),
+                   'film': {'type': 'hdrfilm', 'width': 64, 'height': 48}},
+        'front': {'type': 'rectangle'},
+        'back': {'type': 'rectangle', 'to_world': T().translate([0, 0, -1]).rotate([1, 0, 0], 20)}})
+    cloud = mi_pcb.bake(scene, surfels=60000, surfel_mode='camera', frustum_scale=1.2,
+                        light_samples=1)
+    front = np.abs(cloud.positions[:, 2]) < 1e-4
+    assert cloud.areas[front].sum() == pytest.approx(4.0, rel=0.01)
+    assert cloud.areas[~front].sum() == pytest.approx(4.0, rel=0.01)
+    assert len(cloud) == pytest.approx(60000, rel=0.1)
+
+
+def test04_point_light_over_diffuse_plane(variant_llvm_ad_rgb):
+    # L = rho / pi * I cos(theta) / d^2 with cos(theta) = h / d.
+    rho, intensity, h = 0.6, 5.0, 0.7
+    scene = mi.load_dict({
+        'type': 'scene',
+        'plane': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': rho}},
+        'light': {'type': 'point', 'position': [0.2, -0.1, h], 'intensity': intensity}})
+    cloud = mi_pcb.bake(scene, surfels=4000, light_samples=4)
+    d2 = np.sum((cloud.positions - [0.2, -0.1, h]) ** 2, axis=1)
+    expected = rho / np.pi * intensity * h / d2 ** 1.5
+    assert np.allclose(cloud.radiance, expected[:, None], rtol=1e-4)
+    assert np.allclose(cloud.albedo, rho, rtol=1e-6)
+    assert np.all(cloud.emission == 0)
+
+
+def test05_small_disk_light_over_diffuse_plane(variant_llvm_ad_rgb):
+    # Form factor from a point at offset r below a parallel disk of radius a at height h:
+    # F = (1 - (h^2 + r^2 - a^2) / sqrt((h^2 + r^2 + a^2)^2 - 4 a^2 r^2)) / 2,
+    # E = pi Le F, and the surfel reflects rho E / pi = rho Le F.
+    rho, le, a, h = 0.5, 3.0, 0.1, 0.5
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene',
+        'plane': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': rho}},
+        'light': {'type': 'disk', 'to_world': T().translate([0, 0, h]).scale(a).rotate([1, 0, 0], 180),
+                  'emitter': {'type': 'area', 'radiance': le}}})
+    cloud = mi_pcb.bake(scene, surfels=20000, light_samples=64)
+    on_plane = np.abs(cloud.positions[:, 2]) < 1e-4
+    r2 = np.sum(cloud.positions[on_plane, :2] ** 2, axis=1)
+    s = h * h + r2 + a * a
+    form_factor = 0.5 * (1 - (h * h + r2 - a * a) / np.sqrt(s * s - 4 * a * a * r2))
+    ratio = cloud.radiance[on_plane] / (rho * le * form_factor)[:, None]
+    assert ratio.mean() == pytest.approx(1.0, abs=0.005)
+    assert np.sqrt(np.mean((ratio - 1) ** 2)) < 0.03   # 64 samples of Monte Carlo noise
+    # The emitter's own surfels carry its emission, facing down.
+    light = ~on_plane
+    assert np.allclose(cloud.emission[light], le)
+    assert np.allclose(cloud.normals[light], [0, 0, -1], atol=1e-5)
+
+
+def test06_delta_and_black_surfaces_occlude_but_do_not_bleed(variant_llvm_ad_rgb):
+    scene = mi.load_dict({
+        'type': 'scene',
+        'mirror': {'type': 'rectangle', 'bsdf': {'type': 'conductor'}},
+        'black': {'type': 'rectangle', 'to_world': mi.ScalarTransform4f().translate([3, 0, 0]),
+                  'bsdf': {'type': 'diffuse', 'reflectance': 0.0}},
+        'light': {'type': 'point', 'position': [0, 0, 1], 'intensity': 1.0}})
+    cloud = mi_pcb.bake(scene, surfels=2000, light_samples=2)
+    assert len(cloud) == 2000
+    assert np.all(cloud.albedo == 0) and np.all(cloud.radiance == 0)
+
+
+def test07_settings_are_validated(variant_llvm_ad_rgb):
+    scene, _ = shapes_scene()
+    for bad, name in (({'surfels': 0}, 'surfels'), ({'surfel_mode': 'grid'}, 'surfel_mode'),
+                      ({'leaf_size': 0}, 'leaf_size'), ({'light_samples': 0}, 'light_samples'),
+                      ({'frustum_scale': 0.5}, 'frustum_scale')):
+        with pytest.raises(ValueError, match=f"'{name}'"):
+            mi_pcb.bake(scene, **bad)
