@@ -2,10 +2,16 @@
 
     python -m mi_pcb.bench bake    [-m VARIANT] [--sizes 10000,100000,1000000]
     python -m mi_pcb.bench surfels [-m VARIANT] [--res 2000] [--surfels 1000000] [--spp 1]
+    python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 16]
+                                   [--max-depth 3] [--ref-spp 8192]
 
 ``bake``: stage timings of ``mi_pcb.bake`` on the Cornell box per surfel count: the
 best of ``--repeats`` warm runs (kernels compiled), the first run's total beside it. ``surfels``: warm ``pcb_surfels`` render time of the Cornell box,
 with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same device.
+``pcb``: the pcb integrator on the Cornell box: first (cold) render, warm full render
+(bake + bounces + gather, a fresh integrator), warm render with the cloud reused, relMSE
+against a path reference made on the same device, and path's spp ladder (time, relMSE)
+with the point where it reaches pcb's error.
 """
 
 import argparse
@@ -73,6 +79,75 @@ def bench_surfels(resolution, surfels, spp, repeats):
           f'{path_first * 1e3:.1f} ms first')
 
 
+def _relmse(image, ref):
+    import numpy as np
+    x, r = np.asarray(image, np.float64), np.asarray(ref, np.float64)
+    return float(np.mean((x - r) ** 2 / (r ** 2 + 0.01)))
+
+
+def _path_reference(scene, max_depth, spp):
+    """A path-traced reference on this device, in passes of at most 1024 spp."""
+    integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
+    passes = max(1, spp // 1024)
+    image = None
+    for k in range(passes):
+        img = mi.render(scene, integrator=integrator, spp=spp // passes, seed=1000 + k)
+        image = img if image is None else image + img
+    dr.eval(image)
+    return image / passes
+
+
+def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
+    scene = cornell_box(resolution)
+    start = time.perf_counter()
+    ref = _path_reference(scene, max_depth, ref_spp)
+    dr.sync_thread()
+    ref_seconds = time.perf_counter() - start
+    props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels}
+    # First render: JIT compile + bake + bounces + gather.
+    integrator = mi.load_dict(props)
+    start = time.perf_counter()
+    dr.eval(mi.render(scene, integrator=integrator, spp=spp))
+    dr.sync_thread()
+    first = time.perf_counter() - start
+    # Warm, all of it (a fresh integrator bakes again), and warm render alone.
+    full, full_timings = float('inf'), {}
+    for k in range(repeats):
+        integrator = mi.load_dict(props)
+        start = time.perf_counter()
+        image = mi.render(scene, integrator=integrator, spp=spp, seed=k + 1)
+        dr.eval(image)
+        dr.sync_thread()
+        seconds = time.perf_counter() - start
+        if seconds < full:
+            full, full_timings = seconds, dict(integrator.timings)
+    _, render_only = _timed_render(scene, integrator, spp, repeats)
+    error = _relmse(image, ref)
+    print(f'pcb, Cornell box {resolution}x{resolution}, max_depth {max_depth}, {spp} spp, '
+          f'{surfels} surfels; {mi.variant()} on {device_label()}')
+    print(f'  reference: path {ref_spp} spp, {ref_seconds:.1f} s')
+    print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
+    print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
+    print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in full_timings.items()))
+    print(f'  warm render, cloud reused       {render_only * 1e3:9.1f} ms')
+    print(f'  pcb relMSE                      {error:.3e}')
+    # Path at growing spp: time and error, and where it reaches pcb's error.
+    path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
+    reached = None
+    print(f"  {'path spp':>10} {'warm ms':>10} {'relMSE':>10}")
+    for path_spp in (1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024):
+        _, seconds = _timed_render(scene, path, path_spp, repeats)
+        path_error = _relmse(mi.render(scene, integrator=path, spp=path_spp, seed=77), ref)
+        print(f'  {path_spp:>10} {seconds * 1e3:>10.1f} {path_error:>10.3e}')
+        if reached is None and path_error <= error:
+            reached = (path_spp, seconds)
+    if reached:
+        print(f'  path reaches pcb relMSE at {reached[0]} spp in {reached[1] * 1e3:.1f} ms '
+              f'(pcb warm full {full * 1e3:.1f} ms: ratio path/pcb {reached[1] / full:.2f})')
+    else:
+        print('  path does not reach pcb relMSE within 1024 spp')
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog='python -m mi_pcb.bench',
                                      description=__doc__.split('\n\n')[0])
@@ -85,14 +160,23 @@ def main(argv=None):
     surf.add_argument('--surfels', type=int, default=1_000_000)
     surf.add_argument('--spp', type=int, default=1)
     surf.add_argument('--repeats', type=int, default=3)
-    for p in (bake, surf):
+    pcb = sub.add_parser('pcb')
+    pcb.add_argument('--res', type=int, default=512)
+    pcb.add_argument('--surfels', type=int, default=200_000)
+    pcb.add_argument('--spp', type=int, default=16)
+    pcb.add_argument('--max-depth', type=int, default=3)
+    pcb.add_argument('--ref-spp', type=int, default=8192)
+    pcb.add_argument('--repeats', type=int, default=3)
+    for p in (bake, surf, pcb):
         p.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS)
     args = parser.parse_args(argv)
     mi.set_variant(args.variant or default_variant())
     if args.command == 'bake':
         bench_bake([int(float(s)) for s in args.sizes.split(',')], args.repeats)
-    else:
+    elif args.command == 'surfels':
         bench_surfels(args.res, args.surfels, args.spp, args.repeats)
+    else:
+        bench_pcb(args.res, args.surfels, args.spp, args.max_depth, args.ref_spp, args.repeats)
 
 
 if __name__ == '__main__':

@@ -24,6 +24,7 @@ class DeviceCloud:
     variant: str
     surfel_count: int
     node_count: int
+    extent: tuple        # size of the root's bounding box (x, y, z)
     positions: object    # mi.Point3f
     normals: object      # mi.Vector3f
     radii: object        # mi.Float
@@ -81,6 +82,7 @@ class PointCloud:
         t = self.octree
         f = self._device = DeviceCloud(
             variant=mi.variant(), surfel_count=len(self), node_count=t.node_count,
+            extent=tuple(float(e) for e in t.bbox_max[0] - t.bbox_min[0]),
             positions=mi.Point3f(self.positions.T), normals=mi.Vector3f(self.normals.T),
             radii=mi.Float(self.radii), albedo=mi.Color3f(self.albedo.T),
             emission=mi.Color3f(self.emission.T), radiance=mi.Color3f(self.radiance.T),
@@ -91,7 +93,7 @@ class PointCloud:
             cone_angle=mi.Float(t.cone_angle), sh_area=mi.Float(t.sh_area.ravel()),
             sh_power=mi.Float(t.sh_power.ravel()))
         dr.eval(*[getattr(f, name) for name in f.__dataclass_fields__
-                  if name not in ('variant', 'surfel_count', 'node_count')])
+                  if name not in ('variant', 'surfel_count', 'node_count', 'extent')])
         return f
 
     # -- files ---------------------------------------------------------------------------

@@ -18,7 +18,7 @@ from .llvm import INSTALL_HINT, MIN_LLVM_VERSION, llvm_version
 SUPPORTED_VARIANTS = ('llvm_ad_rgb', 'cuda_ad_rgb')
 
 #: Plugin modules under mi_pcb.plugins, each registering one Mitsuba plugin.
-PLUGINS = {'pcb_surfels': 'mi_pcb.plugins.pcb_surfels'}
+PLUGINS = {'pcb_surfels': 'mi_pcb.plugins.pcb_surfels', 'pcb': 'mi_pcb.plugins.pcb'}
 
 
 def loaded_libllvm():

@@ -22,6 +22,10 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: name -> (scene file, parameters, max_depth, spp)
 REFERENCES = {
     'cornell_box_direct_128': ('scenes/cornell_box.xml', {'res': 128}, 2, 4096),
+    'cornell_box_depth3_64': ('scenes/cornell_box.xml', {'res': 64}, 3, 16384),
+    'cornell_box_full_64': ('scenes/cornell_box.xml', {'res': 64}, -1, 16384),
+    'bleeding_room_depth3_64': ('scenes/bleeding_room.xml', {'res': 64}, 3, 16384),
+    'bleeding_room_full_64': ('scenes/bleeding_room.xml', {'res': 64}, -1, 16384),
 }
 
 

@@ -1,0 +1,381 @@
+"""The point-based gather: incoming light at shading points from the surfel octree.
+
+Per lane, one symbolic ``dr.while_loop`` walks the depth-first node array with skip
+indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``: a
+depth and an element id per pixel, nearest wins; see :mod:`mi_pcb.raster`):
+
+* a node wholly below the tangent plane, or facing away by its normal cone, is culled;
+* a node the lane lies outside of, whose bounding sphere subtends less than
+  ``max_solid_angle``, is accepted as one disc: its projected area towards the lane
+  (from its area harmonics), grown by ``radius_scale`` squared as the discs are, gives
+  a cap of directions, splatted into every pixel whose direction lies in it;
+* otherwise the node is opened; a leaf queues its surfels, each splatted as a disc of
+  ``radius_scale`` times its radius: every pixel of its bounding cap is resolved exactly
+  by a ray-disc test, which keeps corners and contact regions free of leaks.
+
+Then each pixel is resolved: a node's radiance towards the lane is its power over its
+projected area (both from spherical harmonics), a surfel's is its outgoing radiance. A
+pixel left empty but enclosed by covered pixels (a gap between discs) takes its nearest
+neighbour's element; pixels with nothing see nothing (emitters are direct lighting).
+The sum over pixels of weight x radiance is returned, with weights from a lobe
+(default: the exact cosine-weighted solid angle of each pixel).
+
+:func:`reference_gather` is the slow obvious version: every pixel's ray tested against
+every surfel disc, no octree, no clusters.
+"""
+
+from dataclasses import dataclass
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from .raster import make_raster
+from .raycast import NO_HIT, raycast_brute_force, raycast_octree
+from .sh import SH_COEFFS, sh_basis
+
+#: Element ids in the raster: surfel index, or node index with this bit set.
+NODE_FLAG = 0x80000000
+NO_ELEMENT = 0xFFFFFFFF
+
+#: A surfel counts as above the tangent plane when its centre rises more than this
+#: fraction of its (scaled) radius over it.
+PLANE_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class GatherSettings:
+    max_solid_angle: float = 0.03
+    raster_res: int = 16
+    radius_scale: float = 1.5
+
+    def __post_init__(self):
+        if not isinstance(self.max_solid_angle, (int, float)) or \
+                not 0.0 <= self.max_solid_angle <= 4 * np.pi:
+            raise ValueError("mi_pcb: parameter 'max_solid_angle' must lie in [0, 4 pi] "
+                             f"(got {self.max_solid_angle!r})")
+        make_raster_checked = isinstance(self.raster_res, int) and 2 <= self.raster_res <= 64
+        if not make_raster_checked or isinstance(self.raster_res, bool):
+            raise ValueError("mi_pcb: parameter 'raster_res' must be an integer in [2, 64] "
+                             f"(got {self.raster_res!r})")
+        if not isinstance(self.radius_scale, (int, float)) or \
+                not 1.0 <= self.radius_scale <= 4.0:
+            raise ValueError("mi_pcb: parameter 'radius_scale' must lie in [1, 4] "
+                             f"(got {self.radius_scale!r})")
+
+
+class DeviceRaster:
+    """Raster tables on the device: pixel directions and weights, the list of pixels with
+    weight, and each such pixel's four neighbours (NO_ELEMENT where none)."""
+
+    def __init__(self, res):
+        r = make_raster(res)
+        self.res, self.size, self.count = res, r.size, len(r.pixels)
+        self.host = r
+        self.direction = mi.Vector3f(r.direction.T.astype(np.float32))
+        self.cos_weight = mi.Float(r.cos_weight.astype(np.float32))
+        self.pixels = mi.UInt32(r.pixels.astype(np.uint32))
+        valid = r.cos_weight > 1e-12
+        nb = np.full((4, len(r.pixels)), NO_ELEMENT, np.uint32)
+        for q, k in enumerate(r.pixels):
+            i, j = divmod(int(k), res)
+            for s, (di, dj) in enumerate(((-1, 0), (1, 0), (0, -1), (0, 1))):
+                a, b = i + di, j + dj
+                if 0 <= a < res and 0 <= b < res and valid[a * res + b]:
+                    nb[s, q] = a * res + b
+        self.neighbours = [mi.UInt32(row) for row in nb]
+
+
+_RASTERS = {}
+
+
+def device_raster(res):
+    """The raster tables for `res`, uploaded once per variant."""
+    key = (mi.variant(), res)
+    if key not in _RASTERS:
+        _RASTERS[key] = DeviceRaster(res)
+    return _RASTERS[key]
+
+
+@dataclass
+class GatherResult:
+    radiance: object   # mi.Color3f: sum over pixels of lobe weight x radiance
+    occlusion: object  # mi.Float: cosine-weighted covered fraction of the hemisphere
+    cost: object       # mi.UInt32: loop iterations (nodes, surfels, pixels)
+
+
+def _cap_box(local, cos_alpha, res):
+    """Pixel rows/columns [i0, i1] x [j0, j1] that can hold directions of the cap."""
+    alpha = dr.acos(dr.clip(cos_alpha, -1.0, 1.0))
+
+    def span(c):
+        theta = dr.acos(dr.clip(c, -1.0, 1.0))
+        lo = dr.cos(dr.minimum(dr.pi, theta + alpha))
+        hi = dr.cos(dr.maximum(0.0, theta - alpha))
+        first = dr.clip(mi.Int32(dr.floor((lo + 1.0) * (0.5 * res))), 0, res - 1)
+        last = dr.clip(mi.Int32(dr.floor((hi + 1.0) * (0.5 * res))), 0, res - 1)
+        return first, last
+    i0, i1 = span(local.x)
+    j0, j1 = span(local.y)
+    return i0, i1, j0, j1
+
+
+def _sh_at(coeffs, node, offset, stride, basis, active):
+    """sum_k coeffs[node * stride + offset + k] basis[k]."""
+    base = node * stride + offset
+    value = dr.gather(mi.Float, coeffs, base, active) * basis[0]
+    for k in range(1, SH_COEFFS):
+        value += dr.gather(mi.Float, coeffs, base + k, active) * basis[k]
+    return value
+
+
+def element_radiance(cloud, radiance, sh_power, element, towards, active):
+    """Radiance an element (surfel or node id) sends along the world direction
+    `towards` (pointing from the element to the receiver)."""
+    is_node = active & (element >= NODE_FLAG)
+    is_surfel = active & (element < NODE_FLAG)
+    node = element & (NODE_FLAG - 1)
+    basis = sh_basis(towards.x, towards.y, towards.z)
+    area = _sh_at(cloud.sh_area, node, 0, SH_COEFFS, basis, is_node)
+    power = mi.Color3f(*(_sh_at(sh_power, node, c * SH_COEFFS, 3 * SH_COEFFS, basis, is_node)
+                         for c in range(3)))
+    node_radiance = dr.select(area > 0, dr.maximum(power / dr.maximum(area, 1e-30), 0.0), 0.0)
+    surfel_radiance = dr.gather(mi.Color3f, radiance, element, is_surfel)
+    return dr.select(is_node, node_radiance, surfel_radiance)
+
+
+def cosine_lobe(direction, cos_weight):
+    """Default lobe: the pixel's cosine-weighted solid angle (sum over pixels: pi)."""
+    return mi.Color3f(cos_weight)
+
+
+def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
+           active=True):
+    """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
+
+    `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
+    radiance, mi.Color3f) and `sh_power` (27 floats per node) default to the cloud's.
+    `lobe(local_direction, cos_weight)` weights each pixel (local frame: z = n).
+    """
+    radiance = cloud.radiance if radiance is None else radiance
+    sh_power = cloud.sh_power if sh_power is None else sh_power
+    raster = device_raster(settings.raster_res)
+    res = raster.res
+    p, n = mi.Point3f(p), mi.Vector3f(n)
+    frame = mi.Frame3f(n)
+    width = dr.width(p)
+    active = mi.Bool(active)
+    scale = settings.radius_scale
+    node_count = dr.opaque(mi.UInt32, cloud.node_count)
+    max_solid_angle = dr.opaque(mi.Float, settings.max_solid_angle)
+
+    # Per pixel: nearest solid (core) depth and element, nearest rim depth.
+    depth = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
+    ids = dr.alloc_local(mi.UInt32, raster.size, dr.full(mi.UInt32, NO_ELEMENT, width))
+    rim = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
+    zero_u = dr.zeros(mi.UInt32, width)
+    zero_f = dr.zeros(mi.Float, width)
+    state = dict(node=mi.UInt32(zero_u), j=mi.UInt32(zero_u), j_end=mi.UInt32(zero_u),
+                 cursor=mi.UInt32(zero_u), box_size=mi.UInt32(zero_u),
+                 box_i=mi.UInt32(zero_u), box_j=mi.UInt32(zero_u), box_w=zero_u + 1,
+                 e_id=mi.UInt32(zero_u), e_is_node=dr.zeros(mi.Bool, width),
+                 e_pos=dr.zeros(mi.Point3f, width), e_nrm=dr.zeros(mi.Vector3f, width),
+                 e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
+                 e_cos=mi.Float(zero_f), e_cos_rim=mi.Float(zero_f),
+                 e_dist=mi.Float(zero_f), cost=mi.UInt32(zero_u))
+    names = tuple(state)
+
+    def cond(*values):
+        s = dict(zip(names, values[:-3]))
+        return active & ((s['cursor'] < s['box_size']) | (s['j'] < s['j_end'])
+                         | (s['node'] < node_count))
+
+    def body(*values):
+        s = dict(zip(names, values[:-3]))
+        depth, ids, rim = values[-3:]
+
+        # 1. Splat one pixel of the pending element's box: its core (the true disc or
+        #    cap) is solid, the rim out to radius_scale only marks the pixel as disputed.
+        splat = active & (s['cursor'] < s['box_size'])
+        k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
+            + s['cursor'] % s['box_w']
+        w_k = dr.gather(mi.Float, raster.cos_weight, k, splat)
+        d_k = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, splat))
+        cos_m = dr.dot(d_k, s['e_nrm'])
+        t_s = dr.dot(s['e_pos'] - p, s['e_nrm']) / cos_m
+        q2 = dr.squared_norm(p + t_s * d_k - s['e_pos'])
+        front = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
+        r2 = s['e_r'] * s['e_r']
+        core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
+        cos_k = dr.dot(d_k, s['e_dir'])
+        core_n, rim_n = cos_k >= s['e_cos'], cos_k >= s['e_cos_rim']
+        is_node = s['e_is_node']
+        valid = splat & (w_k > 0)
+        core = valid & dr.select(is_node, core_n, core_s)
+        in_rim = valid & ~core & dr.select(is_node, rim_n, rim_s)
+        t_hit = dr.select(is_node, s['e_dist'], t_s)
+        win = core & (t_hit < depth.read(k, core))
+        depth.write(t_hit, k, win)
+        ids.write(s['e_id'], k, win)
+        rim.write(t_hit, k, in_rim & (t_hit < rim.read(k, in_rim)))
+        s['cursor'] = dr.select(splat, s['cursor'] + 1, s['cursor'])
+
+        # 2. Or take the next queued surfel of a leaf.
+        take_s = active & ~splat & (s['j'] < s['j_end'])
+        js = s['j']
+        sp = dr.gather(mi.Point3f, cloud.positions, js, take_s)
+        sm = dr.gather(mi.Vector3f, cloud.normals, js, take_s)
+        sr = dr.gather(mi.Float, cloud.radii, js, take_s) * scale
+        sv = sp - p
+        ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr) & (dr.dot(sm, sv) < 0)
+        s['j'] = dr.select(take_s, js + 1, js)
+
+        # 3. Or test a node: cull, accept as one disc, or open.
+        take_n = active & ~splat & ~take_s & (s['node'] < node_count)
+        node = s['node']
+        bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, take_n)
+        bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, take_n)
+        centre = 0.5 * (bmin + bmax)
+        half = 0.5 * (bmax - bmin)
+        nv = centre - p
+        dist_n = dr.norm(nv)
+        radius_n = dr.norm(half)
+        below = dr.dot(nv, n) + dr.dot(half, dr.abs(n)) <= 0
+        outside = dist_n > radius_n
+        axis = dr.gather(mi.Vector3f, cloud.normal, node, take_n)
+        cone = dr.gather(mi.Float, cloud.cone_angle, node, take_n)
+        view = dr.acos(dr.clip(dr.dot(axis, -nv) / dr.maximum(dist_n, 1e-30), -1.0, 1.0))
+        spread = dr.asin(dr.clip(radius_n / dr.maximum(dist_n, 1e-30), 0.0, 1.0))
+        facing_away = outside & (view - cone - spread >= 0.5 * dr.pi)
+        cull = take_n & (below | facing_away)
+        solid = dr.gather(mi.Float, cloud.area, node, take_n) / dr.maximum(dist_n * dist_n,
+                                                                           1e-30)
+        accept = take_n & ~cull & outside & (solid < max_solid_angle)
+        leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
+        open_leaf = take_n & ~cull & ~accept & leaf
+        first = dr.gather(mi.UInt32, cloud.start, node, open_leaf)
+        s['j'] = dr.select(open_leaf, first, s['j'])
+        s['j_end'] = dr.select(open_leaf, first + dr.gather(mi.UInt32, cloud.count, node,
+                                                            open_leaf), s['j_end'])
+        skip = dr.gather(mi.UInt32, cloud.skip, node, take_n)
+        s['node'] = dr.select(take_n, dr.select(take_n & ~cull & ~accept & ~leaf, node + 1,
+                                                skip), node)
+        # An accepted node's cap: its projected area towards p (area harmonics).
+        toward_p = -nv / dr.maximum(dist_n, 1e-30)
+        area_p = _sh_at(cloud.sh_area, node, 0, SH_COEFFS,
+                        sh_basis(toward_p.x, toward_p.y, toward_p.z), accept)
+        ok_n = accept & (area_p > 0)
+        omega = area_p / dr.maximum(dist_n * dist_n, 1e-30)
+
+        # New element (surfel or node): set it up and queue the pixel box of its rim.
+        new = ok_s | ok_n
+        ev = dr.select(ok_n, nv, sv)
+        e_dist = dr.norm(ev)
+        e_dir = ev / dr.maximum(e_dist, 1e-30)
+        sin_s = dr.minimum(1.0, sr / dr.maximum(e_dist, 1e-30))
+        e_cos = dr.maximum(1.0 - omega / (2.0 * dr.pi), -1.0)
+        e_cos_rim = dr.select(ok_n, dr.maximum(1.0 - omega * (scale * scale) / (2.0 * dr.pi),
+                                               -1.0),
+                              dr.safe_sqrt(1.0 - sin_s * sin_s))
+        i0, i1, j0, j1 = _cap_box(frame.to_local(e_dir), e_cos_rim, res)
+        box_w = mi.UInt32(j1 - j0 + 1)
+        s['box_i'] = dr.select(new, mi.UInt32(i0), s['box_i'])
+        s['box_j'] = dr.select(new, mi.UInt32(j0), s['box_j'])
+        s['box_w'] = dr.select(new, box_w, s['box_w'])
+        s['box_size'] = dr.select(new, mi.UInt32(i1 - i0 + 1) * box_w, s['box_size'])
+        s['cursor'] = dr.select(new, 0, s['cursor'])
+        s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG, js), s['e_id'])
+        s['e_is_node'] = dr.select(new, ok_n, s['e_is_node'])
+        s['e_pos'] = dr.select(new, dr.select(ok_n, centre, sp), s['e_pos'])
+        s['e_nrm'] = dr.select(new, sm, s['e_nrm'])
+        s['e_r'] = dr.select(new, sr, s['e_r'])
+        s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
+        s['e_cos'] = dr.select(new, e_cos, s['e_cos'])
+        s['e_cos_rim'] = dr.select(new, e_cos_rim, s['e_cos_rim'])
+        s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
+        s['cost'] = dr.select(active, s['cost'] + 1, s['cost'])
+        return tuple(s[name] for name in names) + (depth, ids, rim)
+
+    values = dr.while_loop(state=tuple(state.values()) + (depth, ids, rim), cond=cond,
+                           body=body, labels=names + ('depth', 'ids', 'rim'),
+                           label='mi_pcb.gather')
+    cost = values[names.index('cost')]
+    depth, ids, rim = values[-3:]
+    return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim,
+                    lobe, cost, active)
+
+
+def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim, lobe,
+             cost, active):
+    """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
+    covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
+    silhouette): its ray is then cast exactly through the octree."""
+    width = dr.width(cost)
+    count = raster.count
+    # Cores on one surface overlap each other's rims at similar depths; only a rim this
+    # much nearer than the core disputes it.
+    margin = 1.0 - min(0.5, max(0.05, settings.max_solid_angle ** 0.5))
+    tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
+
+    def body(q, total, covered, cost, depth, ids, rim):
+        k = dr.gather(mi.UInt32, raster.pixels, q, active)
+        element = ids.read(k, active)
+        d_core = depth.read(k, active)
+        disputed = active & ((element == NO_ELEMENT) | (rim.read(k, active) < margin * d_core))
+        local = dr.gather(mi.Vector3f, raster.direction, k, active)
+        d = frame.to_world(local)
+        _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.radius_scale,
+                                        disputed)
+        # A disc crossed from behind occludes but sends nothing this way.
+        facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
+                        d) < 0
+        element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
+                            element)
+        occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
+        seen = active & (element != NO_ELEMENT)
+        w = dr.gather(mi.Float, raster.cos_weight, k, active)
+        L = element_radiance(cloud, radiance, sh_power, element, -d, seen)
+        total += dr.select(seen, lobe(local, w) * L, 0.0)
+        covered += dr.select(active & occluded, w, 0.0)
+        cost += dr.select(disputed, visits, 0)
+        return q + 1, total, covered, cost + 1, depth, ids, rim
+
+    q, total, covered, cost, depth, ids, rim = dr.while_loop(
+        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width), cost,
+               depth, ids, rim),
+        cond=lambda q, total, covered, cost, depth, ids, rim: active & (q < count),
+        body=body, labels=('q', 'total', 'covered', 'cost', 'depth', 'ids', 'rim'),
+        label='mi_pcb.gather_resolve')
+    return GatherResult(radiance=total, occlusion=covered / dr.pi, cost=cost)
+
+
+def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True):
+    """Slow reference for :func:`gather`: every pixel's ray cast against every surfel disc
+    (``radius_scale`` times its radius; a disc crossed from behind occludes and sends
+    nothing), no octree, no clusters."""
+    radiance = cloud.radiance if radiance is None else radiance
+    raster = device_raster(settings.raster_res)
+    p, n = mi.Point3f(p), mi.Vector3f(n)
+    frame = mi.Frame3f(n)
+    width = dr.width(p)
+    tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
+
+    def body(q, total, covered):
+        k = dr.gather(mi.UInt32, raster.pixels, q)
+        local = dr.gather(mi.Vector3f, raster.direction, k)
+        d = frame.to_world(local)
+        _, hit = raycast_brute_force(cloud, p, d, tmin, dr.inf, settings.radius_scale, active)
+        some = active & (hit != NO_HIT)
+        seen = some & (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0)
+        w = dr.gather(mi.Float, raster.cos_weight, k)
+        L = dr.gather(mi.Color3f, radiance, hit, seen)
+        total += dr.select(seen, lobe(local, w) * L, 0.0)
+        covered += dr.select(some, w, 0.0)
+        return q + 1, total, covered
+
+    q, total, covered = dr.while_loop(
+        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width)),
+        cond=lambda q, total, covered: active & (q < raster.count), body=body,
+        labels=('q', 'total', 'covered'), label='mi_pcb.reference_gather')
+    return GatherResult(radiance=total, occlusion=covered / dr.pi,
+                        cost=dr.zeros(mi.UInt32, width))

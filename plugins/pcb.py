@@ -1,0 +1,285 @@
+"""The ``pcb`` integrator: point-based color bleeding (Christensen 2008)."""
+
+import drjit as dr
+import mitsuba as mi
+
+from mi_pcb.bounces import solve_bounces
+from mi_pcb.gather import GatherSettings, gather
+from mi_pcb.scene_cloud import SceneCloud
+from mi_pcb.settings import BakeSettings
+from mi_pcb.timing import Stopwatch
+
+#: Most delta (mirror, glass) bounces followed before the first diffuse or glossy hit.
+MAX_DELTA_BOUNCES = 16
+
+AOV_CHANNELS = {'direct': ('direct.R', 'direct.G', 'direct.B'),
+                'indirect': ('indirect.R', 'indirect.G', 'indirect.B'),
+                'ao': ('ao',), 'cost': ('gather_cost',)}
+
+
+def _mis_weight(pdf_a, pdf_b):
+    """Power heuristic, as in Mitsuba's path tracers."""
+    a2, b2 = dr.square(pdf_a), dr.square(pdf_b)
+    return dr.select(pdf_a > 0, dr.detach(dr.select(dr.isfinite(a2), a2 / (a2 + b2), 1.0)), 0.0)
+
+
+class PcbIntegrator(mi.SamplingIntegrator):
+    r"""
+    .. _integrator-pcb:
+
+    Point-based color bleeding (:monospace:`pcb`)
+    ---------------------------------------------
+
+    .. pluginparameters::
+
+     * - max_depth
+       - |int|
+       - As for ``path``: 1 shows emitters only, 2 adds direct light, 3 one indirect
+         bounce, ...; -1 is the converged solution. (Default: -1)
+
+     * - surfels, surfel_mode, leaf_size, light_samples, frustum_scale, seed
+       - (see ``mi_pcb.BakeSettings``)
+       - The point cloud, baked before the first render of a scene.
+         (Defaults: 200000, ``area``, 8, 16, 1.5, 0)
+
+     * - point_cloud
+       - |string|
+       - A ``.npz`` cloud (``PointCloud.save``) to use instead of baking. (Default: none)
+
+     * - max_solid_angle
+       - |float|
+       - Octree nodes whose bounding sphere subtends less than this (sr) are gathered
+         as one disc; smaller is slower and more accurate. (Default: 0.03)
+
+     * - raster_res
+       - |int|
+       - Pixels per axis of the gather raster (a Nusselt-analog grid over the
+         hemisphere; about 0.785 res^2 pixels are used). (Default: 8)
+
+     * - radius_scale
+       - |float|
+       - Discs and clusters are splatted at this multiple of their radius (their area
+         stays as baked), closing the gaps between them. (Default: 1.5)
+
+     * - gather_samples
+       - |int|
+       - Samples per pixel that gather indirect light (the others only trace direct
+         light and edges); their result is weighted to count for all. (Default: 1)
+
+     * - bounce_tolerance
+       - |float|
+       - ``max_depth=-1``: stop the surfel bounces when the update is below this
+         fraction (area-weighted RMS), or add the geometric tail once the decay ratio
+         of successive updates is stable. (Default: 0.001)
+
+     * - max_bounces
+       - |int|
+       - ``max_depth=-1``: most surfel bounces. (Default: 64)
+
+     * - hide_emitters
+       - |bool|
+       - Hide directly visible emitters. (Default: no)
+
+     * - aovs
+       - |string|
+       - Comma-separated extra outputs: ``direct``, ``indirect`` (RGB each), ``ao``
+         (point-based ambient occlusion: unoccluded cosine-weighted fraction) and
+         ``cost`` (gather loop iterations per sample). (Default: none)
+
+    The camera ray follows delta BSDFs as ``path`` does. At the first diffuse or
+    glossy hit it adds direct light by Mitsuba's emitter sampling and BSDF sampling
+    with multiple importance sampling, and indirect light from the point cloud: the
+    octree is rasterized into a per-lane raster and integrated with the BSDF (exact
+    cosine weights for diffuse lobes, ``bsdf.eval`` per pixel direction otherwise).
+    Light of further bounces is computed in the point cloud (see ``mi_pcb.bounces``).
+    """
+
+    def __init__(self, props):
+        super().__init__(props)
+        self.bake_settings = BakeSettings.from_properties(props)
+        self.max_depth = int(props.get('max_depth', -1))
+        if self.max_depth < -1 or self.max_depth == 0:
+            raise ValueError("mi_pcb: parameter 'max_depth' must be -1 or at least 1 "
+                             f"(got {self.max_depth})")
+        self.gather_settings = GatherSettings(
+            max_solid_angle=float(props.get('max_solid_angle', 0.03)),
+            raster_res=int(props.get('raster_res', 8)),
+            radius_scale=float(props.get('radius_scale', 1.5)))
+        self.gather_samples = int(props.get('gather_samples', 1))
+        if self.gather_samples < 1:
+            raise ValueError("mi_pcb: parameter 'gather_samples' must be at least 1 "
+                             f"(got {self.gather_samples})")
+        self.bounce_tolerance = float(props.get('bounce_tolerance', 1e-3))
+        if not 0.0 < self.bounce_tolerance < 1.0:
+            raise ValueError("mi_pcb: parameter 'bounce_tolerance' must lie in (0, 1) "
+                             f"(got {self.bounce_tolerance})")
+        self.max_bounces = int(props.get('max_bounces', 64))
+        if self.max_bounces < 1:
+            raise ValueError("mi_pcb: parameter 'max_bounces' must be at least 1 "
+                             f"(got {self.max_bounces})")
+        self.hide_emitters = bool(props.get('hide_emitters', False))
+        self.point_cloud = str(props.get('point_cloud', ''))
+        aovs = str(props.get('aovs', ''))
+        self.aovs = [a.strip() for a in aovs.split(',') if a.strip()]
+        unknown = [a for a in self.aovs if a not in AOV_CHANNELS]
+        if unknown:
+            raise ValueError(f"mi_pcb: parameter 'aovs' has unknown entries {unknown}; "
+                             f"choose from {', '.join(AOV_CHANNELS)}")
+        self.clouds = SceneCloud(self.bake_settings, self.point_cloud)
+        self.solution = None
+        self.timings = {}
+
+    # -- pre-pass: bake, then the bounces inside the cloud -------------------------------
+    def surfel_bounces(self):
+        """Gathers at the surfels that the camera gather needs: max_depth - 3 (or -1)."""
+        return -1 if self.max_depth == -1 else max(0, self.max_depth - 3)
+
+    def prepare(self, scene):
+        cloud = self.clouds.get(scene)
+        if self.solution is None or self.solution[0] is not cloud:
+            watch = Stopwatch()
+            with watch.stage('bounces', sync_device=True):
+                solution = solve_bounces(cloud, self.gather_settings, self.surfel_bounces(),
+                                         self.bounce_tolerance, self.max_bounces)
+            self.solution = (cloud, solution)
+            self.timings = dict(cloud.timings, **watch.timings)
+        return self.solution
+
+    def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
+        self.prepare(scene)
+        return super().render(scene, sensor, seed, spp, develop, evaluate)
+
+    # -- per sample -----------------------------------------------------------------------
+    def sample(self, scene, sampler, ray, medium=None, active=True):
+        cloud, solution = self.prepare(scene)
+        device = cloud.device()
+        width = dr.width(ray.o)
+        active = mi.Bool(active)
+        ctx = mi.BSDFContext()
+        max_depth = self.max_depth if self.max_depth > 0 else 2 ** 30
+
+        # Follow delta BSDFs (mirror, glass) to the first diffuse or glossy hit.
+        def delta_body(sampler, ray, beta, L, depth, shade, active):
+            si = scene.ray_intersect(ray, active)
+            visible = active & ((depth > 0) | (not self.hide_emitters))
+            L += beta * si.emitter(scene).eval(si, visible)
+            hit = active & si.is_valid()
+            bsdf = si.bsdf(ray)
+            smooth = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
+            shade |= hit & smooth & (depth + 2 <= max_depth)
+            go_on = hit & ~smooth & (depth + 2 <= max_depth) & (depth < MAX_DELTA_BOUNCES)
+            bs, weight = bsdf.sample(ctx, si, sampler.next_1d(go_on), sampler.next_2d(go_on),
+                                     go_on)
+            go_on &= bs.pdf > 0
+            beta = dr.select(go_on, beta * weight, beta)
+            ray = dr.select(go_on, si.spawn_ray(si.to_world(bs.wo)), ray)
+            return sampler, ray, beta, L, depth + 1, shade, go_on
+
+        sampler, ray, beta, L, depth, shade, _ = dr.while_loop(
+            state=(sampler, mi.Ray3f(ray), dr.full(mi.Color3f, 1.0, width), dr.zeros(mi.Color3f, width),
+                   dr.zeros(mi.UInt32, width), dr.zeros(mi.Bool, width), active),
+            cond=lambda sampler, ray, beta, L, depth, shade, active: active,
+            body=delta_body, labels=('sampler', 'ray', 'beta', 'L', 'depth', 'shade', 'active'),
+            label='mi_pcb.pcb_delta_chain')
+
+        # The shaded hit: direct light with MIS.
+        si = scene.ray_intersect(ray, shade)
+        bsdf = si.bsdf(ray)
+        direct = self._direct_light(scene, sampler, si, bsdf, ctx, shade)
+
+        # Indirect light from the point cloud, gathered by the first samples of a pixel.
+        indirect = dr.zeros(mi.Color3f, width)
+        ao = dr.zeros(mi.Float, width)
+        cost = dr.zeros(mi.Float, width)
+        wants_indirect = shade & (depth + 2 <= max_depth)
+        if self.max_depth == -1 or self.max_depth >= 3:
+            indirect, ao, cost = self._indirect(scene, sampler, si, bsdf, ctx, device, solution,
+                                                wants_indirect, width)
+        L += beta * (direct + indirect)
+
+        aovs = []
+        for name in self.aovs:
+            if name == 'direct':
+                aovs += [direct.x, direct.y, direct.z]
+            elif name == 'indirect':
+                aovs += [indirect.x, indirect.y, indirect.z]
+            elif name == 'ao':
+                aovs.append(ao)
+            else:
+                aovs.append(cost)
+        return L, active, aovs
+
+    def _direct_light(self, scene, sampler, si, bsdf, ctx, active):
+        # Emitter sampling.
+        ds, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(active), True,
+                                                       active)
+        wo = si.to_local(ds.d)
+        bsdf_value, bsdf_pdf = bsdf.eval_pdf(ctx, si, wo, active)
+        mis = dr.select(ds.delta, 1.0, _mis_weight(ds.pdf, bsdf_pdf))
+        result = dr.select(active & (ds.pdf > 0), em_weight * bsdf_value * mis, 0.0)
+        # BSDF sampling, counting emitters it hits.
+        bs, weight = bsdf.sample(ctx, si, sampler.next_1d(active), sampler.next_2d(active),
+                                 active)
+        valid = active & (bs.pdf > 0)
+        ray = si.spawn_ray(si.to_world(bs.wo))
+        si_e = scene.ray_intersect(ray, valid)
+        emitter = si_e.emitter(scene)
+        ds_e = mi.DirectionSample3f(scene, si_e, si)
+        pdf_e = scene.pdf_emitter_direction(si, ds_e, valid & ~mi.has_flag(bs.sampled_type,
+                                                                            mi.BSDFFlags.Delta))
+        mis_b = dr.select(mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta), 1.0,
+                          _mis_weight(bs.pdf, pdf_e))
+        result += dr.select(valid, weight * emitter.eval(si_e, valid) * mis_b, 0.0)
+        return result
+
+    def _indirect(self, scene, sampler, si, bsdf, ctx, device, solution, active, width):
+        spp = max(1, sampler.sample_count())
+        per_pixel = min(self.gather_samples, spp)
+        # Lanes of one pixel are consecutive: gather at the first `per_pixel` of each.
+        pixels = width // spp
+        compact = dr.arange(mi.UInt32, pixels * per_pixel)
+        lane = (compact // per_pixel) * spp + compact % per_pixel
+        g_active = dr.gather(mi.Bool, active, lane)
+        g_si = dr.gather(mi.SurfaceInteraction3f, si, lane, g_active)
+        g_bsdf = g_si.bsdf()
+        # Gather on the side the ray arrived from.
+        side = dr.sign(g_si.wi.z)
+        normal = g_si.sh_frame.n * side
+        diffuse_only = ~mi.has_flag(g_bsdf.flags(), mi.BSDFFlags.Glossy)
+        albedo = g_bsdf.eval_diffuse_reflectance(g_si, g_active)
+        frame = mi.Frame3f(normal)
+
+        def lobe(local, cos_weight):
+            wo = g_si.to_local(frame.to_world(local))
+            f_cos = g_bsdf.eval(ctx, g_si, wo, g_active & ~diffuse_only)
+            glossy = f_cos * (cos_weight / dr.maximum(local.z, 1e-6))
+            return dr.select(diffuse_only, albedo * (cos_weight / dr.pi), glossy)
+
+        g = gather(device, g_si.p, normal, self.gather_settings, radiance=solution.radiance,
+                   sh_power=solution.sh_power, lobe=lobe, active=g_active)
+        weight = spp / per_pixel
+        indirect = dr.zeros(mi.Color3f, width)
+        ao = dr.zeros(mi.Float, width)
+        cost = dr.zeros(mi.Float, width)
+        dr.scatter(indirect, dr.select(g_active, g.radiance * weight, 0.0), lane)
+        dr.scatter(ao, dr.select(g_active, (1.0 - g.occlusion) * weight, 0.0), lane)
+        dr.scatter(cost, dr.select(g_active, mi.Float(g.cost) * weight, 0.0), lane)
+        return indirect, ao, cost
+
+    def aov_names(self):
+        return [c for name in self.aovs for c in AOV_CHANNELS[name]]
+
+    def to_string(self):
+        fields = dict(self.bake_settings.to_dict(), max_depth=self.max_depth,
+                      max_solid_angle=self.gather_settings.max_solid_angle,
+                      raster_res=self.gather_settings.raster_res,
+                      radius_scale=self.gather_settings.radius_scale,
+                      gather_samples=self.gather_samples,
+                      bounce_tolerance=self.bounce_tolerance, max_bounces=self.max_bounces,
+                      hide_emitters=self.hide_emitters, point_cloud=self.point_cloud,
+                      aovs=','.join(self.aovs))
+        body = ',\n'.join(f'  {k} = {v!r}' for k, v in fields.items())
+        return f'PcbIntegrator[\n{body}\n]'
+
+
+mi.register_integrator('pcb', lambda props: PcbIntegrator(props))
