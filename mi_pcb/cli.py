@@ -47,11 +47,12 @@ def render_command(args):
     dr.sync_thread()
     total = time.perf_counter() - start
 
-    # The integrator bakes its point cloud inside render: report those stages apart.
+    # The integrator bakes its point cloud (and bounces) inside render: report apart.
+    prepass = dict(getattr(integrator, 'timings', {}))
+    watch.timings.update(prepass)
+    watch.timings['render (incl. JIT compile)'] = total - sum(prepass.values())
     cloud = getattr(integrator, 'clouds', None)
-    bake = dict(cloud.cloud.timings) if cloud is not None and cloud.cloud is not None else {}
-    watch.timings.update(bake)
-    watch.timings['render (incl. JIT compile)'] = total - sum(bake.values())
+    cloud = cloud.cloud if cloud is not None else None
 
     out = args.output or os.path.splitext(os.path.basename(args.scene))[0] + '.exr'
     with watch.stage('write'):
@@ -59,13 +60,12 @@ def render_command(args):
         bitmap.write(out)
         preview = os.path.splitext(out)[0] + '.png'
         mi.util.write_bitmap(preview, image)
-        if args.ply and cloud is not None and cloud.cloud is not None:
-            cloud.cloud.write_ply(args.ply)
+        if args.ply and cloud is not None:
+            cloud.write_ply(args.ply)
     print(f'mi-pcb: {args.scene} -> {out} (+ {preview}), variant {variant}, '
           f'{image.shape[1]}x{image.shape[0]}')
-    if cloud is not None and cloud.cloud is not None:
-        print(f'  point cloud: {len(cloud.cloud)} surfels, '
-              f'{cloud.cloud.octree.node_count} octree nodes')
+    if cloud is not None:
+        print(f'  point cloud: {len(cloud)} surfels, {cloud.octree.node_count} octree nodes')
     print(watch.report())
     return 0
 

@@ -64,7 +64,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
      * - gather_samples
        - |int|
        - Samples per pixel that gather indirect light (the others only trace direct
-         light and edges); their result is weighted to count for all. (Default: 1)
+         light and edges); their result is weighted to count for all (exactly with a
+         box pixel filter, on average with others). (Default: 1)
 
      * - bounce_tolerance
        - |float|

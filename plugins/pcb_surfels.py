@@ -74,10 +74,13 @@ class PcbSurfelsIntegrator(mi.SamplingIntegrator):
         self.point_cloud = str(props.get('point_cloud', ''))
         self.hide_emitters = bool(props.get('hide_emitters', False))
         self.clouds = SceneCloud(self.settings, self.point_cloud)
+        self.timings = {}
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
         # Bake before tracing the camera kernel (render re-enters itself once).
-        self.cloud = self.clouds.get(scene).device()
+        cloud = self.clouds.get(scene)
+        self.timings = dict(cloud.timings)
+        self.cloud = cloud.device()
         return super().render(scene, sensor, seed, spp, develop, evaluate)
 
     def sample(self, scene, sampler, ray, medium=None, active=True):

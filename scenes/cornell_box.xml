@@ -2,10 +2,12 @@
     <!-- The Cornell box of mi.cornell_box(), rendered with point-based colour bleeding. -->
     <default name="res" value="256"/>
     <default name="spp" value="64"/>
-    <default name="surfels" value="200000"/>
+    <default name="surfels" value="30000"/>
+    <default name="max_depth" value="-1"/>
 
-    <integrator type="pcb_surfels">
+    <integrator type="pcb">
         <integer name="surfels" value="$surfels"/>
+        <integer name="max_depth" value="$max_depth"/>
     </integrator>
 
     <sensor type="perspective">

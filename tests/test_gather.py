@@ -1,0 +1,85 @@
+"""The octree gather against the brute-force reference gather, and its helpers."""
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+import pytest
+
+import mi_pcb
+from mi_pcb.bounces import PowerAggregator
+from mi_pcb.gather import GatherSettings, gather, reference_gather
+from mi_pcb.scenes import cornell_box
+
+
+@pytest.fixture(scope='module')
+def cornell_cloud():
+    mi.set_variant('llvm_ad_rgb')
+    scene = cornell_box(16)
+    cloud = mi_pcb.bake(scene, surfels=20000, light_samples=4)
+    # Gather points: where random camera rays first hit the scene.
+    rng = np.random.default_rng(0)
+    u = mi.Point2f(*rng.random((2, 512)).astype(np.float32))
+    ray, _ = scene.sensors()[0].sample_ray(0.0, 0.5, u, mi.Point2f(0.5))
+    si = scene.ray_intersect(ray)
+    dr.eval(si.p, si.sh_frame.n)
+    return cloud, si.p, si.sh_frame.n
+
+
+def relative_l1(a, b):
+    return float(np.abs(a - b).sum() / np.abs(b).sum())
+
+
+def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_cloud):
+    host, p, n = cornell_cloud
+    cloud = host.device()
+    ref = reference_gather(cloud, p, n, GatherSettings())
+    ref_radiance = ref.radiance.numpy()
+    errors = {}
+    for max_solid_angle in (0.1, 0.03, 0.0):
+        g = gather(cloud, p, n, GatherSettings(max_solid_angle=max_solid_angle))
+        errors[max_solid_angle] = relative_l1(g.radiance.numpy(), ref_radiance)
+        # Mean light within 5 % at every setting.
+        assert g.radiance.numpy().mean(axis=1) == pytest.approx(ref_radiance.mean(axis=1),
+                                                                 rel=0.05)
+        if max_solid_angle == 0.0:
+            # No clusters: the same discs, so the same covered hemisphere.
+            assert np.allclose(g.occlusion.numpy(), ref.occlusion.numpy(), atol=1e-5)
+    # Stated tolerances (relative L1 over 512 points), tightening towards 0.
+    assert errors[0.1] < 0.12 and errors[0.03] < 0.09 and errors[0.0] < 0.06
+    assert errors[0.0] < errors[0.03] < errors[0.1]
+
+
+def test02_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb):
+    # Inside a closed sphere of uniform radiance 1 every pixel sees 1: the sum is pi.
+    scene = mi.load_dict({'type': 'scene', 'sphere': {
+        'type': 'sphere', 'flip_normals': True, 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
+        'emitter': {'type': 'area', 'radiance': 1.0}}})
+    host = mi_pcb.bake(scene, surfels=5000, light_samples=4)
+    cloud = host.device()
+    idx = mi.UInt32(np.arange(0, len(host), 25, dtype=np.uint32))
+    p = dr.gather(mi.Point3f, cloud.positions, idx)
+    n = dr.gather(mi.Vector3f, cloud.normals, idx)
+    ones = dr.full(mi.Color3f, 1.0, len(host))
+    power = PowerAggregator(host)(ones)
+    g = gather(cloud, p, n, GatherSettings(), radiance=ones, sh_power=power)
+    # Energy lost between discs: at most 2e-4 on average (what albedo 0.99 tolerates)
+    # and 1 % anywhere.
+    assert g.radiance.numpy().mean() == pytest.approx(np.pi, rel=2e-4)
+    assert g.radiance.numpy().min() >= 0.99 * np.pi
+    assert g.occlusion.numpy().mean() == pytest.approx(1.0, abs=2e-4)
+
+
+def test03_power_aggregation_on_device_matches_host_build(variant_llvm_ad_rgb,
+                                                          cornell_cloud):
+    host, _, _ = cornell_cloud
+    power = PowerAggregator(host)(host.device().radiance).numpy().reshape(-1, 3, 9)
+    scale = np.abs(host.octree.sh_power).max()
+    assert np.allclose(power, host.octree.sh_power, atol=1e-5 * scale)
+
+
+def test04_settings_are_validated():
+    for kwargs, name in (({'max_solid_angle': -1.0}, 'max_solid_angle'),
+                         ({'raster_res': 1}, 'raster_res'),
+                         ({'radius_scale': 0.5}, 'radius_scale')):
+        with pytest.raises(ValueError, match=f"'{name}'"):
+            GatherSettings(**kwargs)

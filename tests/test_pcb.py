@@ -1,0 +1,104 @@
+"""The pcb integrator: furnace (stiff case), references, AOVs, parameters."""
+
+import os
+
+import mitsuba as mi
+import numpy as np
+import pytest
+
+from mi_pcb.images import read_exr
+
+from conftest import REFERENCES, SCENES, relmse
+
+
+def furnace(rho):
+    """Camera at the centre of a closed diffuse sphere of albedo rho emitting 1 inwards."""
+    return mi.load_dict({
+        'type': 'scene',
+        'sensor': {'type': 'perspective', 'fov': 90,
+                   'film': {'type': 'hdrfilm', 'width': 16, 'height': 16}},
+        'sphere': {'type': 'sphere', 'radius': 2.0, 'flip_normals': True,
+                   'bsdf': {'type': 'diffuse', 'reflectance': rho},
+                   'emitter': {'type': 'area', 'radiance': 1.0}}})
+
+
+@pytest.mark.parametrize('rho, tolerance', [(0.5, 0.01), (0.9, 0.02), (0.99, 0.05)])
+def test01_furnace_converged(variant_llvm_ad_rgb, rho, tolerance):
+    # Radiance Le / (1 - rho) everywhere; energy lost between discs is multiplied by
+    # 1 / (1 - rho) here, and the bounces need the closed-form tail to finish.
+    integrator = mi.load_dict({'type': 'pcb', 'surfels': 5000, 'light_samples': 4})
+    image = np.array(mi.render(furnace(rho), integrator=integrator, spp=4))
+    assert np.all(np.isfinite(image))
+    assert image.mean() == pytest.approx(1.0 / (1.0 - rho), rel=tolerance)
+    assert image.min() > 0
+    solution = integrator.solution[1]
+    assert solution.tail and solution.bounces < 20
+
+
+@pytest.mark.parametrize('max_depth', [1, 2, 3, 5])
+def test02_furnace_at_fixed_depth_matches_path(variant_llvm_ad_rgb, max_depth):
+    # Le * sum(rho^k for k < max_depth), as path gives.
+    rho = 0.9
+    expected = sum(rho ** k for k in range(max_depth))
+    scene = furnace(rho)
+    image = np.array(mi.render(scene, integrator=mi.load_dict(
+        {'type': 'pcb', 'max_depth': max_depth, 'surfels': 5000, 'light_samples': 4}), spp=4))
+    assert image.mean() == pytest.approx(expected, rel=0.01)
+    path = np.array(mi.render(scene, integrator=mi.load_dict(
+        {'type': 'path', 'max_depth': max_depth}), spp=64))
+    assert path.mean() == pytest.approx(expected, rel=0.01)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('scene_name', ['cornell_box', 'bleeding_room'])
+@pytest.mark.parametrize('max_depth, tag', [(3, 'depth3'), (-1, 'full')])
+def test03_matches_path_references(variant_llvm_ad_rgb, scene_name, max_depth, tag):
+    # References: path, 16384 spp, 64x64 (scripts/make_references.py). Tolerances:
+    # relMSE <= 0.005 and every channel's mean within 3 %. 64 spp clean the direct
+    # light; 4 of them gather.
+    ref = read_exr(os.path.join(REFERENCES, f'{scene_name}_{tag}_64.exr'))
+    scene = mi.load_file(os.path.join(SCENES, f'{scene_name}.xml'), res=64)
+    integrator = mi.load_dict({'type': 'pcb', 'max_depth': max_depth, 'surfels': 20000,
+                               'gather_samples': 4})
+    image = np.array(mi.render(scene, integrator=integrator, spp=64))
+    assert np.all(np.isfinite(image))
+    assert relmse(image, ref) <= 0.005
+    assert image.mean(axis=(0, 1)) == pytest.approx(ref.mean(axis=(0, 1)), rel=0.03)
+
+
+def test04_aovs_split_the_image(variant_llvm_ad_rgb):
+    scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=24)
+    integrator = mi.load_dict({'type': 'pcb', 'max_depth': 3, 'surfels': 8000,
+                               'hide_emitters': True, 'aovs': 'direct,indirect,ao,cost'})
+    out = np.array(mi.render(scene, integrator=integrator, spp=4))
+    assert out.shape == (24, 24, 3 + 3 + 3 + 1 + 1)
+    rgb, direct, indirect, ao, cost = out[..., :3], out[..., 3:6], out[..., 6:9], \
+        out[..., 9], out[..., 10]
+    # With emitters hidden, the image is direct + indirect.
+    assert np.allclose(rgb, direct + indirect, rtol=1e-4, atol=1e-6)
+    # The gathering sample stands for all of its pixel's: with the Gaussian pixel filter
+    # that holds on average, so a pixel's AO can exceed 1 a little.
+    assert np.all((ao >= 0) & (ao <= 1.2)) and 0.05 < ao.mean() < 0.6
+    assert cost.min() > 0 and np.all(indirect >= 0)
+
+
+def test05_gather_samples_only_change_noise(variant_llvm_ad_rgb):
+    scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=32)
+    means = []
+    for gather_samples in (1, 8):
+        integrator = mi.load_dict({'type': 'pcb', 'max_depth': 3, 'surfels': 8000,
+                                   'gather_samples': gather_samples, 'aovs': 'indirect'})
+        means.append(np.array(mi.render(scene, integrator=integrator, spp=8))[..., 3:6].mean())
+    assert means[0] == pytest.approx(means[1], rel=0.03)
+
+
+def test06_parameters_are_validated(variant_llvm_ad_rgb):
+    for props, name in (({'max_depth': 0}, 'max_depth'), ({'raster_res': 1}, 'raster_res'),
+                        ({'max_solid_angle': -0.1}, 'max_solid_angle'),
+                        ({'gather_samples': 0}, 'gather_samples'),
+                        ({'aovs': 'depth'}, 'aovs'), ({'bounce_tolerance': 2.0}, 'bounce_tolerance'),
+                        ({'max_bounces': 0}, 'max_bounces'), ({'surfel_mode': 'x'}, 'surfel_mode')):
+        with pytest.raises(RuntimeError, match=f"'{name}'"):
+            mi.load_dict(dict({'type': 'pcb'}, **props))
+    text = str(mi.load_dict({'type': 'pcb', 'max_depth': 4}))
+    assert 'max_depth = 4' in text and 'raster_res = 8' in text
