@@ -1,7 +1,9 @@
 """Multiple bounces inside the point cloud: gather at the surfels, update, repeat.
 
 L_{b+1} = D + albedo / pi x G(L_b), where D is the surfels' direct light and G the
-gather (cosine lobe) with node power harmonics re-aggregated from L_b. For a converged
+gather (cosine lobe) with node power harmonics re-aggregated from L_b. Which element
+each raster pixel sees does not depend on radiance, so only the first bounce walks the
+octree; later ones re-integrate the recorded pixels (:func:`~mi_pcb.gather.regather`). For a converged
 solution (``bounces=-1``) the iteration stops when the update is below a tolerance,
 or, once the decay ratio of successive updates is stable (stiff cases: albedo near 1),
 adds the geometric tail of the remaining updates in closed form:
@@ -14,7 +16,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .gather import gather
+from .gather import gather, regather
 from .sh import clamped_cosine_sh
 
 #: Two successive decay-ratio estimates this close (relative) allow the closed-form tail.
@@ -99,10 +101,18 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
     previous, ratio = None, None
     limit = bounces if bounces > 0 else max_bounces
     solution = BounceSolution(radiance=L, sh_power=P)
+    elements = None
     for b in range(1, limit + 1):
-        g = gather(cloud, p, n, settings, radiance=L, sh_power=P)
+        # The first bounce walks the octree and records what each pixel sees; the
+        # others re-integrate that with the new radiance.
+        if elements is None:
+            g = gather(cloud, p, n, settings, radiance=L, sh_power=P, record=True)
+            gathered, elements = g.radiance, g.elements
+            dr.eval(gathered, elements)
+        else:
+            gathered = regather(cloud, n, settings, elements, L, P)
         update = dr.zeros(mi.Color3f, cloud.surfel_count)
-        dr.scatter(update, albedo * g.radiance * (1.0 / dr.pi), idx)
+        dr.scatter(update, albedo * gathered * (1.0 / dr.pi), idx)
         L_new = direct + update
         delta = L_new - L
         L = L_new

@@ -102,6 +102,7 @@ class GatherResult:
     radiance: object   # mi.Color3f: sum over pixels of lobe weight x radiance
     occlusion: object  # mi.Float: cosine-weighted covered fraction of the hemisphere
     cost: object       # mi.UInt32: loop iterations (nodes, surfels, pixels)
+    elements: object = None  # mi.UInt32 (lane * pixel count + q): what each pixel saw
 
 
 def _cap_box(local, cos_alpha, res):
@@ -150,12 +151,14 @@ def cosine_lobe(direction, cos_weight):
 
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
-           active=True):
+           active=True, record=False):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
     radiance, mi.Color3f) and `sh_power` (27 floats per node) default to the cloud's.
     `lobe(local_direction, cos_weight)` weights each pixel (local frame: z = n).
+    With `record`, the result keeps the element each pixel saw: visibility does not
+    depend on radiance, so :func:`regather` re-integrates new radiance without a walk.
     """
     radiance = cloud.radiance if radiance is None else radiance
     sh_power = cloud.sh_power if sh_power is None else sh_power
@@ -302,11 +305,43 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     cost = values[names.index('cost')]
     depth, ids, rim = values[-3:]
     return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim,
-                    lobe, cost, active)
+                    lobe, cost, active, record)
+
+
+def _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe, active):
+    """Pixel q's lobe-weighted radiance from `element`, and its cosine weight."""
+    k = dr.gather(mi.UInt32, raster.pixels, q, active)
+    local = dr.gather(mi.Vector3f, raster.direction, k, active)
+    w = dr.gather(mi.Float, raster.cos_weight, k, active)
+    seen = active & (element != NO_ELEMENT)
+    L = element_radiance(cloud, radiance, sh_power, element, -frame.to_world(local), seen)
+    return dr.select(seen, lobe(local, w) * L, 0.0), w
+
+
+def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
+             active=True):
+    """Re-integrates a recorded gather (``gather(..., record=True).elements``) for new
+    surfel radiance and node power: the same pixels see the same elements."""
+    raster = device_raster(settings.raster_res)
+    frame = mi.Frame3f(mi.Vector3f(n))
+    width = dr.width(frame.n)
+    lane = dr.arange(mi.UInt32, width)
+    count = raster.count
+
+    def body(q, total):
+        element = dr.gather(mi.UInt32, elements, lane * count + q, active)
+        light, _ = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
+                                active)
+        return q + 1, total + light
+
+    q, total = dr.while_loop(state=(mi.UInt32(0), dr.zeros(mi.Color3f, width)),
+                             cond=lambda q, total: active & (q < count), body=body,
+                             labels=('q', 'total'), label='mi_pcb.regather')
+    return total
 
 
 def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim, lobe,
-             cost, active):
+             cost, active, record):
     """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
     covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
     silhouette): its ray is then cast exactly through the octree."""
@@ -317,25 +352,28 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
     margin = 1.0 - min(0.5, max(0.05, settings.max_solid_angle ** 0.5))
     tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
 
+    lane = dr.arange(mi.UInt32, width)
+    elements = dr.full(mi.UInt32, NO_ELEMENT, width * count) if record else None
+
     def body(q, total, covered, cost, depth, ids, rim):
         k = dr.gather(mi.UInt32, raster.pixels, q, active)
         element = ids.read(k, active)
-        d_core = depth.read(k, active)
-        disputed = active & ((element == NO_ELEMENT) | (rim.read(k, active) < margin * d_core))
-        local = dr.gather(mi.Vector3f, raster.direction, k, active)
-        d = frame.to_world(local)
+        disputed = active & ((element == NO_ELEMENT)
+                             | (rim.read(k, active) < margin * depth.read(k, active)))
+        d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
         _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.radius_scale,
                                         disputed)
         # A disc crossed from behind occludes but sends nothing this way.
         facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
                         d) < 0
+        occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
         element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
                             element)
-        occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
-        seen = active & (element != NO_ELEMENT)
-        w = dr.gather(mi.Float, raster.cos_weight, k, active)
-        L = element_radiance(cloud, radiance, sh_power, element, -d, seen)
-        total += dr.select(seen, lobe(local, w) * L, 0.0)
+        if record:
+            dr.scatter(elements, element, lane * count + q, active)
+        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
+                                active)
+        total += light
         covered += dr.select(active & occluded, w, 0.0)
         cost += dr.select(disputed, visits, 0)
         return q + 1, total, covered, cost + 1, depth, ids, rim
@@ -346,7 +384,8 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         cond=lambda q, total, covered, cost, depth, ids, rim: active & (q < count),
         body=body, labels=('q', 'total', 'covered', 'cost', 'depth', 'ids', 'rim'),
         label='mi_pcb.gather_resolve')
-    return GatherResult(radiance=total, occlusion=covered / dr.pi, cost=cost)
+    return GatherResult(radiance=total, occlusion=covered / dr.pi, cost=cost,
+                        elements=elements)
 
 
 def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True):
