@@ -30,7 +30,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .raster import make_raster
+from .raster import check_raster_res, make_raster
 from .raycast import NO_HIT, raycast_brute_force, raycast_octree
 from .sh import SH_COEFFS, sh_basis
 
@@ -45,8 +45,9 @@ PLANE_TOLERANCE = 1e-3
 
 @dataclass(frozen=True)
 class GatherSettings:
+    """Gather parameters (documented with the ``pcb`` plugin)."""
     max_solid_angle: float = 0.03
-    raster_res: int = 16
+    raster_res: int = 8
     radius_scale: float = 1.5
 
     def __post_init__(self):
@@ -54,10 +55,7 @@ class GatherSettings:
                 not 0.0 <= self.max_solid_angle <= 4 * np.pi:
             raise ValueError("mi_pcb: parameter 'max_solid_angle' must lie in [0, 4 pi] "
                              f"(got {self.max_solid_angle!r})")
-        make_raster_checked = isinstance(self.raster_res, int) and 2 <= self.raster_res <= 64
-        if not make_raster_checked or isinstance(self.raster_res, bool):
-            raise ValueError("mi_pcb: parameter 'raster_res' must be an integer in [2, 64] "
-                             f"(got {self.raster_res!r})")
+        check_raster_res(self.raster_res)
         if not isinstance(self.radius_scale, (int, float)) or \
                 not 1.0 <= self.radius_scale <= 4.0:
             raise ValueError("mi_pcb: parameter 'radius_scale' must lie in [1, 4] "
@@ -106,13 +104,16 @@ class GatherResult:
 
 
 def _cap_box(local, cos_alpha, res):
-    """Pixel rows/columns [i0, i1] x [j0, j1] that can hold directions of the cap."""
-    alpha = dr.acos(dr.clip(cos_alpha, -1.0, 1.0))
+    """Pixel rows/columns [i0, i1] x [j0, j1] that can hold directions of the cap of
+    angular radius alpha around `local`: each component c = cos(theta) ranges over
+    [cos(min(pi, theta + alpha)), cos(max(0, theta - alpha))]."""
+    cos_a = dr.clip(cos_alpha, -1.0, 1.0)
+    sin_a = dr.safe_sqrt(1.0 - cos_a * cos_a)
 
     def span(c):
-        theta = dr.acos(dr.clip(c, -1.0, 1.0))
-        lo = dr.cos(dr.minimum(dr.pi, theta + alpha))
-        hi = dr.cos(dr.maximum(0.0, theta - alpha))
+        s = dr.safe_sqrt(1.0 - c * c)
+        lo = dr.select(c <= -cos_a, -1.0, c * cos_a - s * sin_a)
+        hi = dr.select(c >= cos_a, 1.0, c * cos_a + s * sin_a)
         first = dr.clip(mi.Int32(dr.floor((lo + 1.0) * (0.5 * res))), 0, res - 1)
         last = dr.clip(mi.Int32(dr.floor((hi + 1.0) * (0.5 * res))), 0, res - 1)
         return first, last
@@ -197,34 +198,10 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s = dict(zip(names, values[:-3]))
         depth, ids, rim = values[-3:]
 
-        # 1. Splat one pixel of the pending element's box: its core (the true disc or
-        #    cap) is solid, the rim out to radius_scale only marks the pixel as disputed.
-        splat = active & (s['cursor'] < s['box_size'])
-        k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
-            + s['cursor'] % s['box_w']
-        w_k = dr.gather(mi.Float, raster.cos_weight, k, splat)
-        d_k = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, splat))
-        cos_m = dr.dot(d_k, s['e_nrm'])
-        t_s = dr.dot(s['e_pos'] - p, s['e_nrm']) / cos_m
-        q2 = dr.squared_norm(p + t_s * d_k - s['e_pos'])
-        front = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
-        r2 = s['e_r'] * s['e_r']
-        core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
-        cos_k = dr.dot(d_k, s['e_dir'])
-        core_n, rim_n = cos_k >= s['e_cos'], cos_k >= s['e_cos_rim']
-        is_node = s['e_is_node']
-        valid = splat & (w_k > 0)
-        core = valid & dr.select(is_node, core_n, core_s)
-        in_rim = valid & ~core & dr.select(is_node, rim_n, rim_s)
-        t_hit = dr.select(is_node, s['e_dist'], t_s)
-        win = core & (t_hit < depth.read(k, core))
-        depth.write(t_hit, k, win)
-        ids.write(s['e_id'], k, win)
-        rim.write(t_hit, k, in_rim & (t_hit < rim.read(k, in_rim)))
-        s['cursor'] = dr.select(splat, s['cursor'] + 1, s['cursor'])
+        busy = active & (s['cursor'] < s['box_size'])
 
-        # 2. Or take the next queued surfel of a leaf.
-        take_s = active & ~splat & (s['j'] < s['j_end'])
+        # 1. A lane with no pixels pending takes the next queued surfel of a leaf,
+        take_s = active & ~busy & (s['j'] < s['j_end'])
         js = s['j']
         sp = dr.gather(mi.Point3f, cloud.positions, js, take_s)
         sm = dr.gather(mi.Vector3f, cloud.normals, js, take_s)
@@ -233,8 +210,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr) & (dr.dot(sm, sv) < 0)
         s['j'] = dr.select(take_s, js + 1, js)
 
-        # 3. Or test a node: cull, accept as one disc, or open.
-        take_n = active & ~splat & ~take_s & (s['node'] < node_count)
+        # 2. or tests a node: cull, accept as one disc, or open.
+        take_n = active & ~busy & ~take_s & (s['node'] < node_count)
         node = s['node']
         bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, take_n)
         bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, take_n)
@@ -245,11 +222,17 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         radius_n = dr.norm(half)
         below = dr.dot(nv, n) + dr.dot(half, dr.abs(n)) <= 0
         outside = dist_n > radius_n
+        # Facing away: the angle between the cone axis and the direction to p exceeds
+        # pi/2 + cone + spread (spread: the bounding sphere's angular radius), in cosines.
         axis = dr.gather(mi.Vector3f, cloud.normal, node, take_n)
-        cone = dr.gather(mi.Float, cloud.cone_angle, node, take_n)
-        view = dr.acos(dr.clip(dr.dot(axis, -nv) / dr.maximum(dist_n, 1e-30), -1.0, 1.0))
-        spread = dr.asin(dr.clip(radius_n / dr.maximum(dist_n, 1e-30), 0.0, 1.0))
-        facing_away = outside & (view - cone - spread >= 0.5 * dr.pi)
+        cone_sin = dr.gather(mi.Float, cloud.cone_sin, node, take_n)
+        cone_cos = dr.gather(mi.Float, cloud.cone_cos, node, take_n)
+        spread_sin = dr.minimum(radius_n / dr.maximum(dist_n, 1e-30), 1.0)
+        spread_cos = dr.safe_sqrt(1.0 - spread_sin * spread_sin)
+        sum_sin = cone_sin * spread_cos + cone_cos * spread_sin
+        sum_cos = cone_cos * spread_cos - cone_sin * spread_sin
+        view_cos = dr.dot(axis, -nv) / dr.maximum(dist_n, 1e-30)
+        facing_away = outside & (sum_cos > 0) & (view_cos <= -sum_sin)
         cull = take_n & (below | facing_away)
         solid = dr.gather(mi.Float, cloud.area, node, take_n) / dr.maximum(dist_n * dist_n,
                                                                            1e-30)
@@ -296,6 +279,33 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_cos'] = dr.select(new, e_cos, s['e_cos'])
         s['e_cos_rim'] = dr.select(new, e_cos_rim, s['e_cos_rim'])
         s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
+
+        # 3. Splat one pixel of the pending element's box (a new element starts at once):
+        #    its core (the true disc or cap) is solid, the rim out to radius_scale only
+        #    marks the pixel as disputed.
+        splat = active & (s['cursor'] < s['box_size'])
+        k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
+            + s['cursor'] % s['box_w']
+        w_k = dr.gather(mi.Float, raster.cos_weight, k, splat)
+        d_k = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, splat))
+        cos_m = dr.dot(d_k, s['e_nrm'])
+        t_s = dr.dot(s['e_pos'] - p, s['e_nrm']) / cos_m
+        q2 = dr.squared_norm(p + t_s * d_k - s['e_pos'])
+        front = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
+        r2 = s['e_r'] * s['e_r']
+        core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
+        cos_k = dr.dot(d_k, s['e_dir'])
+        core_n, rim_n = cos_k >= s['e_cos'], cos_k >= s['e_cos_rim']
+        is_node = s['e_is_node']
+        valid = splat & (w_k > 0)
+        core = valid & dr.select(is_node, core_n, core_s)
+        in_rim = valid & ~core & dr.select(is_node, rim_n, rim_s)
+        t_hit = dr.select(is_node, s['e_dist'], t_s)
+        win = core & (t_hit < depth.read(k, core))
+        depth.write(t_hit, k, win)
+        ids.write(s['e_id'], k, win)
+        rim.write(t_hit, k, in_rim & (t_hit < rim.read(k, in_rim)))
+        s['cursor'] = dr.select(splat, s['cursor'] + 1, s['cursor'])
         s['cost'] = dr.select(active, s['cost'] + 1, s['cost'])
         return tuple(s[name] for name in names) + (depth, ids, rim)
 

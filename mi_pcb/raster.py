@@ -86,11 +86,16 @@ class Raster:
         return self.res * self.res
 
 
-def make_raster(res):
-    """Builds the raster tables for `res` pixels per axis (res >= 2)."""
+def check_raster_res(res):
+    """Raises ValueError naming 'raster_res' unless it is an integer in [2, 64]."""
     if not isinstance(res, int) or isinstance(res, bool) or not 2 <= res <= 64:
         raise ValueError(f"mi_pcb: parameter 'raster_res' must be an integer in [2, 64] "
                          f"(got {res!r})")
+
+
+def make_raster(res):
+    """Builds the raster tables for `res` pixels per axis (res >= 2)."""
+    check_raster_res(res)
     edges = np.linspace(-1.0, 1.0, res + 1)
     cos_w = np.zeros(res * res)
     omega = np.zeros(res * res)

@@ -102,10 +102,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
         if self.max_depth < -1 or self.max_depth == 0:
             raise ValueError("mi_pcb: parameter 'max_depth' must be -1 or at least 1 "
                              f"(got {self.max_depth})")
+        defaults = GatherSettings()
         self.gather_settings = GatherSettings(
-            max_solid_angle=float(props.get('max_solid_angle', 0.03)),
-            raster_res=int(props.get('raster_res', 8)),
-            radius_scale=float(props.get('radius_scale', 1.5)))
+            max_solid_angle=float(props.get('max_solid_angle', defaults.max_solid_angle)),
+            raster_res=int(props.get('raster_res', defaults.raster_res)),
+            radius_scale=float(props.get('radius_scale', defaults.radius_scale)))
         self.gather_samples = int(props.get('gather_samples', 1))
         if self.gather_samples < 1:
             raise ValueError("mi_pcb: parameter 'gather_samples' must be at least 1 "
