@@ -1,6 +1,5 @@
 """``mi_pcb.bake``: scene -> lit surfels -> octree -> device arrays, with stage timings."""
 
-import drjit as dr
 import numpy as np
 
 from .direct_light import surfel_lighting

@@ -6,7 +6,8 @@
                                    [--max-depth 3] [--ref-spp 8192]
 
 ``bake``: stage timings of ``mi_pcb.bake`` on the Cornell box per surfel count: the
-best of ``--repeats`` warm runs (kernels compiled), the first run's total beside it. ``surfels``: warm ``pcb_surfels`` render time of the Cornell box,
+best of ``--repeats`` warm runs (kernels compiled), the first run's total beside it.
+``surfels``: warm ``pcb_surfels`` render time of the Cornell box,
 with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same device.
 ``pcb``: the pcb integrator on the Cornell box: first (cold) render, warm full render
 (bake + bounces + gather, a fresh integrator), warm render with the cloud reused, relMSE

@@ -3,7 +3,8 @@
 L_{b+1} = D + albedo / pi x G(L_b), where D is the surfels' direct light and G the
 gather (cosine lobe) with node power harmonics re-aggregated from L_b. Which element
 each raster pixel sees does not depend on radiance, so only the first bounce walks the
-octree; later ones re-integrate the recorded pixels (:func:`~mi_pcb.gather.regather`). For a converged
+octree; later ones re-integrate the recorded pixels (:func:`~mi_pcb.gather.regather`).
+For a converged
 solution (``bounces=-1``) the iteration stops when the update is below a tolerance,
 or, once the decay ratio of successive updates is stable (stiff cases: albedo near 1),
 adds the geometric tail of the remaining updates in closed form:

@@ -1,26 +1,26 @@
 """The point-based gather: incoming light at shading points from the surfel octree.
 
 Per lane, one symbolic ``dr.while_loop`` walks the depth-first node array with skip
-indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``: a
-depth and an element id per pixel, nearest wins; see :mod:`mi_pcb.raster`):
+indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``; see
+:mod:`mi_pcb.raster`):
 
 * a node wholly below the tangent plane, or facing away by its normal cone, is culled;
-* a node the lane lies outside of, whose bounding sphere subtends less than
-  ``max_solid_angle``, is accepted as one disc: its projected area towards the lane
-  (from its area harmonics), grown by ``radius_scale`` squared as the discs are, gives
-  a cap of directions, splatted into every pixel whose direction lies in it;
-* otherwise the node is opened; a leaf queues its surfels, each splatted as a disc of
-  ``radius_scale`` times its radius: every pixel of its bounding cap is resolved exactly
-  by a ray-disc test, which keeps corners and contact regions free of leaks.
+* a node the lane lies outside of, whose area subtends less than ``max_solid_angle``,
+  is accepted as one disc: a cap of directions of its projected area towards the lane
+  (from its area harmonics);
+* otherwise the node is opened; a leaf queues its surfels, each a disc tested exactly
+  per pixel (ray-disc), which keeps corners and contact regions free of leaks.
 
-Then each pixel is resolved: a node's radiance towards the lane is its power over its
-projected area (both from spherical harmonics), a surfel's is its outgoing radiance. A
-pixel left empty but enclosed by covered pixels (a gap between discs) takes its nearest
-neighbour's element; pixels with nothing see nothing (emitters are direct lighting).
-The sum over pixels of weight x radiance is returned, with weights from a lobe
-(default: the exact cosine-weighted solid angle of each pixel).
+Every element has a solid core (its true cap or disc; per pixel, the nearest core
+wins) and a rim out to ``radius_scale`` times its radius. Then each pixel is resolved:
+one that no core covers, or whose nearest rim lies clearly in front of its core (a gap
+between discs, or a silhouette), is ray cast exactly through the octree. A node's
+radiance towards the lane is its power over its projected area (both from spherical
+harmonics), a surfel's is its outgoing radiance; a pixel that sees nothing contributes
+nothing (emitters are direct lighting). The sum over pixels of weight x radiance is
+returned, weights from a lobe (default: each pixel's exact cosine-weighted solid angle).
 
-:func:`reference_gather` is the slow obvious version: every pixel's ray tested against
+:func:`reference_gather` is the slow obvious version: every pixel's ray cast against
 every surfel disc, no octree, no clusters.
 """
 

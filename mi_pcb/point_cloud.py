@@ -91,7 +91,8 @@ class PointCloud:
             bbox_min=mi.Point3f(t.bbox_min.T), bbox_max=mi.Point3f(t.bbox_max.T),
             skip=mi.UInt32(t.skip.astype(np.uint32)), start=mi.UInt32(t.start.astype(np.uint32)),
             count=mi.UInt32(t.count.astype(np.uint32)), is_leaf=mi.Bool(t.is_leaf),
-            area=mi.Float(t.area), radius_max=mi.Float(t.radius_max), normal=mi.Vector3f(t.normal.T),
+            area=mi.Float(t.area), radius_max=mi.Float(t.radius_max),
+            normal=mi.Vector3f(t.normal.T),
             cone_angle=mi.Float(t.cone_angle), cone_cos=mi.Float(np.cos(t.cone_angle)),
             cone_sin=mi.Float(np.sin(t.cone_angle)), sh_area=mi.Float(t.sh_area.ravel()),
             sh_power=mi.Float(t.sh_power.ravel()))

@@ -6,8 +6,6 @@ integrators. Unsupported variants get factories that fail with a clear message.
 """
 
 import importlib
-import os
-import re
 import sys
 
 import mitsuba as mi

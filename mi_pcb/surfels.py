@@ -69,16 +69,16 @@ def _is_instance(shape):
     return shape.class_name() == 'Instance'
 
 
-def _two_sided(scene, shape_ids):
+def _two_sided(shape_ids):
     """Which surfels lie on a BSDF that reflects diffusely or glossily on its back side."""
     bsdf = dr.reinterpret_array(mi.ShapePtr, shape_ids).bsdf()
     flags = bsdf.flags()
     return mi.has_flag(flags, mi.BSDFFlags.BackSide) & mi.has_flag(flags, mi.BSDFFlags.Smooth)
 
 
-def _with_back_twins(scene, s):
+def _with_back_twins(s):
     """Appends a twin facing -n to every surfel whose material reflects on both sides."""
-    twin = dr.compress(_two_sided(scene, s.shape))
+    twin = dr.compress(_two_sided(s.shape))
     if dr.width(twin) == 0:
         return s
 
@@ -114,7 +114,7 @@ def sample_area(scene, count):
     area = mi.Float((areas / np.maximum(counts, 1))[shape_of])
     s = SurfelSamples(p=ps.p, n=ps.n, n_geo=ps.n, uv=ps.uv, area=area,
                       shape=dr.reinterpret_array(mi.UInt32, shape_ptr))
-    return _with_back_twins(scene, s)
+    return _with_back_twins(s)
 
 
 def _camera_rays(sensor, grid, frustum_scale):
@@ -188,7 +188,7 @@ def sample_camera(scene, count, frustum_scale):
                          "enlarged frustum")
     p, n, uv, area, shape = (concat([part[i] for part in parts]) for i in range(5))
     s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=area, shape=shape)
-    return _with_back_twins(scene, s)
+    return _with_back_twins(s)
 
 
 def sample_surfels(scene, settings):

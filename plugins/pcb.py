@@ -178,7 +178,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
             return sampler, ray, beta, L, depth + 1, shade, go_on
 
         sampler, ray, beta, L, depth, shade, _ = dr.while_loop(
-            state=(sampler, mi.Ray3f(ray), dr.full(mi.Color3f, 1.0, width), dr.zeros(mi.Color3f, width),
+            state=(sampler, mi.Ray3f(ray), dr.full(mi.Color3f, 1.0, width),
+                   dr.zeros(mi.Color3f, width),
                    dr.zeros(mi.UInt32, width), dr.zeros(mi.Bool, width), active),
             cond=lambda sampler, ray, beta, L, depth, shade, active: active,
             body=delta_body, labels=('sampler', 'ray', 'beta', 'L', 'depth', 'shade', 'active'),

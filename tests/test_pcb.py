@@ -96,7 +96,8 @@ def test06_parameters_are_validated(variant_llvm_ad_rgb):
     for props, name in (({'max_depth': 0}, 'max_depth'), ({'raster_res': 1}, 'raster_res'),
                         ({'max_solid_angle': -0.1}, 'max_solid_angle'),
                         ({'gather_samples': 0}, 'gather_samples'),
-                        ({'aovs': 'depth'}, 'aovs'), ({'bounce_tolerance': 2.0}, 'bounce_tolerance'),
+                        ({'aovs': 'depth'}, 'aovs'),
+                        ({'bounce_tolerance': 2.0}, 'bounce_tolerance'),
                         ({'max_bounces': 0}, 'max_bounces'), ({'surfel_mode': 'x'}, 'surfel_mode')):
         with pytest.raises(RuntimeError, match=f"'{name}'"):
             mi.load_dict(dict({'type': 'pcb'}, **props))

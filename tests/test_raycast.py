@@ -45,7 +45,7 @@ def test02_bounded_rays_and_misses(variant_llvm_ad_rgb):
     # With tmax tiny nothing is hit; pointing away from the box from outside misses.
     _, i_short, _ = raycast_octree(cloud, o, d, 0.0, 1e-6)
     assert np.all(i_short.numpy() == NO_HIT)
-    away = mi.Vector3f(dr.normalize(o))
-    _, i_away, _ = raycast_octree(cloud, o * 0 + mi.Point3f(0, 0, 5), away * 0 + mi.Vector3f(0, 0, 1),
-                                  0.0, 1e30)
+    above = dr.zeros(mi.Point3f, 500) + mi.Point3f(0, 0, 5)
+    up = dr.zeros(mi.Vector3f, 500) + mi.Vector3f(0, 0, 1)
+    _, i_away, _ = raycast_octree(cloud, above, up, 0.0, 1e30)
     assert np.all(i_away.numpy() == NO_HIT)

@@ -2,7 +2,6 @@
 
 import math
 
-import drjit as dr
 import mitsuba as mi
 import numpy as np
 import pytest
@@ -86,7 +85,8 @@ def test05_small_disk_light_over_diffuse_plane(variant_llvm_ad_rgb):
     scene = mi.load_dict({
         'type': 'scene',
         'plane': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': rho}},
-        'light': {'type': 'disk', 'to_world': T().translate([0, 0, h]).scale(a).rotate([1, 0, 0], 180),
+        'light': {'type': 'disk',
+                  'to_world': T().translate([0, 0, h]).scale(a).rotate([1, 0, 0], 180),
                   'emitter': {'type': 'area', 'radiance': le}}})
     cloud = mi_pcb.bake(scene, surfels=20000, light_samples=64)
     on_plane = np.abs(cloud.positions[:, 2]) < 1e-4
