@@ -1,8 +1,12 @@
 """``mi-pcb``: the command line, shaped like Mitsuba's own.
 
     mi-pcb render SCENE.xml [-o OUT.exr] [-m VARIANT] [-D key=value]... [--ply CLOUD.ply]
+    mi-pcb compare [SCENE.xml ...] [-m VARIANT] [-o DIR] [--res 256] [--max-depth -1]
+    mi-pcb plot DIR/compare.csv
 
-Writes an EXR (float32 RGB) and a PNG preview beside it, and prints stage timings.
+``render`` writes an EXR (float32 RGB) and a PNG preview beside it, and prints stage
+timings. ``compare`` measures error against run time for pcb and path (see
+:mod:`mi_pcb.compare`); ``plot`` redraws its plots and summary from its CSV.
 """
 
 import argparse
@@ -15,6 +19,10 @@ import drjit as dr
 import mitsuba as mi
 
 from .timing import Stopwatch
+
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCENE_DIR = os.path.join(_ROOT, 'scenes')
+REFERENCE_DIR = os.path.join(_ROOT, 'reference_renders')
 
 
 def default_variant():
@@ -70,6 +78,31 @@ def render_command(args):
     return 0
 
 
+def compare_command(args):
+    from .compare import PCB_LADDER, PATH_SPP, run_compare
+    mi.set_variant(args.variant or default_variant())
+    mi_pcb.check_variant()
+    scenes = args.scenes or [os.path.join(SCENE_DIR, f) for f in sorted(os.listdir(SCENE_DIR))
+                             if f.endswith('.xml')]
+    ladder = args.pcb_ladder.split(';') if args.pcb_ladder else PCB_LADDER
+    spp = [int(s) for s in args.path_spp.split(',')] if args.path_spp else PATH_SPP
+    run_compare(scenes, args.output, args.references, res=args.res, max_depth=args.max_depth,
+                pcb_spp=args.pcb_spp, pcb_ladder=ladder, path_spp=spp, ref_spp=args.ref_spp)
+    return 0
+
+
+def plot_command(args):
+    from .compare import plot, read_csv, summary
+    rows = read_csv(args.csv)
+    out = os.path.dirname(os.path.abspath(args.csv))
+    with open(os.path.join(out, 'summary.md'), 'w') as f:
+        f.write(summary(rows))
+    written = plot(rows, out)
+    print(f'mi-pcb: wrote {os.path.join(out, "summary.md")} and {len(written)} plots'
+          + ('' if written else ' (matplotlib is not installed)'))
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog='mi-pcb', description=__doc__.split('\n\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
@@ -82,10 +115,25 @@ def main(argv=None):
                         help='set a scene parameter ($KEY in the XML)')
     render.add_argument('--spp', type=int, help="samples per pixel (default: the scene's)")
     render.add_argument('--ply', help='also export the point cloud as PLY')
+    compare = sub.add_parser('compare', help='error against run time, pcb and path')
+    compare.add_argument('scenes', nargs='*', help='scene files (default: all of scenes/)')
+    compare.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS)
+    compare.add_argument('-o', '--output', default='out/compare', help='output folder')
+    compare.add_argument('--references', default=REFERENCE_DIR,
+                         help='folder of NAME_{depth3,full}_RES.exr references')
+    compare.add_argument('--res', type=int, default=256)
+    compare.add_argument('--max-depth', type=int, default=-1)
+    compare.add_argument('--pcb-spp', type=int, default=64)
+    compare.add_argument('--pcb-ladder', help="pcb settings, ';'-separated, each "
+                         "'key=value,...' (default: mi_pcb.compare.PCB_LADDER)")
+    compare.add_argument('--path-spp', help='comma-separated spp ladder for path')
+    compare.add_argument('--ref-spp', type=int, default=4096,
+                         help='spp of a reference rendered when none is stored')
+    plot_cmd = sub.add_parser('plot', help='redraw plots and summary from a compare CSV')
+    plot_cmd.add_argument('csv')
     args = parser.parse_args(argv)
-    if args.command == 'render':
-        return render_command(args)
-    return 1
+    return {'render': render_command, 'compare': compare_command,
+            'plot': plot_command}[args.command](args)
 
 
 if __name__ == '__main__':

@@ -96,8 +96,8 @@ def sample_area(scene, count):
         raise ValueError('mi_pcb: the scene has no shapes to place surfels on')
     instances = [s for s in shapes if _is_instance(s)]
     if instances:
-        raise ValueError("mi_pcb: surfel_mode='area' cannot sample instances "
-                         f"({', '.join(s.id() for s in instances)}); use surfel_mode='camera'")
+        raise ValueError(f"mi_pcb: surfel_mode='area' cannot sample instances (the scene "
+                         f"has {len(instances)}); use surfel_mode='camera'")
     areas = np.array([float(s.surface_area()[0]) for s in shapes])
     counts = allocate_counts(areas, count)
 
@@ -109,11 +109,21 @@ def sample_area(scene, count):
     u = (k + 0.5) / c
     v = radical_inverse_2(k) + 0.5 / np.exp2(np.ceil(np.log2(np.maximum(c, 2))))
 
-    shape_ptr = dr.gather(mi.ShapePtr, scene.shapes_dr(), mi.UInt32(shape_of))
-    ps = shape_ptr.sample_position(0.0, mi.Point2f(mi.Float(u), mi.Float(v)))
+    # One call per shape (not a virtual call over ShapePtr: that would trace the method
+    # of every live shape, other scenes' instances included).
+    parts = []
+    for i, shape in enumerate(shapes):
+        rows = np.flatnonzero(shape_of == i)
+        if len(rows) == 0:
+            continue
+        ps = shape.sample_position(0.0, mi.Point2f(mi.Float(u[rows]), mi.Float(v[rows])))
+        ids = dr.full(mi.UInt32, dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0],
+                      len(rows))
+        # Broadcast fields a shape returns as constants (a rectangle's normal).
+        parts.append([x + dr.zeros(type(x), len(rows)) for x in (ps.p, ps.n, ps.uv)] + [ids])
+    p, n, uv, shape_ids = (concat([part[k] for part in parts]) for k in range(4))
     area = mi.Float((areas / np.maximum(counts, 1))[shape_of])
-    s = SurfelSamples(p=ps.p, n=ps.n, n_geo=ps.n, uv=ps.uv, area=area,
-                      shape=dr.reinterpret_array(mi.UInt32, shape_ptr))
+    s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=area, shape=shape_ids)
     return _with_back_twins(s)
 
 

@@ -1,6 +1,6 @@
 """Renders the path-traced references under reference_renders/ (half-float EXR + JSON).
 
-    python scripts/make_references.py [NAME ...]      (default: all)
+    python scripts/make_references.py [NAME ... | --suite]      (default: all)
 
 Each EXR gets NAME.exr.json beside it with the scene, max_depth, spp, variant,
 device and render time.
@@ -27,6 +27,12 @@ REFERENCES = {
     'bleeding_room_depth3_64': ('scenes/bleeding_room.xml', {'res': 64}, 3, 16384),
     'bleeding_room_full_64': ('scenes/bleeding_room.xml', {'res': 64}, -1, 16384),
 }
+#: The scene suite at 256x256, max_depth 3 and -1, 32768 spp (mi-pcb compare's references).
+SUITE = ('cornell_box', 'bleeding_room', 'glossy', 'mirror_glass', 'env_constant', 'env_map',
+         'many_lights', 'large_scene', 'thin_blind')
+for _name in SUITE:
+    for _depth, _tag in ((3, 'depth3'), (-1, 'full')):
+        REFERENCES[f'{_name}_{_tag}_256'] = (f'scenes/{_name}.xml', {'res': 256}, _depth, 32768)
 
 
 def render_reference(name, variant):
@@ -55,6 +61,8 @@ def render_reference(name, variant):
 def main(names):
     variant = 'cuda_ad_rgb' if dr.has_backend(dr.JitBackend.CUDA) else 'llvm_ad_rgb'
     mi.set_variant(variant)
+    if names == ['--suite']:
+        names = [n for n in REFERENCES if n.endswith('_256')]
     for name in names or REFERENCES:
         render_reference(name, variant)
 

@@ -1,0 +1,239 @@
+"""``mi-pcb compare``: error against run time, pcb against path, per scene.
+
+For each scene, on one variant and device, warm and synchronised:
+
+* ``pcb`` over a ladder of quality settings (surfel count, ``max_solid_angle``,
+  ``raster_res``, ...): each run uses a fresh integrator, so its time holds the bake
+  and the bounces as well as the render (both also reported apart);
+* ``path`` over an spp ladder;
+* every image is saved, and its errors against the scene's reference (relMSE, MAE,
+  SMAPE, PSNR, FLIP where the ``flip_evaluator`` package exists) go to a CSV;
+* a Markdown summary says per scene when each method reaches given error levels and
+  which is ahead at given time budgets; a log-log plot of relMSE against time per
+  scene is drawn when matplotlib is installed (``mi-pcb plot`` draws it later).
+"""
+
+import csv
+import os
+import time
+
+import drjit as dr
+import mitsuba as mi
+
+from .device_info import device_label
+from .images import read_exr, write_exr
+from .metrics import METRICS, all_metrics
+
+CSV_COLUMNS = ('scene', 'method', 'run', 'setting', 'spp', 'seconds', 'bake_seconds',
+               'render_seconds', 'first_seconds') + METRICS + ('image', 'variant', 'device')
+
+#: Default pcb ladder: one setting a rung, as 'key=value,key=value'.
+PCB_LADDER = ('surfels=20000,max_solid_angle=0.1', 'surfels=50000',
+              'surfels=200000,gather_samples=4',
+              'surfels=200000,raster_res=12,max_solid_angle=0.01,gather_samples=4')
+PATH_SPP = (1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024)
+ERROR_LEVELS = (1e-2, 3e-3, 1e-3, 3e-4)
+TIME_BUDGETS = (0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
+
+
+def parse_setting(text):
+    """'surfels=20000,max_solid_angle=0.1' -> {'surfels': 20000, 'max_solid_angle': 0.1}."""
+    out = {}
+    for item in filter(None, (t.strip() for t in text.split(','))):
+        key, sep, value = item.partition('=')
+        if not sep:
+            raise ValueError(f"mi_pcb: pcb ladder entry '{item}' is not key=value")
+        for kind in (int, float):
+            try:
+                out[key] = kind(value)
+                break
+            except ValueError:
+                continue
+        else:
+            out[key] = value
+    return out
+
+
+def reference_path(references, scene_name, max_depth, res):
+    tag = 'full' if max_depth == -1 else f'depth{max_depth}'
+    return os.path.join(references, f'{scene_name}_{tag}_{res}.exr')
+
+
+def _timed(render):
+    """Runs render() once cold and once warm: (first seconds, warm seconds, image)."""
+    times, image = [], None
+    for _ in range(2):
+        start = time.perf_counter()
+        image = render()
+        dr.eval(image)
+        dr.sync_thread()
+        times.append(time.perf_counter() - start)
+    return times[0], times[1], image
+
+
+def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladder,
+                  path_spp, ref_spp, log=print):
+    """Runs both ladders on one scene; returns the CSV rows."""
+    name = os.path.splitext(os.path.basename(scene_file))[0]
+    scene = mi.load_file(scene_file, res=res)
+    ref_file = reference_path(references, name, max_depth, res)
+    if os.path.exists(ref_file):
+        ref = read_exr(ref_file)
+    else:
+        log(f'  {name}: no {ref_file}; rendering a path reference at {ref_spp} spp')
+        integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
+        ref = mi.render(scene, integrator=integrator, spp=ref_spp, seed=12345)
+        os.makedirs(os.path.join(out, 'images'), exist_ok=True)
+        ref_file = os.path.join(out, 'images', f'{name}_reference.exr')
+        write_exr(ref_file, ref)
+        ref = read_exr(ref_file)
+    variant, device = mi.variant(), device_label()
+    rows = []
+
+    def record(method, run, setting, spp, seconds, bake, first, image):
+        path = os.path.join(out, 'images', f'{name}_{method}_{run:02d}.exr')
+        write_exr(path, image, half=True)
+        errors = all_metrics(read_exr(path), ref)
+        rows.append(dict(scene=name, method=method, run=run, setting=setting, spp=spp,
+                         seconds=seconds, bake_seconds=bake, render_seconds=seconds - bake,
+                         first_seconds=first, image=os.path.relpath(path, out),
+                         variant=variant, device=device, **errors))
+        log(f'  {name:>14} {method:>4} {setting:<50} {seconds * 1e3:9.1f} ms  '
+            f'relMSE {errors["relmse"]:.3e}')
+
+    os.makedirs(os.path.join(out, 'images'), exist_ok=True)
+    # The ladder varies the scene's own pcb settings (surfel_mode, say, for instances).
+    base = {'type': 'pcb', 'max_depth': max_depth}
+    own = getattr(scene.integrator(), 'bake_settings', None)
+    if own is not None:
+        base.update(surfel_mode=own.surfel_mode, frustum_scale=own.frustum_scale)
+    for run, setting in enumerate(pcb_ladder):
+        props = dict(base, **parse_setting(setting))
+        holder = {}
+
+        def render_pcb():
+            holder['integrator'] = mi.load_dict(props)
+            return mi.render(scene, integrator=holder['integrator'], spp=pcb_spp, seed=run)
+        first, warm, image = _timed(render_pcb)
+        bake = sum(holder['integrator'].timings.values())
+        record('pcb', run, setting, pcb_spp, warm, bake, first, image)
+    path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
+    for run, spp in enumerate(path_spp):
+        first, warm, image = _timed(lambda: mi.render(scene, integrator=path, spp=spp,
+                                                      seed=100 + run))
+        record('path', run, f'spp={spp}', spp, warm, 0.0, first, image)
+    return rows
+
+
+def write_csv(path, rows):
+    with open(path, 'w', newline='') as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: row.get(k) for k in CSV_COLUMNS})
+
+
+def read_csv(path):
+    with open(path, newline='') as f:
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        for key in ('seconds', 'bake_seconds', 'render_seconds', 'first_seconds') + METRICS:
+            row[key] = float(row[key]) if row[key] not in ('', 'None') else None
+    return rows
+
+
+def _fmt_time(seconds):
+    return '-' if seconds is None else (f'{seconds * 1e3:.0f} ms' if seconds < 1
+                                        else f'{seconds:.2f} s')
+
+
+def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
+    """Markdown: per scene, time to reach each error level; best error at each budget."""
+    lines = ['# pcb against path: relMSE against warm run time', '']
+    if rows:
+        lines += [f"Variant {rows[0]['variant']} on {rows[0]['device']}.", '']
+    for scene in dict.fromkeys(r['scene'] for r in rows):
+        mine = [r for r in rows if r['scene'] == scene]
+        lines += [f'## {scene}', '', '| relMSE at most | pcb reaches it in | path reaches it in '
+                  '| faster |', '| --- | --- | --- | --- |']
+
+        def reach(method, level):
+            times = [r['seconds'] for r in mine if r['method'] == method
+                     and r['relmse'] <= level]
+            return min(times) if times else None
+        for level in error_levels:
+            a, b = reach('pcb', level), reach('path', level)
+            ahead = '-' if a is None and b is None else (
+                'pcb' if b is None or (a is not None and a < b) else 'path')
+            if a is not None and b is not None:
+                ahead += f' ({max(a, b) / min(a, b):.1f}x)'
+            lines.append(f'| {level:g} | {_fmt_time(a)} | {_fmt_time(b)} | {ahead} |')
+        lines += ['', '| time budget | best pcb relMSE | best path relMSE | ahead |',
+                  '| --- | --- | --- | --- |']
+
+        def best(method, budget):
+            errors = [r['relmse'] for r in mine if r['method'] == method
+                      and r['seconds'] <= budget]
+            return min(errors) if errors else None
+        for budget in budgets:
+            a, b = best('pcb', budget), best('path', budget)
+            ahead = '-' if a is None and b is None else (
+                'pcb' if b is None or (a is not None and a < b) else 'path')
+            if a is not None and b is not None and min(a, b) > 0:
+                ahead += f' ({max(a, b) / min(a, b):.1f}x lower error)'
+            cell = (lambda e: '-' if e is None else f'{e:.2e}')
+            lines.append(f'| {_fmt_time(budget)} | {cell(a)} | {cell(b)} | {ahead} |')
+        lines.append('')
+    return '\n'.join(lines)
+
+
+def plot(rows, out):
+    """One log-log PNG per scene (relMSE against seconds); needs matplotlib."""
+    try:
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return []
+    written = []
+    for scene in dict.fromkeys(r['scene'] for r in rows):
+        fig, ax = plt.subplots(figsize=(5, 3.6), dpi=110)
+        for method, style in (('pcb', 'o-'), ('path', 's--')):
+            pts = sorted((r['seconds'], r['relmse']) for r in rows
+                         if r['scene'] == scene and r['method'] == method)
+            if pts:
+                ax.plot(*zip(*pts), style, label=method)
+        ax.set_xscale('log')
+        ax.set_yscale('log')
+        ax.set_xlabel('warm run time (s), bake included for pcb')
+        ax.set_ylabel('relMSE')
+        ax.set_title(scene)
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        path = os.path.join(out, f'{scene}.png')
+        fig.savefig(path)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def run_compare(scene_files, out, references, res=256, max_depth=-1, pcb_spp=64,
+                pcb_ladder=PCB_LADDER, path_spp=PATH_SPP, ref_spp=4096, log=print):
+    """The whole comparison; writes compare.csv, summary.md and plots under `out`."""
+    os.makedirs(out, exist_ok=True)
+    rows = []
+    start = time.perf_counter()
+    for k, scene_file in enumerate(scene_files):
+        log(f'[{k + 1}/{len(scene_files)}] {scene_file} ({mi.variant()}, '
+            f'{time.perf_counter() - start:.0f} s so far)')
+        rows += compare_scene(scene_file, out, references, res, max_depth, pcb_spp,
+                              pcb_ladder, path_spp, ref_spp, log)
+        write_csv(os.path.join(out, 'compare.csv'), rows)
+    with open(os.path.join(out, 'summary.md'), 'w') as f:
+        f.write(summary(rows))
+    plots = plot(rows, out)
+    log(f'wrote {out}/compare.csv, summary.md' + (f' and {len(plots)} plots' if plots else
+                                                   ' (no matplotlib: no plots)'))
+    return rows
+

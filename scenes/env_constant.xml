@@ -1,0 +1,14 @@
+<scene version="3.0.0">
+    <!-- Objects on a ground plane under a constant environment light. -->
+    <default name="res" value="256"/>
+    <default name="spp" value="64"/>
+    <default name="surfels" value="30000"/>
+    <default name="max_depth" value="-1"/>
+
+    <integrator type="pcb">
+        <integer name="surfels" value="$surfels"/>
+        <integer name="max_depth" value="$max_depth"/>
+    </integrator>
+    <include filename="include/outdoor_objects.xml"/>
+    <emitter type="constant"><rgb name="radiance" value="1.0, 1.0, 1.0"/></emitter>
+</scene>
