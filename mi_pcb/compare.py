@@ -147,6 +147,10 @@ def _fmt_time(seconds):
                                         else f'{seconds:.2f} s')
 
 
+def _fmt_error(error):
+    return '-' if error is None else f'{error:.2e}'
+
+
 def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
     """Markdown: per scene, time to reach each error level; best error at each budget."""
     lines = ['# pcb against path: relMSE against warm run time', '']
@@ -181,8 +185,8 @@ def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
                 'pcb' if b is None or (a is not None and a < b) else 'path')
             if a is not None and b is not None and min(a, b) > 0:
                 ahead += f' ({max(a, b) / min(a, b):.1f}x lower error)'
-            cell = (lambda e: '-' if e is None else f'{e:.2e}')
-            lines.append(f'| {_fmt_time(budget)} | {cell(a)} | {cell(b)} | {ahead} |')
+            lines.append(f'| {_fmt_time(budget)} | {_fmt_error(a)} | {_fmt_error(b)} '
+                         f'| {ahead} |')
         lines.append('')
     return '\n'.join(lines)
 
