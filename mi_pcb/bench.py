@@ -24,6 +24,7 @@ import mitsuba as mi
 
 from .cli import default_variant
 from .device_info import device_label
+from .metrics import relmse
 from .scenes import cornell_box
 
 BAKE_STAGES = ('sampling', 'direct light', 'octree', 'SH', 'upload')
@@ -80,12 +81,6 @@ def bench_surfels(resolution, surfels, spp, repeats):
           f'{path_first * 1e3:.1f} ms first')
 
 
-def _relmse(image, ref):
-    import numpy as np
-    x, r = np.asarray(image, np.float64), np.asarray(ref, np.float64)
-    return float(np.mean((x - r) ** 2 / (r ** 2 + 0.01)))
-
-
 def _path_reference(scene, max_depth, spp):
     """A path-traced reference on this device, in passes of at most 1024 spp."""
     integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
@@ -123,7 +118,7 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
         if seconds < full:
             full, full_timings = seconds, dict(integrator.timings)
     _, render_only = _timed_render(scene, integrator, spp, repeats)
-    error = _relmse(image, ref)
+    error = relmse(image, ref)
     print(f'pcb, Cornell box {resolution}x{resolution}, max_depth {max_depth}, {spp} spp, '
           f'{surfels} surfels; {mi.variant()} on {device_label()}')
     print(f'  reference: path {ref_spp} spp, {ref_seconds:.1f} s')
@@ -138,7 +133,7 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
     print(f"  {'path spp':>10} {'warm ms':>10} {'relMSE':>10}")
     for path_spp in (1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024):
         _, seconds = _timed_render(scene, path, path_spp, repeats)
-        path_error = _relmse(mi.render(scene, integrator=path, spp=path_spp, seed=77), ref)
+        path_error = relmse(mi.render(scene, integrator=path, spp=path_spp, seed=77), ref)
         print(f'  {path_spp:>10} {seconds * 1e3:>10.1f} {path_error:>10.3e}')
         if reached is None and path_error <= error:
             reached = (path_spp, seconds)

@@ -63,25 +63,15 @@ class GatherSettings:
 
 
 class DeviceRaster:
-    """Raster tables on the device: pixel directions and weights, the list of pixels with
-    weight, and each such pixel's four neighbours (NO_ELEMENT where none)."""
+    """Raster tables on the device: pixel directions and weights, and the list of the
+    pixels with weight (`count` of them)."""
 
     def __init__(self, res):
         r = make_raster(res)
         self.res, self.size, self.count = res, r.size, len(r.pixels)
-        self.host = r
         self.direction = mi.Vector3f(r.direction.T.astype(np.float32))
         self.cos_weight = mi.Float(r.cos_weight.astype(np.float32))
         self.pixels = mi.UInt32(r.pixels.astype(np.uint32))
-        valid = r.cos_weight > 1e-12
-        nb = np.full((4, len(r.pixels)), NO_ELEMENT, np.uint32)
-        for q, k in enumerate(r.pixels):
-            i, j = divmod(int(k), res)
-            for s, (di, dj) in enumerate(((-1, 0), (1, 0), (0, -1), (0, 1))):
-                a, b = i + di, j + dj
-                if 0 <= a < res and 0 <= b < res and valid[a * res + b]:
-                    nb[s, q] = a * res + b
-        self.neighbours = [mi.UInt32(row) for row in nb]
 
 
 _RASTERS = {}

@@ -196,7 +196,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         cost = dr.zeros(mi.Float, width)
         wants_indirect = shade & (depth + 2 <= max_depth)
         if self.max_depth == -1 or self.max_depth >= 3:
-            indirect, ao, cost = self._indirect(scene, sampler, si, bsdf, ctx, device, solution,
+            indirect, ao, cost = self._indirect(sampler, si, ctx, device, solution,
                                                 wants_indirect, width)
         L += beta * (direct + indirect)
 
@@ -235,7 +235,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         result += dr.select(valid, weight * emitter.eval(si_e, valid) * mis_b, 0.0)
         return result
 
-    def _indirect(self, scene, sampler, si, bsdf, ctx, device, solution, active, width):
+    def _indirect(self, sampler, si, ctx, device, solution, active, width):
         spp = max(1, sampler.sample_count())
         per_pixel = min(self.gather_samples, spp)
         # Lanes of one pixel are consecutive: gather at the first `per_pixel` of each.

@@ -25,10 +25,3 @@ def clean_up():
 def variant_llvm_ad_rgb():
     mi.set_variant('llvm_ad_rgb')
     return 'llvm_ad_rgb'
-
-
-def relmse(x, ref):
-    """relMSE = mean((x - ref)^2 / (ref^2 + 0.01)), as in the project's comparisons."""
-    import numpy as np
-    x, ref = np.asarray(x, np.float64), np.asarray(ref, np.float64)
-    return float(np.mean((x - ref) ** 2 / (ref ** 2 + 0.01)))

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from mi_pcb.images import read_exr
+from mi_pcb.metrics import relmse
 
-from conftest import REFERENCES, SCENES, relmse
+from conftest import REFERENCES, SCENES
 
 
 def furnace(rho):

@@ -8,10 +8,11 @@ import pytest
 
 import mi_pcb
 from mi_pcb.images import read_exr
+from mi_pcb.metrics import relmse
 
 from mi_pcb.scenes import cornell_box
 
-from conftest import REFERENCES, relmse
+from conftest import REFERENCES
 
 
 def test01_cornell_box_matches_direct_light_reference(variant_llvm_ad_rgb):
