@@ -63,9 +63,9 @@ class PcbIntegrator(mi.SamplingIntegrator):
 
      * - gather_samples
        - |int|
-       - Samples per pixel that gather indirect light (the others only trace direct
-         light and edges); their result is weighted to count for all (exactly with a
-         box pixel filter, on average with others). (Default: 1)
+       - Samples per pixel that gather indirect light; every sample of the pixel
+         shares one of these gathers, so raising the spp to clean direct light and
+         edges does not multiply the cost of the gather. (Default: 1)
 
      * - bounce_tolerance
        - |float|
@@ -260,13 +260,15 @@ class PcbIntegrator(mi.SamplingIntegrator):
 
         g = gather(device, g_si.p, normal, self.gather_settings, radiance=solution.radiance,
                    sh_power=solution.sh_power, lobe=lobe, active=g_active)
-        weight = spp / per_pixel
-        indirect = dr.zeros(mi.Color3f, width)
-        ao = dr.zeros(mi.Float, width)
-        cost = dr.zeros(mi.Float, width)
-        dr.scatter(indirect, dr.select(g_active, g.radiance * weight, 0.0), lane)
-        dr.scatter(ao, dr.select(g_active, (1.0 - g.occlusion) * weight, 0.0), lane)
-        dr.scatter(cost, dr.select(g_active, mi.Float(g.cost) * weight, 0.0), lane)
+        # Every sample of a pixel shares one of its pixel's gathers (the film's filter
+        # then reconstructs the indirect light from these per-pixel values); a sample
+        # that shades nothing takes none.
+        own = dr.arange(mi.UInt32, width)
+        source = (own // spp) * per_pixel + (own % spp) % per_pixel
+        shared = active & dr.gather(mi.Bool, g_active, source)
+        indirect = dr.gather(mi.Color3f, g.radiance, source, shared)
+        ao = dr.gather(mi.Float, 1.0 - g.occlusion, source, shared)
+        cost = dr.gather(mi.Float, mi.Float(g.cost), source, shared)
         return indirect, ao, cost
 
     def aov_names(self):

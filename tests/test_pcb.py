@@ -55,12 +55,11 @@ def test02_furnace_at_fixed_depth_matches_path(variant_llvm_ad_rgb, max_depth):
 @pytest.mark.parametrize('max_depth, tag', [(3, 'depth3'), (-1, 'full')])
 def test03_matches_path_references(variant_llvm_ad_rgb, scene_name, max_depth, tag):
     # References: path, 16384 spp, 64x64 (scripts/make_references.py). Tolerances:
-    # relMSE <= 0.005 and every channel's mean within 3 %. 64 spp clean the direct
-    # light; 4 of them gather.
+    # relMSE <= 0.005 and every channel's mean within 3 %, at the default settings
+    # (64 spp clean the direct light; one of them gathers).
     ref = read_exr(os.path.join(REFERENCES, f'{scene_name}_{tag}_64.exr'))
     scene = mi.load_file(os.path.join(SCENES, f'{scene_name}.xml'), res=64)
-    integrator = mi.load_dict({'type': 'pcb', 'max_depth': max_depth, 'surfels': 20000,
-                               'gather_samples': 4})
+    integrator = mi.load_dict({'type': 'pcb', 'max_depth': max_depth})
     image = np.array(mi.render(scene, integrator=integrator, spp=64))
     assert np.all(np.isfinite(image))
     assert relmse(image, ref) <= 0.005
@@ -77,9 +76,7 @@ def test04_aovs_split_the_image(variant_llvm_ad_rgb):
         out[..., 9], out[..., 10]
     # With emitters hidden, the image is direct + indirect.
     assert np.allclose(rgb, direct + indirect, rtol=1e-4, atol=1e-6)
-    # The gathering sample stands for all of its pixel's: with the Gaussian pixel filter
-    # that holds on average, so a pixel's AO can exceed 1 a little.
-    assert np.all((ao >= 0) & (ao <= 1.2)) and 0.05 < ao.mean() < 0.6
+    assert np.all((ao >= 0) & (ao <= 1.0 + 1e-5)) and 0.05 < ao.mean() < 0.6
     assert cost.min() > 0 and np.all(indirect >= 0)
 
 
@@ -90,7 +87,7 @@ def test05_gather_samples_only_change_noise(variant_llvm_ad_rgb):
         integrator = mi.load_dict({'type': 'pcb', 'max_depth': 3, 'surfels': 8000,
                                    'gather_samples': gather_samples, 'aovs': 'indirect'})
         means.append(np.array(mi.render(scene, integrator=integrator, spp=8))[..., 3:6].mean())
-    assert means[0] == pytest.approx(means[1], rel=0.03)
+    assert means[0] == pytest.approx(means[1], rel=0.02)
 
 
 def test06_parameters_are_validated(variant_llvm_ad_rgb):
