@@ -263,12 +263,14 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # Every sample of a pixel shares one of its pixel's gathers (the film's filter
         # then reconstructs the indirect light from these per-pixel values); a sample
         # that shades nothing takes none.
+        ao_g, cost_g = 1.0 - g.occlusion, mi.Float(g.cost)
+        dr.eval(g.radiance, ao_g, cost_g)          # one gather kernel for all three
         own = dr.arange(mi.UInt32, width)
         source = (own // spp) * per_pixel + (own % spp) % per_pixel
         shared = active & dr.gather(mi.Bool, g_active, source)
         indirect = dr.gather(mi.Color3f, g.radiance, source, shared)
-        ao = dr.gather(mi.Float, 1.0 - g.occlusion, source, shared)
-        cost = dr.gather(mi.Float, mi.Float(g.cost), source, shared)
+        ao = dr.gather(mi.Float, ao_g, source, shared)
+        cost = dr.gather(mi.Float, cost_g, source, shared)
         return indirect, ao, cost
 
     def aov_names(self):
