@@ -151,6 +151,22 @@ def _fmt_error(error):
     return '-' if error is None else f'{error:.2e}'
 
 
+def _ahead(pcb, path, unit):
+    """Which of two smaller-is-better values (None: not reached) wins, and by how much."""
+    if pcb is None and path is None:
+        return '-'
+    winner = 'pcb' if path is None or (pcb is not None and pcb < path) else 'path'
+    if pcb is not None and path is not None and min(pcb, path) > 0:
+        winner += f' ({max(pcb, path) / min(pcb, path):.1f}x{unit})'
+    return winner
+
+
+def _best(rows, method, value, within):
+    """Smallest `value` of a method's rows that satisfy `within`, or None."""
+    values = [r[value] for r in rows if r['method'] == method and within(r)]
+    return min(values) if values else None
+
+
 def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
     """Markdown: per scene, time to reach each error level; best error at each budget."""
     lines = ['# pcb against path: relMSE against warm run time', '']
@@ -160,33 +176,18 @@ def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
         mine = [r for r in rows if r['scene'] == scene]
         lines += [f'## {scene}', '', '| relMSE at most | pcb reaches it in | path reaches it in '
                   '| faster |', '| --- | --- | --- | --- |']
-
-        def reach(method, level):
-            times = [r['seconds'] for r in mine if r['method'] == method
-                     and r['relmse'] <= level]
-            return min(times) if times else None
         for level in error_levels:
-            a, b = reach('pcb', level), reach('path', level)
-            ahead = '-' if a is None and b is None else (
-                'pcb' if b is None or (a is not None and a < b) else 'path')
-            if a is not None and b is not None:
-                ahead += f' ({max(a, b) / min(a, b):.1f}x)'
-            lines.append(f'| {level:g} | {_fmt_time(a)} | {_fmt_time(b)} | {ahead} |')
+            a, b = (_best(mine, m, 'seconds', lambda r: r['relmse'] <= level)
+                    for m in ('pcb', 'path'))
+            lines.append(f'| {level:g} | {_fmt_time(a)} | {_fmt_time(b)} | '
+                         f'{_ahead(a, b, "")} |')
         lines += ['', '| time budget | best pcb relMSE | best path relMSE | ahead |',
                   '| --- | --- | --- | --- |']
-
-        def best(method, budget):
-            errors = [r['relmse'] for r in mine if r['method'] == method
-                      and r['seconds'] <= budget]
-            return min(errors) if errors else None
         for budget in budgets:
-            a, b = best('pcb', budget), best('path', budget)
-            ahead = '-' if a is None and b is None else (
-                'pcb' if b is None or (a is not None and a < b) else 'path')
-            if a is not None and b is not None and min(a, b) > 0:
-                ahead += f' ({max(a, b) / min(a, b):.1f}x lower error)'
-            lines.append(f'| {_fmt_time(budget)} | {_fmt_error(a)} | {_fmt_error(b)} '
-                         f'| {ahead} |')
+            a, b = (_best(mine, m, 'relmse', lambda r: r['seconds'] <= budget)
+                    for m in ('pcb', 'path'))
+            lines.append(f'| {_fmt_time(budget)} | {_fmt_error(a)} | {_fmt_error(b)} | '
+                         f'{_ahead(a, b, " lower error")} |')
         lines.append('')
     return '\n'.join(lines)
 
