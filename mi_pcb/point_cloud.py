@@ -40,9 +40,8 @@ class DeviceCloud:
     area: object         # mi.Float
     radius_max: object   # mi.Float
     normal: object       # mi.Vector3f
-    cone_angle: object   # mi.Float
-    cone_cos: object     # mi.Float: cos(cone_angle)
-    cone_sin: object     # mi.Float: sin(cone_angle)
+    cone_cos: object     # mi.Float: cosine of the normal cone's half-angle
+    cone_sin: object     # mi.Float: its sine
     sh_area: object      # mi.Float, 9 per node
     sh_power: object     # mi.Float, 27 per node (channel-major: c * 9 + k)
 
@@ -93,7 +92,7 @@ class PointCloud:
             count=mi.UInt32(t.count.astype(np.uint32)), is_leaf=mi.Bool(t.is_leaf),
             area=mi.Float(t.area), radius_max=mi.Float(t.radius_max),
             normal=mi.Vector3f(t.normal.T),
-            cone_angle=mi.Float(t.cone_angle), cone_cos=mi.Float(np.cos(t.cone_angle)),
+            cone_cos=mi.Float(np.cos(t.cone_angle)),
             cone_sin=mi.Float(np.sin(t.cone_angle)), sh_area=mi.Float(t.sh_area.ravel()),
             sh_power=mi.Float(t.sh_power.ravel()))
         dr.eval(*[getattr(f, name) for name in f.__dataclass_fields__
