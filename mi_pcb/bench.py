@@ -16,16 +16,16 @@ with the point where it reaches pcb's error.
 """
 
 import argparse
-import time
 
 import mi_pcb
 import drjit as dr
 import mitsuba as mi
 
-from .cli import default_variant
+from .cli import select_variant
 from .device_info import device_label
 from .metrics import relmse
 from .scenes import cornell_box
+from .timing import timed
 
 BAKE_STAGES = ('sampling', 'direct light', 'octree', 'SH', 'upload')
 
@@ -48,18 +48,9 @@ def bench_bake(sizes, repeats):
 
 def _timed_render(scene, integrator, spp, repeats):
     """(first render seconds, best warm render seconds)."""
-    start = time.perf_counter()
-    image = mi.render(scene, integrator=integrator, spp=spp)
-    dr.eval(image)
-    dr.sync_thread()
-    first = time.perf_counter() - start
-    best = float('inf')
-    for k in range(repeats):
-        start = time.perf_counter()
-        image = mi.render(scene, integrator=integrator, spp=spp, seed=k + 1)
-        dr.eval(image)
-        dr.sync_thread()
-        best = min(best, time.perf_counter() - start)
+    first, _ = timed(lambda: mi.render(scene, integrator=integrator, spp=spp))
+    best = min(timed(lambda: mi.render(scene, integrator=integrator, spp=spp, seed=k + 1))[0]
+               for k in range(repeats))
     return first, best
 
 
@@ -95,26 +86,17 @@ def _path_reference(scene, max_depth, spp):
 
 def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
     scene = cornell_box(resolution)
-    start = time.perf_counter()
-    ref = _path_reference(scene, max_depth, ref_spp)
-    dr.sync_thread()
-    ref_seconds = time.perf_counter() - start
+    ref_seconds, ref = timed(lambda: _path_reference(scene, max_depth, ref_spp))
     props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels}
     # First render: JIT compile + bake + bounces + gather.
     integrator = mi.load_dict(props)
-    start = time.perf_counter()
-    dr.eval(mi.render(scene, integrator=integrator, spp=spp))
-    dr.sync_thread()
-    first = time.perf_counter() - start
+    first, _ = timed(lambda: mi.render(scene, integrator=integrator, spp=spp))
     # Warm, all of it (a fresh integrator bakes again), and warm render alone.
     full, full_timings = float('inf'), {}
     for k in range(repeats):
         integrator = mi.load_dict(props)
-        start = time.perf_counter()
-        image = mi.render(scene, integrator=integrator, spp=spp, seed=k + 1)
-        dr.eval(image)
-        dr.sync_thread()
-        seconds = time.perf_counter() - start
+        seconds, image = timed(lambda: mi.render(scene, integrator=integrator, spp=spp,
+                                                 seed=k + 1))
         if seconds < full:
             full, full_timings = seconds, dict(integrator.timings)
     _, render_only = _timed_render(scene, integrator, spp, repeats)
@@ -166,7 +148,7 @@ def main(argv=None):
     for p in (bake, surf, pcb):
         p.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS)
     args = parser.parse_args(argv)
-    mi.set_variant(args.variant or default_variant())
+    select_variant(args.variant)
     if args.command == 'bake':
         bench_bake([int(float(s)) for s in args.sizes.split(',')], args.repeats)
     elif args.command == 'surfels':

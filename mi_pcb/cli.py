@@ -32,6 +32,14 @@ def default_variant():
     return 'llvm_ad_rgb'
 
 
+def select_variant(name):
+    """Sets `name` (or the default variant) and checks that mi_pcb can run under it."""
+    variant = name or default_variant()
+    mi.set_variant(variant)
+    mi_pcb.check_variant()
+    return variant
+
+
 def _defines(pairs):
     out = {}
     for pair in pairs:
@@ -43,9 +51,7 @@ def _defines(pairs):
 
 
 def render_command(args):
-    variant = args.variant or default_variant()
-    mi.set_variant(variant)
-    mi_pcb.check_variant()
+    variant = select_variant(args.variant)
     watch = Stopwatch()
     with watch.stage('load'):
         scene = mi.load_file(args.scene, **_defines(args.define))
@@ -80,8 +86,7 @@ def render_command(args):
 
 def compare_command(args):
     from .compare import PCB_LADDER, PATH_SPP, run_compare
-    mi.set_variant(args.variant or default_variant())
-    mi_pcb.check_variant()
+    select_variant(args.variant)
     scenes = args.scenes or [os.path.join(SCENE_DIR, f) for f in sorted(os.listdir(SCENE_DIR))
                              if f.endswith('.xml')]
     ladder = args.pcb_ladder.split(';') if args.pcb_ladder else PCB_LADDER
@@ -92,12 +97,9 @@ def compare_command(args):
 
 
 def plot_command(args):
-    from .compare import plot, read_csv, summary
-    rows = read_csv(args.csv)
+    from .compare import read_csv, write_report
     out = os.path.dirname(os.path.abspath(args.csv))
-    with open(os.path.join(out, 'summary.md'), 'w') as f:
-        f.write(summary(rows))
-    written = plot(rows, out)
+    written = write_report(read_csv(args.csv), out)
     print(f'mi-pcb: wrote {os.path.join(out, "summary.md")} and {len(written)} plots'
           + ('' if written else ' (matplotlib is not installed)'))
     return 0

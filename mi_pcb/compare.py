@@ -17,12 +17,12 @@ import csv
 import os
 import time
 
-import drjit as dr
 import mitsuba as mi
 
 from .device_info import device_label
 from .images import read_exr, write_exr
 from .metrics import METRICS, all_metrics
+from .timing import timed
 
 CSV_COLUMNS = ('scene', 'method', 'run', 'setting', 'spp', 'seconds', 'bake_seconds',
                'render_seconds', 'first_seconds') + METRICS + ('image', 'variant', 'device')
@@ -61,14 +61,9 @@ def reference_path(references, scene_name, max_depth, res):
 
 def _timed(render):
     """Runs render() once cold and once warm: (first seconds, warm seconds, image)."""
-    times, image = [], None
-    for _ in range(2):
-        start = time.perf_counter()
-        image = render()
-        dr.eval(image)
-        dr.sync_thread()
-        times.append(time.perf_counter() - start)
-    return times[0], times[1], image
+    first, _ = timed(render)
+    warm, image = timed(render)
+    return first, warm, image
 
 
 def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladder,
@@ -223,6 +218,13 @@ def plot(rows, out):
     return written
 
 
+def write_report(rows, out):
+    """summary.md and the plots under `out`; returns the plot files written."""
+    with open(os.path.join(out, 'summary.md'), 'w') as f:
+        f.write(summary(rows))
+    return plot(rows, out)
+
+
 def run_compare(scene_files, out, references, res=256, max_depth=-1, pcb_spp=64,
                 pcb_ladder=PCB_LADDER, path_spp=PATH_SPP, ref_spp=4096, log=print):
     """The whole comparison; writes compare.csv, summary.md and plots under `out`."""
@@ -235,9 +237,7 @@ def run_compare(scene_files, out, references, res=256, max_depth=-1, pcb_spp=64,
         rows += compare_scene(scene_file, out, references, res, max_depth, pcb_spp,
                               pcb_ladder, path_spp, ref_spp, log)
         write_csv(os.path.join(out, 'compare.csv'), rows)
-    with open(os.path.join(out, 'summary.md'), 'w') as f:
-        f.write(summary(rows))
-    plots = plot(rows, out)
+    plots = write_report(rows, out)
     log(f'wrote {out}/compare.csv, summary.md' + (f' and {len(plots)} plots' if plots else
                                                    ' (no matplotlib: no plots)'))
     return rows

@@ -4,6 +4,16 @@ import time
 from contextlib import contextmanager
 
 
+def timed(render):
+    """Calls render(), evaluates its result and waits for the device: (seconds, result)."""
+    import drjit as dr
+    start = time.perf_counter()
+    result = render()
+    dr.eval(result)
+    dr.sync_thread()
+    return time.perf_counter() - start, result
+
+
 class Stopwatch:
     """Accumulates seconds per stage; ``with watch.stage('octree'): ...``."""
 
