@@ -1,12 +1,15 @@
 """``mi_pcb.bake``: scene -> lit surfels -> octree -> device arrays, with stage timings."""
 
+import mitsuba as mi
 import numpy as np
 
 from .direct_light import surfel_lighting
+from .node_harmonics import NodeHarmonics
 from .octree import build_octree
 from .point_cloud import PointCloud
 from .registry import check_variant
 from .settings import BakeSettings
+from .sh import SH_COEFFS
 from .surfels import sample_surfels
 from .timing import Stopwatch
 
@@ -42,8 +45,14 @@ def bake(scene, settings=None, **params):
             _host(light.radiance)
     del s, light
     octree = build_octree(positions, normals, radii, radiance, settings.leaf_size,
-                          stopwatch=watch)
+                          stopwatch=watch, harmonics=False)
     o = octree.order
+    # The node harmonics are summed on the device (much faster than numpy on the host).
+    with watch.stage('SH', sync_device=True):
+        harmonics = NodeHarmonics(octree, normals[o], radii[o])
+        octree.sh_area = harmonics.area().numpy().reshape(-1, SH_COEFFS)
+        octree.sh_power = harmonics.power(mi.Color3f(radiance[o].T)).numpy() \
+            .reshape(-1, 3, SH_COEFFS)
     cloud = PointCloud(positions[o], normals[o], radii[o], albedo[o], emission[o],
                        radiance[o], octree, settings=settings.to_dict())
     with watch.stage('upload', sync_device=True):

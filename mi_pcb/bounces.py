@@ -18,55 +18,13 @@ import mitsuba as mi
 import numpy as np
 
 from .gather import gather, regather
-from .sh import clamped_cosine_sh
+from .node_harmonics import NodeHarmonics
 
 #: Two successive decay-ratio estimates this close (relative) allow the closed-form tail.
 RATIO_STABILITY = 0.01
 
 #: Decay ratios are clamped below this (the tail stays finite).
 MAX_RATIO = 0.9999
-
-
-class PowerAggregator:
-    """Re-computes the nodes' power harmonics (27 per node) from surfel radiance on the
-    device: surfels add into their leaf, then each level adds into its parents."""
-
-    def __init__(self, cloud):
-        t = cloud.octree
-        n = len(cloud)
-        self.node_count = t.node_count
-        leaves = np.flatnonzero(t.is_leaf)
-        self.leaf = mi.UInt32(np.repeat(leaves, t.count[leaves]).astype(np.uint32))
-        nrm = cloud.normals.astype(np.float64)
-        lobe = np.stack(clamped_cosine_sh(nrm[:, 0], nrm[:, 1], nrm[:, 2]), axis=1)
-        self.lobe = mi.Float((lobe * cloud.areas[:, None]).astype(np.float32).ravel())
-        self.levels = []
-        for d in range(int(t.depth.max()), 0, -1):
-            nodes = np.flatnonzero(t.depth == d)
-            self.levels.append((mi.UInt32(nodes.astype(np.uint32)),
-                                mi.UInt32(t.parent[nodes].astype(np.uint32))))
-        self.surfel_count = n
-
-    def __call__(self, radiance):
-        power = dr.zeros(mi.Float, self.node_count * 27)
-        lane = dr.arange(mi.UInt32, self.surfel_count * 27)
-        i, ck = lane // 27, lane % 27
-        c, k = ck // 9, ck % 9
-        L = dr.gather(mi.Color3f, radiance, i)
-        channel = dr.select(c == 0, L.x, dr.select(c == 1, L.y, L.z))
-        value = dr.gather(mi.Float, self.lobe, i * 9 + k) * channel
-        dr.scatter_reduce(dr.ReduceOp.Add, power, value, dr.gather(mi.UInt32, self.leaf, i) * 27
-                          + ck)
-        dr.eval(power)
-        for nodes, parents in self.levels:
-            lane = dr.arange(mi.UInt32, dr.width(nodes) * 27)
-            m, ck = lane // 27, lane % 27
-            child = dr.gather(mi.UInt32, nodes, m)
-            value = dr.gather(mi.Float, power, child * 27 + ck)
-            dr.scatter_reduce(dr.ReduceOp.Add, power, value,
-                              dr.gather(mi.UInt32, parents, m) * 27 + ck)
-            dr.eval(power)
-        return power
 
 
 @dataclass
@@ -90,7 +48,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
     direct = cloud.radiance
     if bounces == 0:
         return BounceSolution(radiance=direct, sh_power=cloud.sh_power)
-    aggregate = PowerAggregator(host_cloud)
+    harmonics = NodeHarmonics(host_cloud.octree, host_cloud.normals, host_cloud.radii)
     # Only surfels that reflect need to gather.
     reflecting = np.flatnonzero(host_cloud.albedo.max(axis=1) > 0).astype(np.uint32)
     idx = mi.UInt32(reflecting)
@@ -117,7 +75,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
         L_new = direct + update
         delta = L_new - L
         L = L_new
-        P = aggregate(L)
+        P = harmonics.power(L)
         dr.eval(L, P)
         solution = BounceSolution(radiance=L, sh_power=P, bounces=b)
         if bounces > 0:
@@ -137,7 +95,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
             if stable:
                 factor = mi.Color3f(*(ratio / (1.0 - ratio)).astype(np.float32).tolist())
                 L = L + delta * factor
-                P = aggregate(L)
+                P = harmonics.power(L)
                 dr.eval(L, P)
                 solution = BounceSolution(radiance=L, sh_power=P, bounces=b,
                                           ratio=ratio.tolist(), tail=True)

@@ -69,6 +69,7 @@ class Octree:
     cone_angle: np.ndarray  # (M,) float32: half-angle bounding all normals around `normal`
     sh_area: np.ndarray     # (M, 9) float32: SH of projected area A max(0, n.w)
     sh_power: np.ndarray    # (M, 3, 9) float32: SH of A L_c max(0, n.w) per RGB channel
+    #                         (both None until summed, see build_octree's `harmonics`)
 
     @property
     def node_count(self):
@@ -118,7 +119,7 @@ class _Levels:
     """Child-to-parent groups per depth, deepest first, for bottom-up reductions."""
 
     def __init__(self, depth):
-        order = np.argsort(depth, kind='stable')           # nodes by depth, DFS within
+        order = np.argsort(depth.astype(np.int16), kind='stable')   # by depth, DFS within
         bounds = np.searchsorted(depth[order], np.arange(depth.max() + 2))
         by_depth = [order[bounds[d]:bounds[d + 1]] for d in range(depth.max() + 1)]
         self.parent = np.full(len(depth), -1, np.int64)
@@ -135,11 +136,13 @@ class _Levels:
 
 
 def build_octree(positions, normals, radii, radiance, leaf_size=8, max_depth=MAX_DEPTH,
-                 stopwatch=None):
+                 stopwatch=None, harmonics=True):
     """Builds the octree of N surfels (arrays of shape (N, 3), (N, 3), (N,), (N, 3)).
 
     `stopwatch` (a :class:`~mi_pcb.timing.Stopwatch`) receives the stages 'octree'
-    (sort, topology, bounds, normal cones) and 'SH' (area and power harmonics).
+    (sort, topology, bounds, normal cones) and 'SH' (area and power harmonics). Without
+    `harmonics` the SH arrays are left as None, for :mod:`mi_pcb.node_harmonics` to
+    sum on the device.
     """
     n = len(positions)
     if n == 0:
@@ -152,22 +155,26 @@ def build_octree(positions, normals, radii, radiance, leaf_size=8, max_depth=MAX
     watch = stopwatch if stopwatch is not None else Stopwatch()
     with watch.stage('octree'):
         tree = _Topology(positions, leaf_size, max_depth)
-        s = _SortedSurfels(tree.order, positions, normals, radii, radiance)
-        # Bounds of the discs, not just of their centres.
+        s = _SortedSurfels(tree.order, positions, normals, radii, radiance if harmonics else None)
+        # Bounds of the discs, not just of their centres, and the largest radius: one
+        # maximum over (-lower corner, upper corner, radius).
         ext = s.r * np.sqrt(np.maximum(0.0, 1.0 - s.n * s.n))
-        bbox_min = tree.reduce(s.p - ext, np.minimum).T
-        bbox_max = tree.reduce(s.p + ext, np.maximum).T
-        radius_max = tree.reduce(s.r[None], np.maximum)[0]
-    with watch.stage('SH'):
-        sums = tree.reduce(_surfel_sums(s), np.add)
-        area, nsum, sh_area, sh_power = sums[0], sums[1:4].T, sums[4:13].T, sums[13:].T
-    with watch.stage('octree'):
+        bounds = tree.reduce(np.concatenate((ext - s.p, s.p + ext, s.r[None])), np.maximum)
+        bbox_min, bbox_max, radius_max = -bounds[:3].T, bounds[3:6].T, bounds[6]
+        area_rows = _area_rows(s)
+        sums = tree.reduce(area_rows, np.add)
+        area, nsum = sums[0], sums[1:4].T
         normal, cone = _normal_cones(tree, s, area, nsum)
+    sh_area = sh_power = None
+    if harmonics:
+        with watch.stage('SH'):
+            sums = tree.reduce(_harmonics_rows(s, area_rows[0]), np.add)
+            sh_area, sh_power = sums[:9].T.copy(), sums[9:].T.reshape(-1, 3, 9).copy()
     return Octree(order=tree.order, start=tree.start, count=tree.count, skip=tree.skip,
                   parent=tree.levels.parent, depth=tree.depth, is_leaf=tree.is_leaf,
                   bbox_min=bbox_min.copy(), bbox_max=bbox_max.copy(), area=area.copy(),
-                  radius_max=radius_max, normal=normal, cone_angle=cone, sh_area=sh_area.copy(),
-                  sh_power=sh_power.reshape(-1, 3, 9).copy())
+                  radius_max=radius_max, normal=normal, cone_angle=cone, sh_area=sh_area,
+                  sh_power=sh_power)
 
 
 class _Topology:
@@ -180,10 +187,11 @@ class _Topology:
         extent = float((positions.max(axis=0) - lo).max())
         extent = extent * (1.0 + 1e-6) if extent > 0 else 1.0
         codes = morton_codes(positions, lo, extent)
-        self.order = np.argsort(codes, kind='stable')
+        # (The default sort: much faster than a stable one; equal codes are coincident.)
+        self.order = np.argsort(codes)
         starts, counts, depths = _node_ranges(codes[self.order], leaf_size, max_depth)
         # Depth-first order: by first surfel, ancestors (smaller depth) first.
-        dfs = np.lexsort((depths, starts))
+        dfs = np.argsort(starts * (MAX_DEPTH + 2) + depths)
         self.start, self.count, self.depth = starts[dfs], counts[dfs], depths[dfs]
         self.skip = np.searchsorted(self.start, self.start + self.count, side='left')
         self.is_leaf = np.zeros(len(self.start), bool)
@@ -208,21 +216,27 @@ class _SortedSurfels:
     def __init__(self, order, positions, normals, radii, radiance):
         def rows(a):
             return np.ascontiguousarray(np.asarray(a, np.float32)[order].T)
-        self.p, self.n, self.rad = rows(positions), rows(normals), rows(radiance)
+        self.p, self.n = rows(positions), rows(normals)
+        self.rad = None if radiance is None else rows(radiance)
         self.r = np.asarray(radii, np.float32)[order]
 
 
-def _surfel_sums(s):
-    """Per-surfel rows summed per node: area (0), area x normal (1-3), SH of area x
-    clamped cosine (4-12) and the same times radiance, channel-major (13-39)."""
-    area = np.float32(np.pi) * s.r * s.r
-    rows = np.empty((40, len(area)), np.float32)
-    rows[0] = area
-    np.multiply(area, s.n, out=rows[1:4])
+def _area_rows(s):
+    """Per-surfel rows summed per node: area (0) and area x normal (1-3)."""
+    rows = np.empty((4, len(s.r)), np.float32)
+    rows[0] = np.float32(np.pi) * s.r * s.r
+    np.multiply(rows[0], s.n, out=rows[1:4])
+    return rows
+
+
+def _harmonics_rows(s, area):
+    """Per-surfel rows summed per node: SH of area x clamped cosine (0-8) and the same
+    times radiance, channel-major (9-35)."""
+    rows = np.empty((36, len(area)), np.float32)
     for k, lobe_k in enumerate(clamped_cosine_sh(s.n[0], s.n[1], s.n[2])):
-        np.multiply(lobe_k, area, out=rows[4 + k])
+        np.multiply(lobe_k, area, out=rows[k])
     for c in range(3):
-        np.multiply(s.rad[c], rows[4:13], out=rows[13 + 9 * c:22 + 9 * c])
+        np.multiply(s.rad[c], rows[:9], out=rows[9 + 9 * c:18 + 9 * c])
     return rows
 
 

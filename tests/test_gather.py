@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import mi_pcb
-from mi_pcb.bounces import PowerAggregator
+from mi_pcb.node_harmonics import NodeHarmonics
+from mi_pcb.octree import build_octree
 from mi_pcb.gather import GatherSettings, gather, reference_gather
 from mi_pcb.scenes import cornell_box
 
@@ -21,6 +22,8 @@ def cornell_cloud():
     u = mi.Point2f(*rng.random((2, 512)).astype(np.float32))
     ray, _ = scene.sensors()[0].sample_ray(0.0, 0.5, u, mi.Point2f(0.5))
     si = scene.ray_intersect(ray)
+    hits = np.flatnonzero(si.is_valid().numpy()).astype(np.uint32)
+    si = dr.gather(mi.SurfaceInteraction3f, si, mi.UInt32(hits))
     dr.eval(si.p, si.sh_frame.n)
     return cloud, si.p, si.sh_frame.n
 
@@ -44,7 +47,7 @@ def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_c
         if max_solid_angle == 0.0:
             # No clusters: the same discs, so the same covered hemisphere.
             assert np.allclose(g.occlusion.numpy(), ref.occlusion.numpy(), atol=1e-5)
-    # Stated tolerances (relative L1 over 512 points), tightening towards 0.
+    # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0.
     assert errors[0.1] < 0.12 and errors[0.03] < 0.09 and errors[0.0] < 0.06
     assert errors[0.0] < errors[0.03] < errors[0.1]
 
@@ -60,7 +63,7 @@ def test02_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb):
     p = dr.gather(mi.Point3f, cloud.positions, idx)
     n = dr.gather(mi.Vector3f, cloud.normals, idx)
     ones = dr.full(mi.Color3f, 1.0, len(host))
-    power = PowerAggregator(host)(ones)
+    power = NodeHarmonics(host.octree, host.normals, host.radii).power(ones)
     g = gather(cloud, p, n, GatherSettings(), radiance=ones, sh_power=power)
     # Energy lost between discs: at most 2e-4 on average (what albedo 0.99 tolerates)
     # and 1 % anywhere.
@@ -69,12 +72,19 @@ def test02_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb):
     assert g.occlusion.numpy().mean() == pytest.approx(1.0, abs=2e-4)
 
 
-def test03_power_aggregation_on_device_matches_host_build(variant_llvm_ad_rgb,
-                                                          cornell_cloud):
+def test03_node_harmonics_on_device_match_host_build(variant_llvm_ad_rgb, cornell_cloud):
     host, _, _ = cornell_cloud
-    power = PowerAggregator(host)(host.device().radiance).numpy().reshape(-1, 3, 9)
-    scale = np.abs(host.octree.sh_power).max()
-    assert np.allclose(power, host.octree.sh_power, atol=1e-5 * scale)
+    # The host build of the same (already Morton-ordered) surfels gives the same nodes.
+    tree = build_octree(host.positions, host.normals, host.radii, host.radiance)
+    assert np.array_equal(tree.order, np.arange(len(host)))
+    assert np.array_equal(tree.start, host.octree.start)
+    harmonics = NodeHarmonics(host.octree, host.normals, host.radii)
+    area = harmonics.area().numpy().reshape(-1, 9)
+    power = harmonics.power(host.device().radiance).numpy().reshape(-1, 3, 9)
+    assert np.allclose(area, tree.sh_area, atol=1e-5 * np.abs(tree.sh_area).max())
+    assert np.allclose(power, tree.sh_power, atol=1e-5 * np.abs(tree.sh_power).max())
+    # The bake's harmonics are the device's.
+    assert np.allclose(host.octree.sh_power, power, atol=1e-6 * np.abs(power).max())
 
 
 def test04_settings_are_validated():
