@@ -12,7 +12,7 @@ with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same
 ``pcb``: the pcb integrator on the Cornell box: first (cold) render, warm full render
 (bake + bounces + gather, a fresh integrator), warm render with the cloud reused, relMSE
 against a path reference made on the same device, and path's spp ladder (time, relMSE)
-with the point where it reaches pcb's error.
+up to the point where it reaches pcb's error.
 """
 
 import argparse
@@ -109,7 +109,7 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
     print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in full_timings.items()))
     print(f'  warm render, cloud reused       {render_only * 1e3:9.1f} ms')
     print(f'  pcb relMSE                      {error:.3e}')
-    # Path at growing spp: time and error, and where it reaches pcb's error.
+    # Path at growing spp: time and error, until it reaches pcb's error.
     path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
     reached = None
     print(f"  {'path spp':>10} {'warm ms':>10} {'relMSE':>10}")
@@ -117,8 +117,9 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
         _, seconds = _timed_render(scene, path, path_spp, repeats)
         path_error = relmse(mi.render(scene, integrator=path, spp=path_spp, seed=77), ref)
         print(f'  {path_spp:>10} {seconds * 1e3:>10.1f} {path_error:>10.3e}')
-        if reached is None and path_error <= error:
+        if path_error <= error:
             reached = (path_spp, seconds)
+            break
     if reached:
         print(f'  path reaches pcb relMSE at {reached[0]} spp in {reached[1] * 1e3:.1f} ms '
               f'(pcb warm full {full * 1e3:.1f} ms: ratio path/pcb {reached[1] / full:.2f})')
