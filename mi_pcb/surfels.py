@@ -140,7 +140,9 @@ def _camera_rays(sensor, grid, frustum_scale):
                          0.5 + ((y + 0.5 + dy) / h - 0.5) * f)
         ray, _ = sensor.sample_ray(0.0, 0.5, pos, mi.Point2f(0.5))
         return ray
-    return ray_at(0, 0), ray_at(1, 0), ray_at(0, 1)
+    rays = ray_at(0, 0), ray_at(1, 0), ray_at(0, 1)
+    dr.eval(rays)   # once, not again in every kernel of the march
+    return rays
 
 
 def _march(scene, ray, visit):
@@ -159,6 +161,23 @@ def _march(scene, ray, visit):
             break
 
 
+def _count_crossings(scene, ray):
+    """Surfaces each ray crosses (at most MAX_LAYERS), in one symbolic loop."""
+    width = dr.width(ray.o)
+
+    def body(ray, crossed, active):
+        si = scene.ray_intersect(ray, active)
+        hit = active & si.is_valid()
+        crossed = dr.select(hit, crossed + 1, crossed)
+        return si.spawn_ray(ray.d), crossed, hit & (crossed < MAX_LAYERS)
+
+    _, crossed, _ = dr.while_loop(
+        state=(mi.Ray3f(ray), dr.zeros(mi.UInt32, width), dr.full(mi.Bool, True, width)),
+        cond=lambda ray, crossed, active: active, body=body,
+        labels=('ray', 'crossed', 'active'), label='mi_pcb.count_crossings')
+    return crossed
+
+
 def sample_camera(scene, count, frustum_scale):
     """Surfels at every surface crossed by rays through the enlarged frustum (``camera``)."""
     sensors = scene.sensors()
@@ -170,10 +189,9 @@ def sample_camera(scene, count, frustum_scale):
     # Pilot pass: surfaces crossed per ray, to reach `count` surfels.
     pilot_w = PILOT_RAYS
     pilot_h = max(1, round(PILOT_RAYS * height / width))
-    hits = []
-    _march(scene, _camera_rays(sensor, (pilot_w, pilot_h), frustum_scale)[0],
-           lambda si, t, hit: hits.append(dr.count(hit)[0]))
-    per_ray = max(sum(int(h) for h in hits) / (pilot_w * pilot_h), 1e-3)
+    crossed = _count_crossings(scene, _camera_rays(sensor, (pilot_w, pilot_h),
+                                                   frustum_scale)[0])
+    per_ray = max(dr.sum(mi.Float(crossed))[0] / (pilot_w * pilot_h), 1e-3)
     rays = max(1.0, count / per_ray)
     grid_w = max(1, round((rays * width / height) ** 0.5))
     grid_h = max(1, round(rays / grid_w))
@@ -186,10 +204,11 @@ def sample_camera(scene, count, frustum_scale):
         x0 = ray0(t)
         cell = dr.norm(dr.cross(ray_x(t) - x0, ray_y(t) - x0))
         cos = dr.maximum(dr.abs(dr.dot(ray0.d, si.n)), MIN_FOOTPRINT_COS)
+        part = [si.p, si.n, si.uv, cell / cos, dr.reinterpret_array(mi.UInt32, si.shape)]
+        dr.eval(part, hit)   # one kernel for the layer's surfels, one for their gathers
         idx = dr.compress(hit)
         if dr.width(idx) == 0:
             return
-        part = [si.p, si.n, si.uv, cell / cos, dr.reinterpret_array(mi.UInt32, si.shape)]
         parts.append([dr.gather(type(v), v, idx) for v in part])
         dr.eval(parts[-1])
     _march(scene, ray0, keep)
