@@ -4,8 +4,9 @@ Surfels are sorted once by Morton code; the nodes of each level are the runs of 
 code prefixes among the surfels of the level above's split nodes. Nodes are stored in
 depth-first order (sorting by first surfel, then depth, gives exactly pre-order) and
 each keeps ``skip``, the index just past its subtree, so that a traversal only moves
-forward. Aggregates (bounds, area, normal cone, spherical harmonics) are reduced over
-the leaves' surfel ranges and then summed up the tree level by level.
+forward. Aggregates (bounds, area, normal cone, and optionally the spherical
+harmonics, which :mod:`mi_pcb.node_harmonics` sums faster on the device) are reduced
+over the leaves' surfel ranges and then up the tree level by level.
 """
 
 from dataclasses import dataclass
