@@ -188,8 +188,8 @@ class _Topology:
         extent = float((positions.max(axis=0) - lo).max())
         extent = extent * (1.0 + 1e-6) if extent > 0 else 1.0
         codes = morton_codes(positions, lo, extent)
-        # (The default sort: much faster than a stable one; equal codes are coincident.)
-        self.order = np.argsort(codes)
+        # Stable, so that coincident surfels (two-sided twins) keep one order in every run.
+        self.order = np.argsort(codes, kind='stable')
         starts, counts, depths = _node_ranges(codes[self.order], leaf_size, max_depth)
         # Depth-first order: by first surfel, ancestors (smaller depth) first.
         dfs = np.argsort(starts * (MAX_DEPTH + 2) + depths)

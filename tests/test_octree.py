@@ -105,7 +105,18 @@ def test07_coincident_surfels_terminate():
     assert t.area[0] == pytest.approx(n * np.pi * 1e-6, rel=1e-4)
 
 
-def test08_single_surfel_and_bad_input():
+def test08_coincident_surfels_keep_their_order():
+    # Two-sided twins share a position: the order among them (which one a node index
+    # names) must not depend on the run, so the sort keeps the input order.
+    p, nrm, radii, radiance = clustered_cloud(2000)
+    twins = np.concatenate([p, p]), np.concatenate([nrm, -nrm])
+    t = build_octree(twins[0], twins[1], np.tile(radii, 2), np.tile(radiance, (2, 1)))
+    rank = np.empty(len(t.order), np.int64)
+    rank[t.order] = np.arange(len(t.order))
+    assert np.all(rank[:2000] < rank[2000:])
+
+
+def test09_single_surfel_and_bad_input():
     t = build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], [[1, 1, 1]])
     assert t.node_count == 1 and t.is_leaf[0] and t.skip[0] == 1
     with pytest.raises(ValueError, match='zero surfels'):
