@@ -31,7 +31,7 @@ import mitsuba as mi
 import numpy as np
 
 from .raster import check_raster_res, make_raster
-from .raycast import NO_HIT, OctreeCast, raycast_brute_force, safe_inverse
+from .raycast import NO_HIT, raycast_brute_force, raycast_octree
 from .sh import SH_COEFFS, sh_basis
 
 #: Element ids in the raster: surfel index, or node index with this bit set.
@@ -308,19 +308,14 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                     lobe, cost, active, record)
 
 
-def _pixel(raster, q, active):
-    """Raster pixel q of the weighted list: its index, local direction and cosine weight."""
+def _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe, active):
+    """Pixel q's lobe-weighted radiance from `element`, and its cosine weight."""
     k = dr.gather(mi.UInt32, raster.pixels, q, active)
-    return (k, dr.gather(mi.Vector3f, raster.direction, k, active),
-            dr.gather(mi.Float, raster.cos_weight, k, active))
-
-
-def _pixel_light(cloud, radiance, sh_power, frame, local, w, element, lobe, active):
-    """Lobe-weighted radiance from `element` for the pixel of local direction `local`
-    and cosine weight `w`."""
+    local = dr.gather(mi.Vector3f, raster.direction, k, active)
+    w = dr.gather(mi.Float, raster.cos_weight, k, active)
     seen = active & (element != NO_ELEMENT)
     L = element_radiance(cloud, radiance, sh_power, element, -frame.to_world(local), seen)
-    return dr.select(seen, lobe(local, w) * L, 0.0)
+    return dr.select(seen, lobe(local, w) * L, 0.0), w
 
 
 def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
@@ -335,9 +330,9 @@ def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
 
     def body(q, total):
         element = dr.gather(mi.UInt32, elements, lane * count + q, active)
-        _, local, w = _pixel(raster, q, active)
-        return q + 1, total + _pixel_light(cloud, radiance, sh_power, frame, local, w,
-                                           element, lobe, active)
+        light, _ = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
+                                active)
+        return q + 1, total + light
 
     q, total = dr.while_loop(state=(mi.UInt32(0), dr.zeros(mi.Color3f, width)),
                              cond=lambda q, total: active & (q < count), body=body,
@@ -349,70 +344,46 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
              cost, active, record):
     """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
     covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
-    silhouette): its ray is then cast exactly through the octree.
-
-    One loop step either settles a pixel by its core or advances the lane's cast by one
-    node or disc, so a lane's casts never wait for its neighbours' (on a GPU, casts
-    nested per pixel would cost each warp its slowest lane's cast at every pixel)."""
+    silhouette): its ray is then cast exactly through the octree."""
     width = dr.width(cost)
     count = raster.count
     # Cores on one surface overlap each other's rims at similar depths; only a rim this
     # much nearer than the core disputes it.
     margin = 1.0 - min(0.5, max(0.05, settings.max_solid_angle ** 0.5))
     tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
-    cast = OctreeCast(cloud, settings.radius_scale)
 
     lane = dr.arange(mi.UInt32, width)
     elements = dr.full(mi.UInt32, NO_ELEMENT, width * count) if record else None
-    names = ('q', 'casting', 'node', 'j', 'j_end', 'best_t', 'best', 'total', 'covered',
-             'cost', 'depth', 'ids', 'rim')
 
-    def body(q, casting, node, j, j_end, best_t, best, total, covered, cost, depth, ids,
-             rim):
-        k, local, w = _pixel(raster, q, active)
-        d = frame.to_world(local)
-        # A lane between pixels looks at pixel q: its core settles it, or it is disputed
-        # and its cast begins.
-        start = active & ~casting
-        element = ids.read(k, start)
-        disputed = start & ((element == NO_ELEMENT)
-                            | (rim.read(k, start) < margin * depth.read(k, start)))
-        node = dr.select(disputed, 0, node)
-        j = dr.select(disputed, 0, j)
-        j_end = dr.select(disputed, 0, j_end)
-        best_t = dr.select(disputed, dr.inf, best_t)
-        best = dr.select(disputed, NO_HIT, best)
-        casting |= disputed
-        # A casting lane advances its ray by one node or disc.
-        node, j, j_end, best_t, best = cast.step(p, d, safe_inverse(d), tmin, node, j, j_end,
-                                                 best_t, best, casting)
-        cast_done = casting & ~cast.running(node, j, j_end)
-        # A settled pixel adds its light. A disc crossed from behind occludes but sends
-        # nothing this way.
-        settled = (start & ~disputed) | cast_done
-        hit = cast_done & (best != NO_HIT)
-        facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, best, hit), d) < 0
-        occluded = dr.select(cast_done, hit, element != NO_ELEMENT)
-        element = dr.select(cast_done, dr.select(hit & facing, best, NO_ELEMENT), element)
+    def body(q, total, covered, cost, depth, ids, rim):
+        k = dr.gather(mi.UInt32, raster.pixels, q, active)
+        element = ids.read(k, active)
+        disputed = active & ((element == NO_ELEMENT)
+                             | (rim.read(k, active) < margin * depth.read(k, active)))
+        d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
+        _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.radius_scale,
+                                        disputed)
+        # A disc crossed from behind occludes but sends nothing this way.
+        facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
+                        d) < 0
+        occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
+        element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
+                            element)
         if record:
-            dr.scatter(elements, element, lane * count + q, settled)
-        total += _pixel_light(cloud, radiance, sh_power, frame, local, w, element, lobe,
-                              settled)
-        covered += dr.select(settled & occluded, w, 0.0)
-        q = dr.select(settled, q + 1, q)
-        casting &= ~cast_done
-        return q, casting, node, j, j_end, best_t, best, total, covered, cost + 1, depth, \
-            ids, rim
+            dr.scatter(elements, element, lane * count + q, active)
+        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
+                                active)
+        total += light
+        covered += dr.select(active & occluded, w, 0.0)
+        cost += dr.select(disputed, visits, 0)
+        return q + 1, total, covered, cost + 1, depth, ids, rim
 
-    zero_u = dr.zeros(mi.UInt32, width)
-    values = dr.while_loop(
-        state=(mi.UInt32(zero_u), dr.zeros(mi.Bool, width), mi.UInt32(zero_u),
-               mi.UInt32(zero_u), mi.UInt32(zero_u), dr.zeros(mi.Float, width),
-               dr.full(mi.UInt32, NO_HIT, width), dr.zeros(mi.Color3f, width),
-               dr.zeros(mi.Float, width), cost, depth, ids, rim),
-        cond=lambda q, *rest: active & (q < count), body=body, labels=names,
+    q, total, covered, cost, depth, ids, rim = dr.while_loop(
+        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width), cost,
+               depth, ids, rim),
+        cond=lambda q, total, covered, cost, depth, ids, rim: active & (q < count),
+        body=body, labels=('q', 'total', 'covered', 'cost', 'depth', 'ids', 'rim'),
         label='mi_pcb.gather_resolve')
-    total, covered, cost = (values[names.index(name)] for name in ('total', 'covered', 'cost'))
     return GatherResult(radiance=total, occlusion=covered / dr.pi, cost=cost,
                         elements=elements)
 

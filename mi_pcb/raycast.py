@@ -42,40 +42,37 @@ def _box_entry(bmin, bmax, o, inv_d):
     return t_near, t_far
 
 
-def safe_inverse(d):
+def _safe_inverse(d):
     tiny = 1e-30
     return dr.rcp(dr.select(dr.abs(d) < tiny, dr.copysign(tiny, d), d))
 
 
-class OctreeCast:
-    """One ray cast through the octree as loop state, advanced one step at a time, so
-    that other loops (the gather's resolve) can interleave casts with their own work.
+def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True):
+    """Nearest disc along each ray through the octree: (distance key, surfel index).
 
-    State per lane: the next node, the queued leaf surfels [j, j_end), the best distance
-    key and surfel so far. A cast is done when no node and no surfel is left.
+    The index is NO_HIT where no disc lies in (tmin, tmax). `cloud` is a
+    :class:`~mi_pcb.point_cloud.DeviceCloud`.
     """
+    o, d = mi.Point3f(o), mi.Vector3f(d)
+    inv_d = _safe_inverse(d)
+    node_count = dr.opaque(mi.UInt32, cloud.node_count)
+    width = dr.width(o)
+    state = (mi.UInt32(0), dr.zeros(mi.UInt32, width), dr.zeros(mi.UInt32, width),
+             dr.zeros(mi.Float, width) + tmax, dr.full(mi.UInt32, NO_HIT, width), mi.UInt32(0))
 
-    def __init__(self, cloud, radius_scale):
-        self.cloud = cloud
-        self.radius_scale = radius_scale
-        self.node_count = dr.opaque(mi.UInt32, cloud.node_count)
+    def cond(node, j, j_end, best_t, best, visits):
+        return active & ((node < node_count) | (j < j_end))
 
-    def running(self, node, j, j_end):
-        return (node < self.node_count) | (j < j_end)
-
-    def step(self, o, d, inv_d, tmin, node, j, j_end, best_t, best, active):
-        """Tests one queued disc, or one node's bounds (skip it, open it, or queue its
-        surfels); returns the new (node, j, j_end, best_t, best)."""
-        cloud, radius_scale = self.cloud, self.radius_scale
+    def body(node, j, j_end, best_t, best, visits):
         # Lanes with queued leaf surfels test one disc.
-        in_leaf = active & (j < j_end)
+        in_leaf = j < j_end
         key, hit = disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, in_leaf)
         best_t = dr.select(hit, key, best_t)
         best = dr.select(hit, j, best)
         j = dr.select(in_leaf, j + 1, j)
 
         # The other lanes test a node's bounds: skip it, open it, or queue its surfels.
-        at_node = active & ~in_leaf & (node < self.node_count)
+        at_node = ~in_leaf
         # Bounds hold the baked discs; enlarged discs need them grown by the excess.
         grow = dr.gather(mi.Float, cloud.radius_max, node, at_node) * (radius_scale - 1.0)
         bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, at_node) - grow
@@ -89,29 +86,7 @@ class OctreeCast:
         j_end = dr.select(enter & leaf, first + dr.gather(mi.UInt32, cloud.count, node,
                                                           enter & leaf), j_end)
         node = dr.select(at_node, dr.select(enter & ~leaf, node + 1, skip), node)
-        return node, j, j_end, best_t, best
-
-
-def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True):
-    """Nearest disc along each ray through the octree: (distance key, surfel index,
-    loop iterations).
-
-    The index is NO_HIT where no disc lies in (tmin, tmax). `cloud` is a
-    :class:`~mi_pcb.point_cloud.DeviceCloud`.
-    """
-    o, d = mi.Point3f(o), mi.Vector3f(d)
-    inv_d = safe_inverse(d)
-    cast = OctreeCast(cloud, radius_scale)
-    width = dr.width(o)
-    state = (mi.UInt32(0), dr.zeros(mi.UInt32, width), dr.zeros(mi.UInt32, width),
-             dr.zeros(mi.Float, width) + tmax, dr.full(mi.UInt32, NO_HIT, width), mi.UInt32(0))
-
-    def cond(node, j, j_end, best_t, best, visits):
-        return active & cast.running(node, j, j_end)
-
-    def body(node, j, j_end, best_t, best, visits):
-        return cast.step(o, d, inv_d, tmin, node, j, j_end, best_t, best, True) \
-            + (visits + 1,)
+        return node, j, j_end, best_t, best, visits + 1
 
     node, j, j_end, best_t, best, visits = dr.while_loop(
         state=state, cond=cond, body=body,
