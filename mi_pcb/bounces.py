@@ -48,9 +48,12 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
     direct = cloud.radiance
     if bounces == 0:
         return BounceSolution(radiance=direct, sh_power=cloud.sh_power)
-    harmonics = NodeHarmonics(host_cloud.octree, host_cloud.normals, host_cloud.radii)
-    # Only surfels that reflect need to gather.
+    # Only surfels that reflect need to gather; with none (black, mirror and glass
+    # surfaces only) there is no bounce to compute.
     reflecting = np.flatnonzero(host_cloud.albedo.max(axis=1) > 0).astype(np.uint32)
+    if len(reflecting) == 0:
+        return BounceSolution(radiance=direct, sh_power=cloud.sh_power)
+    harmonics = NodeHarmonics(host_cloud.octree, host_cloud.normals, host_cloud.radii)
     idx = mi.UInt32(reflecting)
     p = dr.gather(mi.Point3f, cloud.positions, idx)
     n = dr.gather(mi.Vector3f, cloud.normals, idx)

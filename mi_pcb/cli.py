@@ -76,6 +76,8 @@ def render_command(args):
         mi.util.write_bitmap(preview, image)
         if args.ply and cloud is not None:
             cloud.write_ply(args.ply)
+        elif args.ply:
+            print(f'mi-pcb: no point cloud was baked for this render; {args.ply} not written')
     print(f'mi-pcb: {args.scene} -> {out} (+ {preview}), variant {variant}, '
           f'{image.shape[1]}x{image.shape[0]}')
     if cloud is not None:

@@ -93,6 +93,10 @@ class PcbIntegrator(mi.SamplingIntegrator):
     octree is rasterized into a per-lane raster and integrated with the BSDF (exact
     cosine weights for diffuse lobes, ``bsdf.eval`` per pixel direction otherwise).
     Light of further bounces is computed in the point cloud (see ``mi_pcb.bounces``).
+    Work a scene does not need is left out: no point cloud is baked for ``max_depth``
+    1 or 2 or a scene without shapes, and no gather runs when no surfel sends any
+    light (black, mirror and glass surfaces only, or no emitter reaching them) unless
+    the ``ao`` or ``cost`` output asks for it.
     """
 
     def __init__(self, props):
@@ -128,7 +132,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
             raise ValueError(f"mi_pcb: parameter 'aovs' has unknown entries {unknown}; "
                              f"choose from {', '.join(AOV_CHANNELS)}")
         self.clouds = SceneCloud(self.bake_settings, self.point_cloud)
-        self.solution = None
+        self.solution = (None, None)
         self.timings = {}
 
     # -- pre-pass: bake, then the bounces inside the cloud -------------------------------
@@ -137,15 +141,29 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return -1 if self.max_depth == -1 else max(0, self.max_depth - 3)
 
     def prepare(self, scene):
+        """(cloud, bounce solution) of `scene`, or (None, None) where no indirect light
+        exists to gather: no indirect bounce asked for, no shapes, or no surfel sending
+        any light (and no ``ao`` or ``cost`` output asking for the gather anyway)."""
+        if not self.gathers(scene):
+            self.solution, self.timings = (None, None), {}
+            return self.solution
         cloud = self.clouds.get(scene)
-        if self.solution is None or self.solution[0] is not cloud:
+        if self.solution[0] is not cloud:
             watch = Stopwatch()
             with watch.stage('bounces', sync_device=True):
                 solution = solve_bounces(cloud, self.gather_settings, self.surfel_bounces(),
                                          self.bounce_tolerance, self.max_bounces)
+            L = solution.radiance
+            dark = dr.max(dr.maximum(dr.maximum(L.x, L.y), L.z))[0] <= 0.0
+            if dark and 'ao' not in self.aovs and 'cost' not in self.aovs:
+                solution = None
             self.solution = (cloud, solution)
             self.timings = dict(cloud.timings, **watch.timings)
         return self.solution
+
+    def gathers(self, scene):
+        """Whether rendering `scene` can need the gather at all."""
+        return (self.max_depth == -1 or self.max_depth >= 3) and len(scene.shapes()) > 0
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
         self.prepare(scene)
@@ -154,7 +172,6 @@ class PcbIntegrator(mi.SamplingIntegrator):
     # -- per sample -----------------------------------------------------------------------
     def sample(self, scene, sampler, ray, medium=None, active=True):
         cloud, solution = self.prepare(scene)
-        device = cloud.device()
         width = dr.width(ray.o)
         active = mi.Bool(active)
         ctx = mi.BSDFContext()
@@ -195,8 +212,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         ao = dr.zeros(mi.Float, width)
         cost = dr.zeros(mi.Float, width)
         wants_indirect = shade & (depth + 2 <= max_depth)
-        if self.max_depth == -1 or self.max_depth >= 3:
-            indirect, ao, cost = self._indirect(sampler, si, ctx, device, solution,
+        if solution is not None:
+            indirect, ao, cost = self._indirect(sampler, si, ctx, cloud.device(), solution,
                                                 wants_indirect, width)
         L += beta * (direct + indirect)
 

@@ -102,3 +102,37 @@ def test06_parameters_are_validated(variant_llvm_ad_rgb):
             mi.load_dict(dict({'type': 'pcb'}, **props))
     text = str(mi.load_dict({'type': 'pcb', 'max_depth': 4}))
     assert 'max_depth = 4' in text and 'raster_res = 8' in text
+
+
+def open_scene(**shapes):
+    """A camera looking at `shapes` under a constant environment of radiance 1."""
+    return mi.load_dict(dict({
+        'type': 'scene',
+        'sensor': {'type': 'perspective', 'fov': 45,
+                   'to_world': mi.ScalarTransform4f().look_at([0, 0, 4], [0, 0, 0], [0, 1, 0]),
+                   'film': {'type': 'hdrfilm', 'width': 16, 'height': 16}},
+        'sky': {'type': 'constant', 'radiance': 1.0}}, **shapes))
+
+
+def test07_scenes_with_nothing_to_gather(variant_llvm_ad_rgb):
+    # No shapes: the environment alone, exactly, and no point cloud is baked.
+    integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
+    image = np.array(mi.render(open_scene(), integrator=integrator, spp=4))
+    assert np.allclose(image, 1.0, atol=1e-6) and integrator.clouds.cloud is None
+    # A glass sphere: its surfels send no light, so the gather is left out; the camera
+    # rays follow the glass to the environment (no absorption: radiance 1).
+    integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
+    glass = {'type': 'sphere', 'bsdf': {'type': 'dielectric'}}
+    image = np.array(mi.render(open_scene(ball=glass), integrator=integrator, spp=16))
+    assert integrator.clouds.cloud is not None and integrator.solution[1] is None
+    assert image.mean() == pytest.approx(1.0, rel=0.01) and np.all(np.isfinite(image))
+    # A black sphere: as path renders it (a black disc on the sky), within pixel noise.
+    black = {'type': 'sphere', 'bsdf': {'type': 'diffuse', 'reflectance': 0.0}}
+    scene = open_scene(ball=black)
+    pcb = np.array(mi.render(scene, integrator=integrator, spp=64))
+    path = np.array(mi.render(scene, integrator=mi.load_dict({'type': 'path'}), spp=64))
+    assert np.abs(pcb - path).mean() < 0.01
+    # max_depth 2 (direct light only): no bake.
+    integrator = mi.load_dict({'type': 'pcb', 'max_depth': 2})
+    mi.render(scene, integrator=integrator, spp=4)
+    assert integrator.clouds.cloud is None
