@@ -47,15 +47,17 @@ def bake(scene, settings=None, **params):
     octree = build_octree(positions, normals, radii, radiance, settings.leaf_size,
                           stopwatch=watch, harmonics=False)
     o = octree.order
-    # The node harmonics are summed on the device (much faster than numpy on the host).
+    # The node harmonics are summed on the device (much faster than numpy on the host);
+    # the host keeps a copy (for saving the cloud).
     with watch.stage('SH', sync_device=True):
         harmonics = NodeHarmonics(octree, normals[o], radii[o])
-        octree.sh_area = harmonics.area().numpy().reshape(-1, SH_COEFFS)
-        octree.sh_power = harmonics.power(mi.Color3f(radiance[o].T)).numpy() \
-            .reshape(-1, 3, SH_COEFFS)
+        sh_area = harmonics.area()
+        sh_power = harmonics.power(mi.Color3f(radiance[o].T))
+        octree.sh_area = sh_area.numpy().reshape(-1, SH_COEFFS)
+        octree.sh_power = sh_power.numpy().reshape(-1, 3, SH_COEFFS)
     cloud = PointCloud(positions[o], normals[o], radii[o], albedo[o], emission[o],
                        radiance[o], octree, settings=settings.to_dict())
     with watch.stage('upload', sync_device=True):
-        cloud.device()
+        cloud.device(harmonics=(sh_area, sh_power))
     cloud.timings = dict(watch.timings)
     return cloud

@@ -74,13 +74,19 @@ class PointCloud:
                 f'settings={self.settings}]')
 
     # -- device --------------------------------------------------------------------------
-    def device(self):
-        """Flat Dr.Jit arrays of this cloud for the current variant (uploaded once)."""
+    def device(self, harmonics=None):
+        """Flat Dr.Jit arrays of this cloud for the current variant (uploaded once).
+
+        `harmonics`: the node harmonics (sh_area, sh_power) already on the device, as
+        the bake sums them there, to use instead of uploading the host copies.
+        """
         import drjit as dr
         import mitsuba as mi
         if self._device is not None and self._device.variant == mi.variant():
             return self._device
         t = self.octree
+        sh_area, sh_power = harmonics if harmonics is not None else (
+            mi.Float(t.sh_area.ravel()), mi.Float(t.sh_power.ravel()))
         f = self._device = DeviceCloud(
             variant=mi.variant(), surfel_count=len(self), node_count=t.node_count,
             extent=tuple(float(e) for e in t.bbox_max[0] - t.bbox_min[0]),
@@ -93,8 +99,7 @@ class PointCloud:
             area=mi.Float(t.area), radius_max=mi.Float(t.radius_max),
             normal=mi.Vector3f(t.normal.T),
             cone_cos=mi.Float(np.cos(t.cone_angle)),
-            cone_sin=mi.Float(np.sin(t.cone_angle)), sh_area=mi.Float(t.sh_area.ravel()),
-            sh_power=mi.Float(t.sh_power.ravel()))
+            cone_sin=mi.Float(np.sin(t.cone_angle)), sh_area=sh_area, sh_power=sh_power)
         dr.eval(*[getattr(f, name) for name in f.__dataclass_fields__
                   if name not in ('variant', 'surfel_count', 'node_count', 'extent')])
         return f
