@@ -141,9 +141,9 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return -1 if self.max_depth == -1 else max(0, self.max_depth - 3)
 
     def prepare(self, scene):
-        """(cloud, bounce solution) of `scene`, or (None, None) where no indirect light
-        exists to gather: no indirect bounce asked for, no shapes, or no surfel sending
-        any light (and no ``ao`` or ``cost`` output asking for the gather anyway)."""
+        """(cloud, bounce solution) of `scene`. Both are None where no cloud is needed
+        (no indirect bounce asked for, or no shapes); the solution is None where no
+        surfel sends any light and no ``ao`` or ``cost`` output asks for the gather."""
         if not self.gathers(scene):
             self.solution, self.timings = (None, None), {}
             return self.solution
