@@ -7,10 +7,16 @@
 ``render`` writes an EXR (float32 RGB) and a PNG preview beside it, and prints stage
 timings. ``compare`` measures error against run time for pcb and path (see
 :mod:`mi_pcb.compare`); ``plot`` redraws its plots and summary from its CSV.
+
+Every output is checked before any work (it may not be one of the scene's input files,
+and its extension must be the one written) and written atomically, so a failed command
+leaves earlier files as they were. A mistake prints one line naming the option or file;
+``--debug`` shows the traceback instead.
 """
 
 import argparse
 import os
+import re
 import sys
 import time
 
@@ -18,11 +24,18 @@ import mi_pcb  # noqa: F401  (picks libLLVM before drjit loads it)
 import drjit as dr
 import mitsuba as mi
 
+from .atomic_write import atomic_path
+from .images import write_preview
+from .scene_files import scene_inputs
 from .timing import Stopwatch
 
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCENE_DIR = os.path.join(_ROOT, 'scenes')
 REFERENCE_DIR = os.path.join(_ROOT, 'reference_renders')
+
+
+class UsageError(Exception):
+    """A mistake in the command line or its files; printed as one line."""
 
 
 def default_variant():
@@ -45,16 +58,46 @@ def _defines(pairs):
     for pair in pairs:
         key, sep, value = pair.partition('=')
         if not sep or not key:
-            raise SystemExit(f"mi-pcb: -D expects key=value (got '{pair}')")
+            raise UsageError(f"-D expects key=value (got '{pair}')")
         out[key] = value
     return out
 
 
+def check_outputs(outputs, inputs):
+    """Refuses, before any work, outputs that would overwrite an input, share a path, or
+    have an extension other than the one written. `outputs`: (option, path, extension)."""
+    seen = {}
+    for option, path, extension in outputs:
+        if os.path.splitext(path)[1].lower() != extension:
+            raise UsageError(f"{option} '{path}': the file written is {extension[1:].upper()}; "
+                             f"give a name ending in {extension}")
+        if os.path.isdir(path):
+            raise UsageError(f"{option} '{path}' is a folder; give a file name")
+        real = os.path.realpath(path)
+        if real in inputs or any(os.path.exists(path) and os.path.samefile(path, i)
+                                 for i in inputs):
+            raise UsageError(f"{option} '{path}' is an input of the scene; refusing to "
+                             "overwrite it")
+        if real in seen:
+            raise UsageError(f"{option} '{path}' is also the output of {seen[real]}")
+        seen[real] = option
+
+
 def render_command(args):
+    defines = _defines(args.define)
+    if not os.path.isfile(args.scene):
+        raise UsageError(f"scene file '{args.scene}' does not exist")
+    out = args.output or os.path.splitext(os.path.basename(args.scene))[0] + '.exr'
+    preview = os.path.splitext(out)[0] + '.png'
+    outputs = [('-o', out, '.exr'), ('-o (its PNG preview)', preview, '.png')]
+    if args.ply:
+        outputs.append(('--ply', args.ply, '.ply'))
+    check_outputs(outputs, scene_inputs(args.scene, defines))
+
     variant = select_variant(args.variant)
     watch = Stopwatch()
     with watch.stage('load'):
-        scene = mi.load_file(args.scene, **_defines(args.define))
+        scene = mi.load_file(args.scene, **defines)
     integrator = scene.integrator()
     start = time.perf_counter()
     image = mi.render(scene, spp=args.spp or 0)
@@ -68,14 +111,13 @@ def render_command(args):
     cloud = getattr(integrator, 'clouds', None)
     cloud = cloud.cloud if cloud is not None else None
 
-    out = args.output or os.path.splitext(os.path.basename(args.scene))[0] + '.exr'
     with watch.stage('write'):
-        bitmap = mi.Bitmap(image)
-        bitmap.write(out)
-        preview = os.path.splitext(out)[0] + '.png'
-        mi.util.write_bitmap(preview, image)
+        with atomic_path(out) as tmp:
+            mi.Bitmap(image).write(tmp, mi.Bitmap.FileFormat.OpenEXR)
+        write_preview(preview, image)
         if args.ply and cloud is not None:
-            cloud.write_ply(args.ply)
+            with atomic_path(args.ply) as tmp:
+                cloud.write_ply(tmp)
         elif args.ply:
             print(f'mi-pcb: no point cloud was baked for this render; {args.ply} not written')
     print(f'mi-pcb: {args.scene} -> {out} (+ {preview}), variant {variant}, '
@@ -87,42 +129,78 @@ def render_command(args):
 
 
 def compare_command(args):
-    from .compare import PCB_LADDER, PATH_SPP, run_compare
-    select_variant(args.variant)
+    from .compare import PATH_SPP, PCB_LADDER, check_ladder, parse_ladder, parse_spp_list, \
+        run_compare
     scenes = args.scenes or [os.path.join(SCENE_DIR, f) for f in sorted(os.listdir(SCENE_DIR))
                              if f.endswith('.xml')]
-    ladder = args.pcb_ladder.split(';') if args.pcb_ladder else PCB_LADDER
-    spp = [int(s) for s in args.path_spp.split(',')] if args.path_spp else PATH_SPP
+    for scene in scenes:
+        if not os.path.isfile(scene):
+            raise UsageError(f"scene file '{scene}' does not exist")
+    for option, value in (('--res', args.res), ('--pcb-spp', args.pcb_spp),
+                          ('--ref-spp', args.ref_spp)):
+        if value < 1:
+            raise UsageError(f'{option} must be at least 1 (got {value})')
+    if args.max_depth < -1 or args.max_depth == 0:
+        raise UsageError(f'--max-depth must be -1 or at least 1 (got {args.max_depth})')
+    ladder = parse_ladder(args.pcb_ladder) if args.pcb_ladder else list(PCB_LADDER)
+    spp = parse_spp_list(args.path_spp) if args.path_spp else list(PATH_SPP)
+    inputs = set().union(*(scene_inputs(s) for s in scenes))
+    if os.path.realpath(args.output) in inputs or os.path.isfile(args.output):
+        raise UsageError(f"-o '{args.output}' must be a folder, not a file")
+    select_variant(args.variant)
+    check_ladder(ladder, args.max_depth)
     run_compare(scenes, args.output, args.references, res=args.res, max_depth=args.max_depth,
                 pcb_spp=args.pcb_spp, pcb_ladder=ladder, path_spp=spp, ref_spp=args.ref_spp)
     return 0
 
 
 def plot_command(args):
-    from .compare import read_csv, write_report
+    from .compare import matplotlib_available, read_csv, write_report
+    rows = read_csv(args.csv)
+    if not rows:
+        raise UsageError(f"'{args.csv}' holds no result rows; nothing written")
     out = os.path.dirname(os.path.abspath(args.csv))
-    written = write_report(read_csv(args.csv), out)
+    written = write_report(rows, out)
     print(f'mi-pcb: wrote {os.path.join(out, "summary.md")} and {len(written)} plots'
-          + ('' if written else ' (matplotlib is not installed)'))
+          + ('' if matplotlib_available() else ' (matplotlib is not installed)'))
     return 0
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog='mi-pcb', description=__doc__.split('\n\n')[0])
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'must be at least 1 (got {value})')
+    return value
+
+
+def make_parser():
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument('--debug', action='store_true',
+                        help='on an error, show the full traceback')
+    parser = argparse.ArgumentParser(prog='mi-pcb', description=__doc__.split('\n\n')[0],
+                                     parents=[common])
     sub = parser.add_subparsers(dest='command', required=True)
-    render = sub.add_parser('render', help='render a Mitsuba scene file to EXR')
+    render = sub.add_parser('render', help='render a Mitsuba scene file to EXR', parents=[common])
     render.add_argument('scene', help='Mitsuba XML scene')
-    render.add_argument('-o', '--output', help='output EXR (default: SCENE.exr here)')
+    render.add_argument('-o', '--output', help='output EXR (default: SCENE.exr here); a PNG '
+                        'preview is written beside it')
     render.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS,
                         help='Mitsuba variant (default: cuda_ad_rgb if usable, else llvm_ad_rgb)')
     render.add_argument('-D', '--define', action='append', default=[], metavar='KEY=VALUE',
                         help='set a scene parameter ($KEY in the XML)')
-    render.add_argument('--spp', type=int, help="samples per pixel (default: the scene's)")
+    render.add_argument('--spp', type=_positive_int,
+                        help="samples per pixel (default: the scene's)")
     render.add_argument('--ply', help='also export the point cloud as PLY')
-    compare = sub.add_parser('compare', help='error against run time, pcb and path')
+    compare = sub.add_parser('compare', help='error against run time, pcb and path',
+                             parents=[common])
     compare.add_argument('scenes', nargs='*', help='scene files (default: all of scenes/)')
     compare.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS)
-    compare.add_argument('-o', '--output', default='out/compare', help='output folder')
+    compare.add_argument('-o', '--output', default='out/compare',
+                         help='output folder; a run replaces its files there only once '
+                         'it is complete')
     compare.add_argument('--references', default=REFERENCE_DIR,
                          help='folder of NAME_{depth3,full}_RES.exr references')
     compare.add_argument('--res', type=int, default=256)
@@ -133,11 +211,51 @@ def main(argv=None):
     compare.add_argument('--path-spp', help='comma-separated spp ladder for path')
     compare.add_argument('--ref-spp', type=int, default=4096,
                          help='spp of a reference rendered when none is stored')
-    plot_cmd = sub.add_parser('plot', help='redraw plots and summary from a compare CSV')
+    plot_cmd = sub.add_parser('plot', help='redraw plots and summary from a compare CSV',
+                              parents=[common])
     plot_cmd.add_argument('csv')
-    args = parser.parse_args(argv)
-    return {'render': render_command, 'compare': compare_command,
-            'plot': plot_command}[args.command](args)
+    return parser
+
+
+def error_line(error):
+    """One line for a user: the innermost message of an exception chain (an error raised
+    inside ``mi.render`` reaches here wrapped by Dr.Jit's custom-op error; one raised by a
+    plugin while a scene loads, inside Mitsuba's message with a traceback), without
+    source locations."""
+    while True:
+        inner = error.__cause__ or (None if error.__suppress_context__ else error.__context__)
+        if inner is None or (str(error) and 'see above' not in str(error)):
+            break
+        error = inner
+    text = str(error).strip()
+    where = ''
+    if 'Traceback (most recent call last)' in text:
+        where = text.split(': failed to instantiate')[0]
+        text = text.splitlines()[-1].split(': ', 1)[-1]
+    text = ' '.join(text.split()) or type(error).__name__
+    text = re.sub(r'^(\[[\w.]+:\d+\] )?(mi_pcb: )?', '', text)
+    where = re.sub(r'^\[[\w.]+:\d+\] (At )?', '', where)
+    if where and where not in text:
+        text += f' (in {where})'
+    if isinstance(error, OSError) and error.filename and str(error.filename) not in text:
+        text += f": '{error.filename}'"
+    return text
+
+
+def main(argv=None):
+    args = make_parser().parse_args(argv)
+    command = {'render': render_command, 'compare': compare_command,
+               'plot': plot_command}[args.command]
+    try:
+        return command(args)
+    except KeyboardInterrupt:
+        print('mi-pcb: interrupted', file=sys.stderr)
+        return 130
+    except Exception as error:
+        if args.debug:
+            raise
+        print(f'mi-pcb {args.command}: {error_line(error)}', file=sys.stderr)
+        return 1
 
 
 if __name__ == '__main__':

@@ -14,12 +14,16 @@ For each scene, on one variant and device, warm and synchronised:
 """
 
 import csv
+import io
 import os
+import shutil
+import tempfile
 import time
 
 import mitsuba as mi
 
 from .device_info import device_label
+from .atomic_write import atomic_path, write_text
 from .images import read_exr, write_exr
 from .metrics import METRICS, all_metrics
 from .timing import timed
@@ -52,6 +56,43 @@ def parse_setting(text):
         else:
             out[key] = value
     return out
+
+
+def parse_ladder(text):
+    """'a=1,b=2;c=3' -> ['a=1,b=2', 'c=3'], every rung checked to be key=value pairs."""
+    rungs = [rung.strip() for rung in text.split(';')]
+    for k, rung in enumerate(rungs):
+        try:
+            parse_setting(rung)
+        except ValueError as error:
+            raise ValueError(f"--pcb-ladder rung {k + 1} '{rung}': "
+                             f"{str(error).replace('mi_pcb: ', '')}") from None
+    return rungs
+
+
+def check_ladder(ladder, max_depth):
+    """Loads a pcb integrator for every rung (no bake: that waits for a render), so a bad
+    parameter fails before any rendering, naming its rung."""
+    for k, rung in enumerate(ladder):
+        try:
+            mi.load_dict(dict({'type': 'pcb', 'max_depth': max_depth}, **parse_setting(rung)))
+        except Exception as error:
+            message = ' '.join(str(error).split()).replace('mi_pcb: ', '')
+            raise ValueError(f"pcb ladder rung {k + 1} '{rung}': {message}") from None
+
+
+def parse_spp_list(text):
+    """'1,4,16' -> [1, 4, 16]; each at least 1."""
+    values = []
+    for item in text.split(','):
+        try:
+            value = int(item)
+        except ValueError:
+            raise ValueError(f"--path-spp entry '{item}' is not an integer") from None
+        if value < 1:
+            raise ValueError(f'--path-spp entry {value} must be at least 1')
+        values.append(value)
+    return values
 
 
 def reference_path(references, scene_name, max_depth, res):
@@ -121,16 +162,22 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
 
 
 def write_csv(path, rows):
-    with open(path, 'w', newline='') as f:
-        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: row.get(k) for k in CSV_COLUMNS})
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=CSV_COLUMNS)
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row.get(k) for k in CSV_COLUMNS})
+    write_text(path, text.getvalue())
 
 
 def read_csv(path):
     with open(path, newline='') as f:
-        rows = list(csv.DictReader(f))
+        reader = csv.DictReader(f)
+        missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or ())]
+        if missing:
+            raise ValueError(f"'{path}' is not a compare CSV (no column "
+                             f"{', '.join(missing[:3])})")
+        rows = list(reader)
     for row in rows:
         for key in ('seconds', 'bake_seconds', 'render_seconds', 'first_seconds') + METRICS:
             row[key] = float(row[key]) if row[key] not in ('', 'None') else None
@@ -187,14 +234,21 @@ def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
     return '\n'.join(lines)
 
 
+def matplotlib_available():
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def plot(rows, out):
     """One log-log PNG per scene (relMSE against seconds); needs matplotlib."""
-    try:
-        import matplotlib
-        matplotlib.use('Agg')
-        import matplotlib.pyplot as plt
-    except ImportError:
+    if not matplotlib_available():
         return []
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
     written = []
     for scene in dict.fromkeys(r['scene'] for r in rows):
         fig, ax = plt.subplots(figsize=(5, 3.6), dpi=110)
@@ -212,7 +266,8 @@ def plot(rows, out):
         ax.legend()
         fig.tight_layout()
         path = os.path.join(out, f'{scene}.png')
-        fig.savefig(path)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp)
         plt.close(fig)
         written.append(path)
     return written
@@ -220,25 +275,44 @@ def plot(rows, out):
 
 def write_report(rows, out):
     """summary.md and the plots under `out`; returns the plot files written."""
-    with open(os.path.join(out, 'summary.md'), 'w') as f:
-        f.write(summary(rows))
+    write_text(os.path.join(out, 'summary.md'), summary(rows))
     return plot(rows, out)
+
+
+def _publish(staging, out):
+    """Moves every file of a finished run from `staging` into `out` (same file system:
+    each move is a rename), the CSV last, then removes `staging`."""
+    files = [os.path.relpath(os.path.join(d, f), staging)
+             for d, _, names in os.walk(staging) for f in names]
+    for name in sorted(files, key=lambda f: f == 'compare.csv'):
+        target = os.path.join(out, name)
+        os.makedirs(os.path.dirname(target), exist_ok=True)
+        os.replace(os.path.join(staging, name), target)
+    shutil.rmtree(staging)
 
 
 def run_compare(scene_files, out, references, res=256, max_depth=-1, pcb_spp=64,
                 pcb_ladder=PCB_LADDER, path_spp=PATH_SPP, ref_spp=4096, log=print):
-    """The whole comparison; writes compare.csv, summary.md and plots under `out`."""
+    """The whole comparison; writes compare.csv, summary.md and plots under `out`.
+
+    The run is written into a staging folder inside `out` and its files replace the
+    earlier run's only once it is complete: a failed run leaves the old one intact."""
     os.makedirs(out, exist_ok=True)
+    staging = tempfile.mkdtemp(prefix='.compare-partial-', dir=out)
     rows = []
     start = time.perf_counter()
-    for k, scene_file in enumerate(scene_files):
-        log(f'[{k + 1}/{len(scene_files)}] {scene_file} ({mi.variant()}, '
-            f'{time.perf_counter() - start:.0f} s so far)')
-        rows += compare_scene(scene_file, out, references, res, max_depth, pcb_spp,
-                              pcb_ladder, path_spp, ref_spp, log)
-        write_csv(os.path.join(out, 'compare.csv'), rows)
-    plots = write_report(rows, out)
+    try:
+        for k, scene_file in enumerate(scene_files):
+            log(f'[{k + 1}/{len(scene_files)}] {scene_file} ({mi.variant()}, '
+                f'{time.perf_counter() - start:.0f} s so far)')
+            rows += compare_scene(scene_file, staging, references, res, max_depth, pcb_spp,
+                                  pcb_ladder, path_spp, ref_spp, log)
+            write_csv(os.path.join(staging, 'compare.csv'), rows)
+        plots = write_report(rows, staging)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    _publish(staging, out)
     log(f'wrote {out}/compare.csv, summary.md' + (f' and {len(plots)} plots' if plots else
                                                    ' (no matplotlib: no plots)'))
     return rows
-

@@ -1,9 +1,12 @@
-"""Reading and writing images: EXR (via Mitsuba's Bitmap), with a JSON sidecar."""
+"""Reading and writing images: EXR (via Mitsuba's Bitmap), with a JSON sidecar; every
+file is written atomically (:mod:`mi_pcb.atomic_write`)."""
 
 import json
 
 import mitsuba as mi
 import numpy as np
+
+from .atomic_write import atomic_path, write_text
 
 
 def write_exr(path, image, half=False, metadata=None):
@@ -12,11 +15,16 @@ def write_exr(path, image, half=False, metadata=None):
                        mi.Bitmap.PixelFormat.RGB)
     if half:
         bitmap = bitmap.convert(component_format=mi.Struct.Type.Float16)
-    bitmap.write(path)
+    with atomic_path(path) as tmp:
+        bitmap.write(tmp, mi.Bitmap.FileFormat.OpenEXR)
     if metadata is not None:
-        with open(path + '.json', 'w') as f:
-            json.dump(metadata, f, indent=2, sort_keys=True)
-            f.write('\n')
+        write_text(path + '.json', json.dumps(metadata, indent=2, sort_keys=True) + '\n')
+
+
+def write_preview(path, image):
+    """Writes a tone-mapped 8-bit preview (PNG, sRGB) of a linear image."""
+    with atomic_path(path) as tmp:
+        mi.util.write_bitmap(tmp, image, write_async=False)
 
 
 def read_exr(path):

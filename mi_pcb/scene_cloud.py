@@ -1,7 +1,21 @@
 """The point cloud an integrator renders with: loaded from a file, or baked once per scene."""
 
+import os
+
+import mitsuba as mi
+
 from .bake import bake
 from .point_cloud import PointCloud
+
+
+def resolve_cloud_file(path):
+    """`path` resolved as Mitsuba resolves a scene's files (the scene file's folder first,
+    while a scene loads); raises ValueError naming the parameter when no such file exists."""
+    resolved = str(mi.file_resolver().resolve(path))
+    if not os.path.isfile(resolved):
+        raise ValueError(f"mi_pcb: parameter 'point_cloud': no file '{path}' (looked in "
+                         f"{', '.join(str(folder) for folder in mi.file_resolver())})")
+    return resolved
 
 
 class SceneCloud:
@@ -13,7 +27,7 @@ class SceneCloud:
 
     def __init__(self, settings, path=''):
         self.settings = settings
-        self.path = path
+        self.path = resolve_cloud_file(path) if path else ''
         self.scene = None
         self.cloud = None
 

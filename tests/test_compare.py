@@ -35,6 +35,7 @@ def test02_compare_end_to_end(variant_llvm_ad_rgb, tmp_path):
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     assert '[1/1]' in run.stdout             # progress
+    assert not [f for f in os.listdir(out) if f.startswith('.')]  # no staging folder left
     with open(out / 'compare.csv', newline='') as f:
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == CSV_COLUMNS
