@@ -2,9 +2,11 @@
 
 import drjit as dr
 import mitsuba as mi
+from mitsuba.ad.integrators.common import mis_weight
 
 from mi_pcb.bounces import solve_bounces
 from mi_pcb.gather import GatherSettings, gather
+from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.scene_cloud import SceneCloud
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
@@ -17,10 +19,10 @@ AOV_CHANNELS = {'direct': ('direct.R', 'direct.G', 'direct.B'),
                 'ao': ('ao',), 'cost': ('gather_cost',)}
 
 
-def _mis_weight(pdf_a, pdf_b):
-    """Power heuristic, as in Mitsuba's path tracers."""
-    a2, b2 = dr.square(pdf_a), dr.square(pdf_b)
-    return dr.select(pdf_a > 0, dr.detach(dr.select(dr.isfinite(a2), a2 / (a2 + b2), 1.0)), 0.0)
+def has_mixed_bsdf(scene):
+    """Whether a shape of `scene` has a BSDF with both a delta and a smooth lobe."""
+    return any(mi.has_flag(f, mi.BSDFFlags.Delta) and mi.has_flag(f, mi.BSDFFlags.Smooth)
+               for f in (shape.bsdf().flags() for shape in scene.shapes()))
 
 
 class PcbIntegrator(mi.SamplingIntegrator):
@@ -134,6 +136,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self.clouds = SceneCloud(self.bake_settings, self.point_cloud)
         self.solution = (None, None)
         self.timings = {}
+        self._pixel_count = 1
 
     # -- pre-pass: bake, then the bounces inside the cloud -------------------------------
     def surfel_bounces(self):
@@ -167,6 +170,13 @@ class PcbIntegrator(mi.SamplingIntegrator):
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
         self.prepare(scene)
+        # Lanes of one pixel are consecutive in Mitsuba's wavefront; a wavefront holds
+        # every pixel of the film's crop once per sample of the pass actually traced
+        # (Mitsuba splits a render into passes by `samples_per_pass`, and by itself past
+        # 2^32 samples), so `sample` derives the pass's spp from its width and this count.
+        film_sensor = scene.sensors()[sensor] if isinstance(sensor, int) else sensor
+        size = film_sensor.film().crop_size()
+        self._pixel_count = int(size[0]) * int(size[1])
         return super().render(scene, sensor, seed, spp, develop, evaluate)
 
     # -- per sample -----------------------------------------------------------------------
@@ -177,8 +187,9 @@ class PcbIntegrator(mi.SamplingIntegrator):
         ctx = mi.BSDFContext()
         max_depth = self.max_depth if self.max_depth > 0 else 2 ** 30
 
-        # Follow delta BSDFs (mirror, glass) to the first diffuse or glossy hit.
-        def delta_body(sampler, ray, beta, L, depth, shade, active):
+        # Follow delta BSDFs (mirror, glass) to the first diffuse or glossy hit; the loop
+        # keeps that hit's interaction, so it is intersected once.
+        def delta_body(sampler, ray, si, beta, L, depth, shade, active):
             si = scene.ray_intersect(ray, active)
             visible = active & ((depth > 0) | (not self.hide_emitters))
             L += beta * si.emitter(scene).eval(si, visible)
@@ -192,30 +203,35 @@ class PcbIntegrator(mi.SamplingIntegrator):
             go_on &= bs.pdf > 0
             beta = dr.select(go_on, beta * weight, beta)
             ray = dr.select(go_on, si.spawn_ray(si.to_world(bs.wo)), ray)
-            return sampler, ray, beta, L, depth + 1, shade, go_on
+            return sampler, ray, si, beta, L, depth + 1, shade, go_on
 
-        sampler, ray, beta, L, depth, shade, _ = dr.while_loop(
-            state=(sampler, mi.Ray3f(ray), dr.full(mi.Color3f, 1.0, width),
-                   dr.zeros(mi.Color3f, width),
+        sampler, ray, si, beta, L, depth, shade, _ = dr.while_loop(
+            state=(sampler, mi.Ray3f(ray), dr.zeros(mi.SurfaceInteraction3f, width),
+                   dr.full(mi.Color3f, 1.0, width), dr.zeros(mi.Color3f, width),
                    dr.zeros(mi.UInt32, width), dr.zeros(mi.Bool, width), active),
-            cond=lambda sampler, ray, beta, L, depth, shade, active: active,
-            body=delta_body, labels=('sampler', 'ray', 'beta', 'L', 'depth', 'shade', 'active'),
+            cond=lambda sampler, ray, si, beta, L, depth, shade, active: active,
+            body=delta_body,
+            labels=('sampler', 'ray', 'si', 'beta', 'L', 'depth', 'shade', 'active'),
             label='mi_pcb.pcb_delta_chain')
 
-        # The shaded hit: direct light with MIS.
-        si = scene.ray_intersect(ray, shade)
+        # The shaded hit: direct light with MIS, and the cloud's light by the delta lobe
+        # of a mixed BSDF (plastic's coat).
         bsdf = si.bsdf(ray)
         direct = self._direct_light(scene, sampler, si, bsdf, ctx, shade)
+        wants_indirect = shade & (depth + 2 <= max_depth)
+        if solution is not None and has_mixed_bsdf(scene):
+            direct += self._delta_lobe_light(sampler, si, bsdf, cloud.device(), solution,
+                                             wants_indirect)
+        L += beta * direct
 
         # Indirect light from the point cloud, gathered by the first samples of a pixel.
         indirect = dr.zeros(mi.Color3f, width)
         ao = dr.zeros(mi.Float, width)
         cost = dr.zeros(mi.Float, width)
-        wants_indirect = shade & (depth + 2 <= max_depth)
         if solution is not None:
             indirect, ao, cost = self._indirect(sampler, si, ctx, cloud.device(), solution,
-                                                wants_indirect, width)
-        L += beta * (direct + indirect)
+                                                wants_indirect, width, (L, beta, direct))
+        L += beta * indirect
 
         aovs = []
         for name in self.aovs:
@@ -235,7 +251,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
                                                        active)
         wo = si.to_local(ds.d)
         bsdf_value, bsdf_pdf = bsdf.eval_pdf(ctx, si, wo, active)
-        mis = dr.select(ds.delta, 1.0, _mis_weight(ds.pdf, bsdf_pdf))
+        mis = dr.select(ds.delta, 1.0, mis_weight(ds.pdf, bsdf_pdf))
         result = dr.select(active & (ds.pdf > 0), em_weight * bsdf_value * mis, 0.0)
         # BSDF sampling, counting emitters it hits.
         bs, weight = bsdf.sample(ctx, si, sampler.next_1d(active), sampler.next_2d(active),
@@ -248,35 +264,53 @@ class PcbIntegrator(mi.SamplingIntegrator):
         pdf_e = scene.pdf_emitter_direction(si, ds_e, valid & ~mi.has_flag(bs.sampled_type,
                                                                             mi.BSDFFlags.Delta))
         mis_b = dr.select(mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta), 1.0,
-                          _mis_weight(bs.pdf, pdf_e))
+                          mis_weight(bs.pdf, pdf_e))
         result += dr.select(valid, weight * emitter.eval(si_e, valid) * mis_b, 0.0)
         return result
 
-    def _indirect(self, sampler, si, ctx, device, solution, active, width):
-        spp = max(1, sampler.sample_count())
+    def _delta_lobe_light(self, sampler, si, bsdf, device, solution, active):
+        """Light from the point cloud by the delta lobes of a mixed BSDF (plastic's coat, a
+        blend of a mirror and a diffuse BSDF): one sample of those lobes alone (unbiased:
+        its weight is the lobe's share), and the surfel the ray meets. Emitters seen
+        this way are counted by the direct light's BSDF sample; the cloud holds no
+        emission."""
+        ctx = mi.BSDFContext()
+        ctx.type_mask = mi.BSDFFlags.Delta
+        # A shaded BSDF has a smooth lobe: one with a delta lobe too is mixed.
+        mixed = active & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Delta)
+        bs, weight = bsdf.sample(ctx, si, sampler.next_1d(mixed), sampler.next_2d(mixed),
+                                 mixed)
+        mixed &= bs.pdf > 0
+        d = si.to_world(bs.wo)
+        tmin = 1e-5 * float(dr.norm(mi.ScalarVector3f(device.extent)))
+        _, hit, _ = raycast_octree(device, si.p, d, tmin, dr.inf,
+                                   self.gather_settings.radius_scale, mixed)
+        hit_some = mixed & (hit != NO_HIT)
+        # A disc met from behind occludes but sends nothing this way.
+        seen = hit_some & (dr.dot(dr.gather(mi.Vector3f, device.normals, hit, hit_some), d) < 0)
+        return dr.select(seen, weight * dr.gather(mi.Color3f, solution.radiance, hit, seen),
+                         0.0)
+
+    def _indirect(self, sampler, si, ctx, device, solution, active, width, carried):
+        spp = max(1, width // self._pixel_count)
         per_pixel = min(self.gather_samples, spp)
-        # Lanes of one pixel are consecutive: gather at the first `per_pixel` of each.
+        if per_pixel == spp:
+            # Every sample gathers: nothing to share, and the gather joins the render's
+            # one kernel.
+            g = self._gather(si, ctx, device, solution, active)
+            return g.radiance, 1.0 - g.occlusion, mi.Float(g.cost)
+        # Gather at the first `per_pixel` samples of each pixel. The camera rays, the
+        # delta chain, the intersection and the direct light are evaluated once (with the
+        # sampler state and the `carried` values the rest of the sample goes on from), so
+        # that neither gathering their lanes nor finishing the sample recomputes them.
+        sampler.schedule_state()
+        dr.eval(si, active, carried)
         pixels = width // spp
         compact = dr.arange(mi.UInt32, pixels * per_pixel)
         lane = (compact // per_pixel) * spp + compact % per_pixel
         g_active = dr.gather(mi.Bool, active, lane)
-        g_si = dr.gather(mi.SurfaceInteraction3f, si, lane, g_active)
-        g_bsdf = g_si.bsdf()
-        # Gather on the side the ray arrived from.
-        side = dr.sign(g_si.wi.z)
-        normal = g_si.sh_frame.n * side
-        diffuse_only = ~mi.has_flag(g_bsdf.flags(), mi.BSDFFlags.Glossy)
-        albedo = g_bsdf.eval_diffuse_reflectance(g_si, g_active)
-        frame = mi.Frame3f(normal)
-
-        def lobe(local, cos_weight):
-            wo = g_si.to_local(frame.to_world(local))
-            f_cos = g_bsdf.eval(ctx, g_si, wo, g_active & ~diffuse_only)
-            glossy = f_cos * (cos_weight / dr.maximum(local.z, 1e-6))
-            return dr.select(diffuse_only, albedo * (cos_weight / dr.pi), glossy)
-
-        g = gather(device, g_si.p, normal, self.gather_settings, radiance=solution.radiance,
-                   sh_power=solution.sh_power, lobe=lobe, active=g_active)
+        g = self._gather(dr.gather(mi.SurfaceInteraction3f, si, lane, g_active), ctx, device,
+                         solution, g_active)
         # Every sample of a pixel shares one of its pixel's gathers (the film's filter
         # then reconstructs the indirect light from these per-pixel values); a sample
         # that shades nothing takes none.
@@ -289,6 +323,25 @@ class PcbIntegrator(mi.SamplingIntegrator):
         ao = dr.gather(mi.Float, ao_g, source, shared)
         cost = dr.gather(mi.Float, cost_g, source, shared)
         return indirect, ao, cost
+
+    def _gather(self, si, ctx, device, solution, active):
+        """The point-based gather at `si`, on the side the ray arrived from, weighted by
+        the BSDF (exact cosine weights for purely diffuse BSDFs)."""
+        bsdf = si.bsdf()
+        side = dr.sign(si.wi.z)
+        normal = si.sh_frame.n * side
+        diffuse_only = ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Glossy)
+        albedo = bsdf.eval_diffuse_reflectance(si, active)
+        frame = mi.Frame3f(normal)
+
+        def lobe(local, cos_weight):
+            wo = si.to_local(frame.to_world(local))
+            f_cos = bsdf.eval(ctx, si, wo, active & ~diffuse_only)
+            glossy = f_cos * (cos_weight / dr.maximum(local.z, 1e-6))
+            return dr.select(diffuse_only, albedo * (cos_weight / dr.pi), glossy)
+
+        return gather(device, si.p, normal, self.gather_settings, radiance=solution.radiance,
+                      sh_power=solution.sh_power, lobe=lobe, active=active)
 
     def aov_names(self):
         return [c for name in self.aovs for c in AOV_CHANNELS[name]]

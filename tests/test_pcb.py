@@ -2,12 +2,14 @@
 
 import os
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 import pytest
 
 from mi_pcb.images import read_exr
 from mi_pcb.metrics import relmse
+from mi_pcb.scenes import cornell_box
 
 from conftest import REFERENCES, SCENES
 
@@ -136,3 +138,75 @@ def test07_scenes_with_nothing_to_gather(variant_llvm_ad_rgb):
     integrator = mi.load_dict({'type': 'pcb', 'max_depth': 2})
     mi.render(scene, integrator=integrator, spp=4)
     assert integrator.clouds.cloud is None
+
+
+def test08_pass_split_renders_the_same_image(variant_llvm_ad_rgb):
+    # Mitsuba splits a render into passes (`samples_per_pass`, or by itself past 2^32
+    # samples); each pass's wavefront holds spp_pass samples per pixel, and pcb must
+    # share a pixel's gather among the samples of that pixel, not of its neighbours.
+    d = mi.cornell_box()
+    d['sensor']['film'].update(width=24, height=24, rfilter={'type': 'box'})
+    scene = mi.load_dict(d)
+    images = []
+    for samples_per_pass in (None, 2):
+        props = {'type': 'pcb', 'surfels': 4000, 'aovs': 'indirect', 'max_depth': 3}
+        if samples_per_pass:
+            props['samples_per_pass'] = samples_per_pass
+        images.append(np.array(mi.render(scene, integrator=mi.load_dict(props), spp=8))[..., 3:6])
+    for indirect in images:
+        # Two horizontal neighbours share a value only by taking one pixel's gather.
+        lit = indirect[:, 1:].sum(-1) > 0
+        same = np.all(indirect[:, 1:] == indirect[:, :-1], axis=-1) & lit
+        assert same.mean() < 0.02
+    # Both are unbiased estimates of each pixel's indirect light (one gather point per
+    # pixel against four): their image means agree within 4 standard errors of the
+    # per-pixel difference.
+    diff = (images[1] - images[0]).sum(-1)
+    assert abs(diff.mean()) <= 4 * diff.std() / np.sqrt(diff.size)
+
+
+@pytest.mark.parametrize('bsdf', [
+    {'type': 'blendbsdf', 'weight': 0.5, 'bsdf_0': {'type': 'conductor'},
+     'bsdf_1': {'type': 'diffuse', 'reflectance': 0.8}},
+    {'type': 'plastic', 'diffuse_reflectance': 0.85}])
+def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variant_llvm_ad_rgb, bsdf):
+    # A furnace whose BSDF mixes a delta lobe (a perfect mirror blended with a diffuse
+    # lobe; plastic's coat) with a diffuse one: the delta lobe reflects the cloud's
+    # light too. Without it pcb gives 4.69 for path's 8.41 (blend) and 6.95 for 7.36
+    # (plastic). Tolerance: the sphere furnace's energy loss at this albedo (about 0.88:
+    # test01 allows 2 % at 0.9) plus path's noise at 256 spp (under 0.5 %): 3 %.
+    scene = mi.load_dict({
+        'type': 'scene',
+        'sensor': {'type': 'perspective', 'fov': 90,
+                   'film': {'type': 'hdrfilm', 'width': 16, 'height': 16}},
+        'sphere': {'type': 'sphere', 'radius': 2.0, 'flip_normals': True, 'bsdf': bsdf,
+                   'emitter': {'type': 'area', 'radiance': 1.0}}})
+    image = np.array(mi.render(scene, integrator=mi.load_dict(
+        {'type': 'pcb', 'surfels': 5000, 'light_samples': 8}), spp=16))
+    path = np.array(mi.render(scene, integrator=mi.load_dict(
+        {'type': 'path', 'max_depth': 100}), spp=256))
+    assert image.mean() == pytest.approx(path.mean(), rel=0.03)
+
+
+@pytest.mark.parametrize('spp, gather_samples, extra_kernels', [(4, 4, 0), (4, 1, 2)])
+def test10_kernel_launches(variant_llvm_ad_rgb, spp, gather_samples, extra_kernels):
+    # With its cloud in hand, a render compiles what path's does (one kernel for the
+    # samples, one to develop the film) and, when a pixel's samples share fewer gathers,
+    # two more: the per-lane state evaluated once, then the compacted gather. Nothing is
+    # evaluated once per field of an interaction.
+    scene = cornell_box(32)
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'gather_samples': gather_samples,
+                        'max_depth': 3})
+    counts = {}
+    for name, integrator in (('path', mi.load_dict({'type': 'path', 'max_depth': 3})),
+                             ('pcb', pcb)):
+        mi.render(scene, integrator=integrator, spp=spp)  # bake, compile
+        dr.sync_thread()
+        dr.set_flag(dr.JitFlag.KernelHistory, True)
+        dr.kernel_history_clear()
+        dr.eval(mi.render(scene, integrator=integrator, spp=spp))
+        dr.sync_thread()
+        history = dr.kernel_history()
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+        counts[name] = sum(k['type'] == dr.KernelType.JIT for k in history)
+    assert counts['pcb'] == counts['path'] + extra_kernels
