@@ -150,7 +150,8 @@ def compare_command(args):
     select_variant(args.variant)
     check_ladder(ladder, args.max_depth)
     run_compare(scenes, args.output, args.references, res=args.res, max_depth=args.max_depth,
-                pcb_spp=args.pcb_spp, pcb_ladder=ladder, path_spp=spp, ref_spp=args.ref_spp)
+                pcb_spp=args.pcb_spp, pcb_ladder=ladder, path_spp=spp, ref_spp=args.ref_spp,
+                oidn=not args.no_oidn, pixel_filter=args.filter)
     return 0
 
 
@@ -202,7 +203,8 @@ def make_parser():
                          help='output folder; a run replaces its files there only once '
                          'it is complete')
     compare.add_argument('--references', default=REFERENCE_DIR,
-                         help='folder of NAME_{depth3,full}_RES.exr references')
+                         help='folder of references: NAME_{depth3,full}_RES.exr (scene '
+                         'filter), NAME_..._RES_box.exr (box filter)')
     compare.add_argument('--res', type=int, default=256)
     compare.add_argument('--max-depth', type=int, default=-1)
     compare.add_argument('--pcb-spp', type=int, default=64)
@@ -211,6 +213,12 @@ def make_parser():
     compare.add_argument('--path-spp', help='comma-separated spp ladder for path')
     compare.add_argument('--ref-spp', type=int, default=4096,
                          help='spp of a reference rendered when none is stored')
+    compare.add_argument('--no-oidn', action='store_true',
+                         help='leave out pcb+oidn and path+oidn (default: with them when '
+                         'pyoidn is installed)')
+    compare.add_argument('--filter', choices=('box', 'scene'), default='box',
+                         help="pixel filter of every method and the reference: box (OIDN "
+                         "needs it; the scene must take $rfilter) or the scene's own")
     plot_cmd = sub.add_parser('plot', help='redraw plots and summary from a compare CSV',
                               parents=[common])
     plot_cmd.add_argument('csv')

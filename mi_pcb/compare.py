@@ -22,6 +22,7 @@ import time
 
 import mitsuba as mi
 
+from . import denoise
 from .device_info import device_label
 from .atomic_write import atomic_path, write_text
 from .images import read_exr, write_exr
@@ -29,7 +30,13 @@ from .metrics import METRICS, all_metrics
 from .timing import timed
 
 CSV_COLUMNS = ('scene', 'method', 'run', 'setting', 'spp', 'seconds', 'bake_seconds',
-               'render_seconds', 'first_seconds') + METRICS + ('image', 'variant', 'device')
+               'render_seconds', 'denoise_seconds', 'first_seconds') + METRICS + (
+                   'image', 'filter', 'variant', 'device')
+TIME_COLUMNS = ('seconds', 'bake_seconds', 'render_seconds', 'denoise_seconds',
+                'first_seconds')
+
+#: The methods compared, in the order of tables and plots, with their plot styles.
+METHODS = {'pcb': 'o-', 'path': 's--', 'pcb+oidn': 'D-', 'path+oidn': '^--'}
 
 #: Default pcb ladder: one setting a rung, as 'key=value,key=value'.
 PCB_LADDER = ('surfels=20000,max_solid_angle=0.1', 'surfels=50000',
@@ -95,9 +102,24 @@ def parse_spp_list(text):
     return values
 
 
-def reference_path(references, scene_name, max_depth, res):
+def reference_path(references, scene_name, max_depth, res, pixel_filter='scene'):
+    """The stored reference of a scene: NAME_{depth3,full}_RES.exr under the scene's own
+    pixel filter, NAME_..._RES_box.exr under a box filter."""
     tag = 'full' if max_depth == -1 else f'depth{max_depth}'
-    return os.path.join(references, f'{scene_name}_{tag}_{res}.exr')
+    suffix = '' if pixel_filter == 'scene' else f'_{pixel_filter}'
+    return os.path.join(references, f'{scene_name}_{tag}_{res}{suffix}.exr')
+
+
+def load_scene(scene_file, res, pixel_filter):
+    """The scene at `res`; under a box pixel filter when `pixel_filter` is 'box' and the
+    scene takes ``$rfilter`` (every suite scene does). Returns (scene, filter used)."""
+    if pixel_filter == 'box':
+        try:
+            return mi.load_file(scene_file, res=res, rfilter='box'), 'box'
+        except RuntimeError as error:
+            if '$rfilter' not in str(error):
+                raise
+    return mi.load_file(scene_file, res=res), 'scene'
 
 
 def _timed(render):
@@ -108,11 +130,15 @@ def _timed(render):
 
 
 def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladder,
-                  path_spp, ref_spp, log=print):
-    """Runs both ladders on one scene; returns the CSV rows."""
+                  path_spp, ref_spp, denoiser=None, pixel_filter='box', log=print):
+    """Runs both ladders on one scene, each image also denoised when `denoiser` (a
+    :class:`~mi_pcb.denoise.Denoiser`) is given; returns the CSV rows."""
     name = os.path.splitext(os.path.basename(scene_file))[0]
-    scene = mi.load_file(scene_file, res=res)
-    ref_file = reference_path(references, name, max_depth, res)
+    scene, used_filter = load_scene(scene_file, res, pixel_filter)
+    if used_filter != pixel_filter:
+        log(f'  {name}: the scene takes no $rfilter; every method keeps its own pixel '
+            'filter' + (' (OIDN needs a box filter)' if denoiser else ''))
+    ref_file = reference_path(references, name, max_depth, res, used_filter)
     if os.path.exists(ref_file):
         ref = read_exr(ref_file)
     else:
@@ -126,16 +152,23 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
     variant, device = mi.variant(), device_label()
     rows = []
 
-    def record(method, run, setting, spp, seconds, bake, first, image):
+    def record(method, run, setting, spp, seconds, bake, first, image, denoise=0.0):
         path = os.path.join(out, 'images', f'{name}_{method}_{run:02d}.exr')
         write_exr(path, image, half=True)
         errors = all_metrics(read_exr(path), ref)
         rows.append(dict(scene=name, method=method, run=run, setting=setting, spp=spp,
-                         seconds=seconds, bake_seconds=bake, render_seconds=seconds - bake,
+                         seconds=seconds, bake_seconds=bake,
+                         render_seconds=seconds - bake - denoise, denoise_seconds=denoise,
                          first_seconds=first, image=os.path.relpath(path, out),
-                         variant=variant, device=device, **errors))
-        log(f'  {name:>14} {method:>4} {setting:<50} {seconds * 1e3:9.1f} ms  '
+                         filter=used_filter, variant=variant, device=device, **errors))
+        log(f'  {name:>14} {method:>9} {setting:<50} {seconds * 1e3:9.1f} ms  '
             f'relMSE {errors["relmse"]:.3e}')
+
+    def record_denoised(method, run, setting, spp, seconds, bake, image):
+        # Guides and denoising, cold then warm; their time adds to the render's.
+        first, warm, clean = _timed(lambda: denoiser(scene, image, spp, seed=run))
+        record(method + '+oidn', run, setting, spp, seconds + warm, bake, first, clean,
+               denoise=warm)
 
     os.makedirs(os.path.join(out, 'images'), exist_ok=True)
     # The ladder varies the scene's own pcb settings (surfel_mode, say, for instances).
@@ -153,11 +186,15 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
         first, warm, image = _timed(render_pcb)
         bake = sum(holder['integrator'].timings.values())
         record('pcb', run, setting, pcb_spp, warm, bake, first, image)
+        if denoiser is not None:
+            record_denoised('pcb', run, setting, pcb_spp, warm, bake, image)
     path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
     for run, spp in enumerate(path_spp):
         first, warm, image = _timed(lambda: mi.render(scene, integrator=path, spp=spp,
                                                       seed=100 + run))
         record('path', run, f'spp={spp}', spp, warm, 0.0, first, image)
+        if denoiser is not None:
+            record_denoised('path', run, f'spp={spp}', spp, warm, 0.0, image)
     return rows
 
 
@@ -179,7 +216,7 @@ def read_csv(path):
                              f"{', '.join(missing[:3])})")
         rows = list(reader)
     for row in rows:
-        for key in ('seconds', 'bake_seconds', 'render_seconds', 'first_seconds') + METRICS:
+        for key in TIME_COLUMNS + METRICS:
             row[key] = float(row[key]) if row[key] not in ('', 'None') else None
     return rows
 
@@ -193,14 +230,18 @@ def _fmt_error(error):
     return '-' if error is None else f'{error:.2e}'
 
 
-def _ahead(pcb, path, unit):
-    """Which of two smaller-is-better values (None: not reached) wins, and by how much."""
-    if pcb is None and path is None:
+def _ahead(values, unit):
+    """The best of {method: smaller-is-better value or None (not reached)}, and how it
+    stands against the best of the other family (pcb methods against path methods)."""
+    reached = {m: v for m, v in values.items() if v is not None}
+    if not reached:
         return '-'
-    winner = 'pcb' if path is None or (pcb is not None and pcb < path) else 'path'
-    if pcb is not None and path is not None and min(pcb, path) > 0:
-        winner += f' ({max(pcb, path) / min(pcb, path):.1f}x{unit})'
-    return winner
+    winner = min(reached, key=reached.get)
+    family = winner.split('+')[0]
+    others = [v for m, v in reached.items() if m.split('+')[0] != family]
+    if not others or reached[winner] <= 0:
+        return winner
+    return f'{winner} ({min(others) / reached[winner]:.1f}x{unit} than {"path" if family == "pcb" else "pcb"})'
 
 
 def _best(rows, method, value, within):
@@ -210,26 +251,31 @@ def _best(rows, method, value, within):
 
 
 def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
-    """Markdown: per scene, time to reach each error level; best error at each budget."""
-    lines = ['# pcb against path: relMSE against warm run time', '']
+    """Markdown: per scene, each method's time to reach each error level, and its best
+    error within each time budget."""
+    lines = ['# pcb against path (and both denoised): relMSE against warm run time', '']
     if rows:
-        lines += [f"Variant {rows[0]['variant']} on {rows[0]['device']}.", '']
+        lines += [f"Variant {rows[0]['variant']} on {rows[0]['device']}, pixel filter "
+                  f"{rows[0].get('filter') or 'of the scene'}; OIDN time (guides and "
+                  "denoising) is included in its method's time.", '']
     for scene in dict.fromkeys(r['scene'] for r in rows):
         mine = [r for r in rows if r['scene'] == scene]
-        lines += [f'## {scene}', '', '| relMSE at most | pcb reaches it in | path reaches it in '
-                  '| faster |', '| --- | --- | --- | --- |']
+        methods = [m for m in METHODS if any(r['method'] == m for r in mine)]
+        head = ' | '.join(methods)
+        rule = ' | '.join('---' for _ in methods)
+        lines += [f'## {scene}', '', f'| relMSE at most | {head} | fastest |',
+                  f'| --- | {rule} | --- |']
         for level in error_levels:
-            a, b = (_best(mine, m, 'seconds', lambda r: r['relmse'] <= level)
-                    for m in ('pcb', 'path'))
-            lines.append(f'| {level:g} | {_fmt_time(a)} | {_fmt_time(b)} | '
-                         f'{_ahead(a, b, "")} |')
-        lines += ['', '| time budget | best pcb relMSE | best path relMSE | ahead |',
-                  '| --- | --- | --- | --- |']
+            times = {m: _best(mine, m, 'seconds', lambda r: r['relmse'] <= level)
+                     for m in methods}
+            cells = ' | '.join(_fmt_time(times[m]) for m in methods)
+            lines.append(f'| {level:g} | {cells} | {_ahead(times, " faster")} |')
+        lines += ['', f'| time budget | {head} | lowest error |', f'| --- | {rule} | --- |']
         for budget in budgets:
-            a, b = (_best(mine, m, 'relmse', lambda r: r['seconds'] <= budget)
-                    for m in ('pcb', 'path'))
-            lines.append(f'| {_fmt_time(budget)} | {_fmt_error(a)} | {_fmt_error(b)} | '
-                         f'{_ahead(a, b, " lower error")} |')
+            errors = {m: _best(mine, m, 'relmse', lambda r: r['seconds'] <= budget)
+                      for m in methods}
+            cells = ' | '.join(_fmt_error(errors[m]) for m in methods)
+            lines.append(f'| {_fmt_time(budget)} | {cells} | {_ahead(errors, " lower")} |')
         lines.append('')
     return '\n'.join(lines)
 
@@ -252,14 +298,14 @@ def plot(rows, out):
     written = []
     for scene in dict.fromkeys(r['scene'] for r in rows):
         fig, ax = plt.subplots(figsize=(5, 3.6), dpi=110)
-        for method, style in (('pcb', 'o-'), ('path', 's--')):
+        for method, style in METHODS.items():
             pts = sorted((r['seconds'], r['relmse']) for r in rows
                          if r['scene'] == scene and r['method'] == method)
             if pts:
                 ax.plot(*zip(*pts), style, label=method)
         ax.set_xscale('log')
         ax.set_yscale('log')
-        ax.set_xlabel('warm run time (s), bake included for pcb')
+        ax.set_xlabel('warm run time (s): bake included for pcb, OIDN for +oidn')
         ax.set_ylabel('relMSE')
         ax.set_title(scene)
         ax.grid(True, which='both', alpha=0.3)
@@ -292,13 +338,23 @@ def _publish(staging, out):
 
 
 def run_compare(scene_files, out, references, res=256, max_depth=-1, pcb_spp=64,
-                pcb_ladder=PCB_LADDER, path_spp=PATH_SPP, ref_spp=4096, log=print):
-    """The whole comparison; writes compare.csv, summary.md and plots under `out`.
+                pcb_ladder=PCB_LADDER, path_spp=PATH_SPP, ref_spp=4096, oidn=True,
+                pixel_filter='box', log=print):
+    """The whole comparison; writes compare.csv, summary.md and plots under `out`. With
+    `oidn` (and pyoidn installed) every image is also denoised: the pcb+oidn and
+    path+oidn methods. Every method and the reference use one pixel filter: a box
+    (OIDN needs it) unless `pixel_filter` is 'scene'.
 
     The run is written into a staging folder inside `out` and its files replace the
     earlier run's only once it is complete: a failed run leaves the old one intact."""
     os.makedirs(out, exist_ok=True)
     staging = tempfile.mkdtemp(prefix='.compare-partial-', dir=out)
+    denoiser = None
+    if oidn and denoise.available():
+        denoiser = denoise.Denoiser()
+        log(f'OIDN on the {denoiser.device.upper()}: pcb+oidn and path+oidn as well')
+    elif oidn:
+        log(f'{denoise.INSTALL_HINT}: no pcb+oidn and path+oidn; going on without them')
     rows = []
     start = time.perf_counter()
     try:
@@ -306,7 +362,8 @@ def run_compare(scene_files, out, references, res=256, max_depth=-1, pcb_spp=64,
             log(f'[{k + 1}/{len(scene_files)}] {scene_file} ({mi.variant()}, '
                 f'{time.perf_counter() - start:.0f} s so far)')
             rows += compare_scene(scene_file, staging, references, res, max_depth, pcb_spp,
-                                  pcb_ladder, path_spp, ref_spp, log)
+                                  pcb_ladder, path_spp, ref_spp, denoiser, pixel_filter,
+                                  log)
             write_csv(os.path.join(staging, 'compare.csv'), rows)
         plots = write_report(rows, staging)
     except BaseException:

@@ -3,6 +3,7 @@
          walls and ceiling get much of their light as red bounce from the floor. -->
     <default name="res" value="256"/>
     <default name="spp" value="64"/>
+    <default name="rfilter" value="gaussian"/>
     <default name="surfels" value="30000"/>
     <default name="max_depth" value="-1"/>
 
@@ -20,7 +21,7 @@
         <film type="hdrfilm">
             <integer name="width" value="$res"/>
             <integer name="height" value="$res"/>
-            <rfilter type="gaussian"/>
+            <rfilter type="$rfilter"/>
         </film>
     </sensor>
 

@@ -2,6 +2,7 @@
     <!-- The Cornell box of mi.cornell_box(), rendered with point-based colour bleeding. -->
     <default name="res" value="256"/>
     <default name="spp" value="64"/>
+    <default name="rfilter" value="gaussian"/>
     <default name="surfels" value="30000"/>
     <default name="max_depth" value="-1"/>
 
@@ -20,7 +21,7 @@
         <film type="hdrfilm">
             <integer name="width" value="$res"/>
             <integer name="height" value="$res"/>
-            <rfilter type="gaussian"/>
+            <rfilter type="$rfilter"/>
         </film>
     </sensor>
 

@@ -2,6 +2,7 @@
     <!-- Objects on a ground plane under a constant environment light. -->
     <default name="res" value="256"/>
     <default name="spp" value="64"/>
+    <default name="rfilter" value="gaussian"/>
     <default name="surfels" value="30000"/>
     <default name="max_depth" value="-1"/>
 

@@ -3,6 +3,7 @@
          rough-plastic floor panel, lit by the ceiling light. -->
     <default name="res" value="256"/>
     <default name="spp" value="64"/>
+    <default name="rfilter" value="gaussian"/>
     <default name="surfels" value="30000"/>
     <default name="max_depth" value="-1"/>
 

@@ -3,6 +3,7 @@
          and a white box; the camera sees the room through both. -->
     <default name="res" value="256"/>
     <default name="spp" value="64"/>
+    <default name="rfilter" value="gaussian"/>
     <default name="surfels" value="30000"/>
     <default name="max_depth" value="-1"/>
 

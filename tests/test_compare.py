@@ -8,7 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from mi_pcb.compare import CSV_COLUMNS
+from mi_pcb import denoise
+from mi_pcb.compare import CSV_COLUMNS, run_compare
 from mi_pcb.images import read_exr
 from mi_pcb.metrics import mae, psnr, relmse, smape
 
@@ -40,7 +41,17 @@ def test02_compare_end_to_end(variant_llvm_ad_rgb, tmp_path):
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == CSV_COLUMNS
         rows = list(reader)
-    assert [r['method'] for r in rows] == ['pcb', 'pcb', 'path', 'path']
+    if denoise.available():
+        assert [r['method'] for r in rows] == ['pcb', 'pcb+oidn'] * 2 + ['path', 'path+oidn'] * 2
+        for row in rows:
+            denoised = row['method'].endswith('+oidn')
+            assert (float(row['denoise_seconds']) > 0) == denoised
+            assert float(row['seconds']) == pytest.approx(
+                float(row['bake_seconds']) + float(row['render_seconds'])
+                + float(row['denoise_seconds']))
+    else:
+        assert [r['method'] for r in rows] == ['pcb', 'pcb', 'path', 'path']
+    assert {r['filter'] for r in rows} == {'box'}
     ref = read_exr(str(out / 'images' / 'cornell_box_reference.exr'))
     for row in rows:
         image = read_exr(str(out / row['image']))
@@ -60,3 +71,30 @@ def test02_compare_end_to_end(variant_llvm_ad_rgb, tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert (out / 'summary.md').read_text() == summary
+
+
+def test03_compare_goes_on_without_oidn(variant_llvm_ad_rgb, tmp_path, monkeypatch):
+    monkeypatch.setattr(denoise, 'available', lambda: False)
+    lines = []
+    rows = run_compare([os.path.join(SCENES, 'cornell_box.xml')], str(tmp_path), str(tmp_path),
+                       res=8, max_depth=3, pcb_spp=2, pcb_ladder=['surfels=1000'],
+                       path_spp=[1], ref_spp=16, log=lines.append)
+    assert [r['method'] for r in rows] == ['pcb', 'path']
+    assert any('pyoidn is not installed' in line for line in lines)
+
+
+@pytest.mark.skipif(not denoise.available(), reason='pyoidn is not installed')
+def test04_denoiser_guides(variant_llvm_ad_rgb):
+    # OIDN with albedo and normal guides removes most of path's noise at 4 spp on the
+    # converged Cornell box (measured at 64x64: relMSE 0.079 -> 0.024; at 48x48 it did
+    # not help); guides that did not match the image (wrong channels, another filter)
+    # leave most of it.
+    import mitsuba as mi
+    from mi_pcb.compare import load_scene
+    scene, used = load_scene(os.path.join(SCENES, 'cornell_box.xml'), 64, 'box')
+    assert used == 'box'
+    path = mi.load_dict({'type': 'path'})
+    ref = np.array(mi.render(scene, integrator=path, spp=1024))
+    noisy = mi.render(scene, integrator=path, spp=4)
+    clean = denoise.Denoiser()(scene, noisy, 4)
+    assert relmse(np.array(clean), ref) < 0.5 * relmse(np.array(noisy), ref)

@@ -7,7 +7,7 @@
         <film type="hdrfilm">
             <integer name="width" value="$res"/>
             <integer name="height" value="$res"/>
-            <rfilter type="gaussian"/>
+            <rfilter type="$rfilter"/>
         </film>
     </sensor>
 </scene>
