@@ -1,4 +1,5 @@
-"""The point cloud an integrator renders with: loaded from a file, or baked once per scene."""
+"""The point cloud an integrator renders with: loaded from a file, or baked once per scene
+and baked again when the scene changes."""
 
 import os
 
@@ -6,6 +7,7 @@ import mitsuba as mi
 
 from .bake import bake
 from .point_cloud import PointCloud
+from .scene_fingerprint import changed_groups, scene_fingerprint
 
 
 def resolve_cloud_file(path):
@@ -19,7 +21,10 @@ def resolve_cloud_file(path):
 
 
 class SceneCloud:
-    """Gives a scene its point cloud: `path` loaded once if set, else baked on first use.
+    """Gives a scene its point cloud: `path` loaded once if set, else baked on first use
+    and again whenever the scene's geometry, materials or lights change (a
+    ``mi.traverse`` edit; the camera too for camera-mode surfels). ``changes`` names what
+    made the last bake (``['scene']`` for a new scene).
 
     Only the cloud of the most recent scene is kept (Mitsuba scenes take no weak
     references); rendering another scene bakes anew.
@@ -30,9 +35,22 @@ class SceneCloud:
         self.path = resolve_cloud_file(path) if path else ''
         self.scene = None
         self.cloud = None
+        self.fingerprint = None
+        self.changes = []
 
     def get(self, scene):
-        if self.cloud is None or (not self.path and scene is not self.scene):
-            self.cloud = PointCloud.load(self.path) if self.path else bake(scene, self.settings)
-            self.scene = scene
+        if self.path:
+            if self.cloud is None:
+                self.cloud = PointCloud.load(self.path)
+            return self.cloud
+        fingerprint = scene_fingerprint(scene)
+        if scene is not self.scene:
+            changes = ['scene']
+        else:
+            changes = [group for group in changed_groups(self.fingerprint, fingerprint)
+                       if group != 'camera' or self.settings.surfel_mode == 'camera']
+        if self.cloud is None or changes:
+            self.cloud = bake(scene, self.settings)
+            self.scene, self.changes = scene, changes
+        self.fingerprint = fingerprint
         return self.cloud

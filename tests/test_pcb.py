@@ -210,3 +210,41 @@ def test10_kernel_launches(variant_llvm_ad_rgb, spp, gather_samples, extra_kerne
         dr.set_flag(dr.JitFlag.KernelHistory, False)
         counts[name] = sum(k['type'] == dr.KernelType.JIT for k in history)
     assert counts['pcb'] == counts['path'] + extra_kernels
+
+
+@pytest.mark.parametrize('key, groups', [
+    ('light.emitter.radiance.value', ['light']),
+    ('white.reflectance.value', ['material']),
+    ('vertex_positions', ['geometry']),
+    ('light.to_world', ['geometry'])])
+def test11_scene_edits_reach_the_next_render(variant_llvm_ad_rgb, key, groups):
+    # An edit through mi.traverse reaches the next render through a new cloud: light
+    # radiance x4 scales the whole image x4 (light is linear in it; same seed, same
+    # samples); every white reflectance x0.5 at least halves the light bounced off the
+    # white walls; shrinking a mesh or moving the light changes the indirect light.
+    scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=16)
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 3000, 'max_depth': 3, 'aovs': 'indirect',
+                        'light_samples': 4})
+    before = np.array(mi.render(scene, integrator=pcb, spp=4, seed=0))
+    first_cloud = pcb.clouds.cloud
+    params = mi.traverse(scene)
+    key = next(k for k in params.keys() if k.endswith(key))
+    if key.endswith('to_world'):
+        params[key] = mi.Transform4f().translate([0.0, -0.3, 0.0]) @ params[key]
+    else:
+        params[key] = params[key] * {'light': 4.0, 'material': 0.5, 'geometry': 0.8}[groups[0]]
+    params.update()
+    after = np.array(mi.render(scene, integrator=pcb, spp=4, seed=0))
+    assert pcb.clouds.cloud is not first_cloud and pcb.clouds.changes == groups
+    indirect_ratio = after[..., 3:6].sum() / before[..., 3:6].sum()
+    if groups == ['light']:
+        assert indirect_ratio == pytest.approx(4.0, rel=1e-3)
+        assert after[..., :3].sum() / before[..., :3].sum() == pytest.approx(4.0, rel=1e-3)
+    elif groups == ['material']:
+        assert indirect_ratio < 0.75
+    else:
+        assert abs(indirect_ratio - 1.0) > 0.01
+    # No edit: the cloud is kept.
+    cloud = pcb.clouds.cloud
+    mi.render(scene, integrator=pcb, spp=4, seed=0)
+    assert pcb.clouds.cloud is cloud
