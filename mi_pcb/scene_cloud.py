@@ -6,6 +6,7 @@ import os
 import mitsuba as mi
 
 from .bake import bake
+from .cloud_cache import CloudCache
 from .point_cloud import PointCloud
 from .scene_fingerprint import changed_groups, scene_fingerprint
 
@@ -24,15 +25,19 @@ class SceneCloud:
     """Gives a scene its point cloud: `path` loaded once if set, else baked on first use
     and again whenever the scene's geometry, materials or lights change (a
     ``mi.traverse`` edit; the camera too for camera-mode surfels). ``changes`` names what
-    made the last bake (``['scene']`` for a new scene).
+    made the last bake (``['scene']`` for a new scene). With a `cache` folder, a bake is
+    first looked up there by the scene's content (``from_cache`` says whether it was
+    found) and stored there after baking.
 
     Only the cloud of the most recent scene is kept (Mitsuba scenes take no weak
     references); rendering another scene bakes anew.
     """
 
-    def __init__(self, settings, path=''):
+    def __init__(self, settings, path='', cache=''):
         self.settings = settings
         self.path = resolve_cloud_file(path) if path else ''
+        self.cache = CloudCache(cache)
+        self.from_cache = False
         self.scene = None
         self.cloud = None
         self.fingerprint = None
@@ -50,7 +55,8 @@ class SceneCloud:
             changes = [group for group in changed_groups(self.fingerprint, fingerprint)
                        if group != 'camera' or self.settings.surfel_mode == 'camera']
         if self.cloud is None or changes:
-            self.cloud = bake(scene, self.settings)
+            self.cloud, self.from_cache = self.cache.get(
+                scene, self.settings, lambda: bake(scene, self.settings))
             self.scene, self.changes = scene, changes
         self.fingerprint = fingerprint
         return self.cloud

@@ -7,6 +7,7 @@ from mitsuba.ad.integrators.common import mis_weight
 from mi_pcb.bounces import solve_bounces
 from mi_pcb.gather import GatherSettings, gather
 from mi_pcb.raycast import NO_HIT, raycast_octree
+from mi_pcb.cloud_cache import default_folder as default_cache_folder
 from mi_pcb.scene_cloud import SceneCloud
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
@@ -47,6 +48,13 @@ class PcbIntegrator(mi.SamplingIntegrator):
      * - point_cloud
        - |string|
        - A ``.npz`` cloud (``PointCloud.save``) to use instead of baking. (Default: none)
+
+     * - cache
+       - |string|
+       - Folder of baked clouds, keyed by the scene's content and the bake settings: a
+         later render (in any process) of the same scene loads its cloud instead of
+         baking; any change to the scene gives a new bake. An empty string turns it off.
+         (Default: ``$MI_PCB_CACHE``, else ``~/.cache/mi_pcb``)
 
      * - max_solid_angle
        - |float|
@@ -127,13 +135,14 @@ class PcbIntegrator(mi.SamplingIntegrator):
                              f"(got {self.max_bounces})")
         self.hide_emitters = bool(props.get('hide_emitters', False))
         self.point_cloud = str(props.get('point_cloud', ''))
+        self.cache = str(props.get('cache', default_cache_folder()))
         aovs = str(props.get('aovs', ''))
         self.aovs = [a.strip() for a in aovs.split(',') if a.strip()]
         unknown = [a for a in self.aovs if a not in AOV_CHANNELS]
         if unknown:
             raise ValueError(f"mi_pcb: parameter 'aovs' has unknown entries {unknown}; "
                              f"choose from {', '.join(AOV_CHANNELS)}")
-        self.clouds = SceneCloud(self.bake_settings, self.point_cloud)
+        self.clouds = SceneCloud(self.bake_settings, self.point_cloud, self.cache)
         self.solution = (None, None)
         self.timings = {}
         self._pixel_count = 1

@@ -4,6 +4,7 @@ import drjit as dr
 import mitsuba as mi
 
 from mi_pcb.raycast import raycast_octree
+from mi_pcb.cloud_cache import default_folder as default_cache_folder
 from mi_pcb.scene_cloud import SceneCloud
 from mi_pcb.settings import BakeSettings
 
@@ -52,6 +53,11 @@ class PcbSurfelsIntegrator(mi.SamplingIntegrator):
        - A ``.npz`` file written by ``PointCloud.save`` to render instead of baking.
          (Default: none, bake the scene)
 
+     * - cache
+       - |string|
+       - As for ``pcb``: folder of baked clouds keyed by the scene's content; empty
+         turns it off. (Default: ``$MI_PCB_CACHE``, else ``~/.cache/mi_pcb``)
+
      * - hide_emitters
        - |bool|
        - Hide emitters seen directly (surfels show black there, the environment is
@@ -72,8 +78,9 @@ class PcbSurfelsIntegrator(mi.SamplingIntegrator):
             raise ValueError(f"mi_pcb: parameter 'radius_scale' must lie in [1, 4] "
                              f"(got {self.radius_scale})")
         self.point_cloud = str(props.get('point_cloud', ''))
+        self.cache = str(props.get('cache', default_cache_folder()))
         self.hide_emitters = bool(props.get('hide_emitters', False))
-        self.clouds = SceneCloud(self.settings, self.point_cloud)
+        self.clouds = SceneCloud(self.settings, self.point_cloud, self.cache)
         self.timings = {}
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):

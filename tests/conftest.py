@@ -2,6 +2,9 @@
 
 import os
 
+# Tests bake their clouds: no cache unless a test asks for one (subprocesses inherit it).
+os.environ['MI_PCB_CACHE'] = ''
+
 import mi_pcb  # noqa: F401  (before drjit: picks a libLLVM >= 16)
 import drjit as dr
 import mitsuba as mi

@@ -1,0 +1,87 @@
+"""A disk cache of baked point clouds, keyed by everything a cloud depends on.
+
+The key hashes the scene's content as ``mi.traverse`` exposes it (every shape's geometry
+and transform, every BSDF, emitter and texture parameter with its plugin class; the
+sensors too for camera-mode surfels), the bake settings and this package's version. Any
+change to a scene file, a mesh or a texture that reaches the loaded scene changes the
+key: a miss, never a stale cloud. Entries are written atomically (a temporary file, then
+a rename), so renders sharing the folder never read half a file.
+
+The default folder is ``$MI_PCB_CACHE``, else ``$XDG_CACHE_HOME/mi_pcb`` (or
+``~/.cache/mi_pcb``); an empty folder name turns the cache off.
+"""
+
+import hashlib
+import os
+import re
+import time
+from importlib import metadata
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from .atomic_write import atomic_path
+from .point_cloud import PointCloud
+from .scene_fingerprint import _leaves
+
+_OBJECT_ID = re.compile(r'object_\d+')
+
+
+def default_folder():
+    """The cache folder used when the ``cache`` parameter is not given ('' = off)."""
+    if 'MI_PCB_CACHE' in os.environ:
+        return os.environ['MI_PCB_CACHE']
+    base = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'), '.cache')
+    return os.path.join(base, 'mi_pcb')
+
+
+def _package_version():
+    try:
+        return metadata.version('mi_pcb')
+    except metadata.PackageNotFoundError:
+        return 'unknown'
+
+
+def cloud_key(scene, settings):
+    """Hex key of the cloud `settings` (a BakeSettings) bake from `scene`."""
+    digest = hashlib.blake2b(digest_size=20)
+    digest.update(f'mi_pcb {_package_version()} {sorted(settings.to_dict().items())}'.encode())
+    params = mi.traverse(scene)
+    for key in params.keys():
+        node = params.properties[key][2]
+        if isinstance(node, (mi.Sensor, mi.Film)) and settings.surfel_mode != 'camera':
+            continue
+        # Unnamed objects are called object_<address>: a name that differs per process.
+        digest.update(f'{_OBJECT_ID.sub("object", key)} {node.class_name()}'.encode())
+        for leaf in _leaves(params[key]):
+            data = np.asarray(leaf.numpy()) if dr.is_array_v(leaf) else np.asarray(leaf)
+            digest.update(data.dtype.str.encode() + np.ascontiguousarray(data).tobytes())
+    return digest.hexdigest()
+
+
+class CloudCache:
+    """``get(scene, settings, bake)``: the cloud from the folder, or `bake()`'s, stored."""
+
+    def __init__(self, folder):
+        self.folder = folder
+
+    def path(self, key):
+        return os.path.join(self.folder, f'{key}.npz')
+
+    def get(self, scene, settings, bake):
+        """(cloud, True when it came from the cache)."""
+        if not self.folder:
+            return bake(), False
+        key = cloud_key(scene, settings)
+        path = self.path(key)
+        if os.path.isfile(path):
+            start = time.perf_counter()
+            cloud = PointCloud.load(path)
+            cloud.timings = {'cache load': time.perf_counter() - start}
+            return cloud, True
+        cloud = bake()
+        os.makedirs(self.folder, exist_ok=True)
+        with atomic_path(path) as tmp:
+            cloud.save(tmp)
+        return cloud, False
