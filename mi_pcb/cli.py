@@ -2,11 +2,13 @@
 
     mi-pcb render SCENE.xml [-o OUT.exr] [-m VARIANT] [-D key=value]... [--ply CLOUD.ply]
     mi-pcb compare [SCENE.xml ...] [-m VARIANT] [-o DIR] [--res 256] [--max-depth -1]
+    mi-pcb frames SCENE.xml (--orbit N | --sensors) -o DIR [--workers K] [--address ADDR]
     mi-pcb plot DIR/compare.csv
 
 ``render`` writes an EXR (float32 RGB) and a PNG preview beside it, and prints stage
 timings. ``compare`` measures error against run time for pcb and path (see
-:mod:`mi_pcb.compare`); ``plot`` redraws its plots and summary from its CSV.
+:mod:`mi_pcb.compare`); ``frames`` bakes once and renders many views (see
+:mod:`mi_pcb.frames`); ``plot`` redraws its plots and summary from its CSV.
 
 Every output is checked before any work (it may not be one of the scene's input files,
 and its extension must be the one written) and written atomically, so a failed command
@@ -155,6 +157,26 @@ def compare_command(args):
     return 0
 
 
+def frames_command(args):
+    from .frames import frame_name, run_frames
+    defines = _defines(args.define)
+    if not os.path.isfile(args.scene):
+        raise UsageError(f"scene file '{args.scene}' does not exist")
+    if not args.orbit and not args.sensors:
+        raise UsageError('give --orbit N or --sensors')
+    if args.workers < 0:
+        raise UsageError(f'--workers must be at least 0 (got {args.workers})')
+    if os.path.isfile(args.output):
+        raise UsageError(f"-o '{args.output}' must be a folder, not a file")
+    count = args.orbit or 1
+    check_outputs([('-o', os.path.join(args.output, frame_name(k)), '.exr')
+                   for k in range(count)], scene_inputs(args.scene, defines))
+    select_variant(args.variant)
+    run_frames(args.scene, defines, args.output, orbit=args.orbit, sensors=args.sensors,
+               spp=args.spp or 0, workers=args.workers, address=args.address)
+    return 0
+
+
 def plot_command(args):
     from .compare import matplotlib_available, read_csv, write_report
     rows = read_csv(args.csv)
@@ -219,6 +241,21 @@ def make_parser():
     compare.add_argument('--filter', choices=('box', 'scene'), default='box',
                          help="pixel filter of every method and the reference: box (OIDN "
                          "needs it; the scene must take $rfilter) or the scene's own")
+    frames = sub.add_parser('frames', help='bake once, render a camera orbit or every '
+                            'sensor, optionally on Ray workers', parents=[common])
+    frames.add_argument('scene', help='Mitsuba XML scene with a pcb or pcb_surfels integrator')
+    frames.add_argument('-o', '--output', required=True, help='folder of frame_NNNN.exr')
+    views = frames.add_mutually_exclusive_group()
+    views.add_argument('--orbit', type=_positive_int, metavar='N',
+                       help="N views orbiting the camera's target about its up axis")
+    views.add_argument('--sensors', action='store_true', help='one frame per sensor')
+    frames.add_argument('--workers', type=int, default=0, metavar='K',
+                        help='spread the frames over K Ray workers (0: this process)')
+    frames.add_argument('--address', help='an existing Ray cluster (default: start a '
+                        'local one)')
+    frames.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS)
+    frames.add_argument('-D', '--define', action='append', default=[], metavar='KEY=VALUE')
+    frames.add_argument('--spp', type=_positive_int)
     plot_cmd = sub.add_parser('plot', help='redraw plots and summary from a compare CSV',
                               parents=[common])
     plot_cmd.add_argument('csv')
@@ -253,7 +290,7 @@ def error_line(error):
 def main(argv=None):
     args = make_parser().parse_args(argv)
     command = {'render': render_command, 'compare': compare_command,
-               'plot': plot_command}[args.command]
+               'frames': frames_command, 'plot': plot_command}[args.command]
     try:
         return command(args)
     except KeyboardInterrupt:

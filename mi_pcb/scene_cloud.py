@@ -42,6 +42,7 @@ class SceneCloud:
         self.cloud = None
         self.fingerprint = None
         self.changes = []
+        self.pinned = False
 
     def get(self, scene):
         if self.path:
@@ -53,10 +54,18 @@ class SceneCloud:
             changes = ['scene']
         else:
             changes = [group for group in changed_groups(self.fingerprint, fingerprint)
-                       if group != 'camera' or self.settings.surfel_mode == 'camera']
+                       if group != 'camera' or (self.settings.surfel_mode == 'camera'
+                                                and not self.pinned)]
         if self.cloud is None or changes:
             self.cloud, self.from_cache = self.cache.get(
                 scene, self.settings, lambda: bake(scene, self.settings))
-            self.scene, self.changes = scene, changes
+            self.scene, self.changes, self.pinned = scene, changes, False
         self.fingerprint = fingerprint
         return self.cloud
+
+    def pin(self, scene, cloud):
+        """Renders `scene` with `cloud` from now on, whatever its camera does (frames of a
+        camera path share one cloud); an edit of its geometry, materials or lights still
+        bakes anew."""
+        self.scene, self.cloud, self.fingerprint = scene, cloud, scene_fingerprint(scene)
+        self.changes, self.pinned = [], True
