@@ -4,7 +4,9 @@ Per lane, one symbolic ``dr.while_loop`` walks the depth-first node array with s
 indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``; see
 :mod:`mi_pcb.raster`):
 
-* a node wholly below the tangent plane, or facing away by its normal cone, is culled;
+* a node wholly below the tangent plane is culled, and so is one facing away by its
+  normal cone that would be accepted as one disc (a larger one is opened: discs seen
+  from behind occlude, as in the exact ray cast);
 * a node the lane lies outside of, whose area subtends less than ``max_solid_angle``,
   is accepted as one disc: a cap of directions of its projected area towards the lane
   (from its area harmonics);
@@ -31,16 +33,14 @@ import mitsuba as mi
 import numpy as np
 
 from .raster import check_raster_res, make_raster
-from .raycast import NO_HIT, raycast_brute_force, raycast_octree
+from .raycast import NO_HIT, PLANE_TOLERANCE, raycast_brute_force, raycast_octree
 from .sh import SH_COEFFS, sh_basis
 
 #: Element ids in the raster: surfel index, or node index with this bit set.
 NODE_FLAG = 0x80000000
 NO_ELEMENT = 0xFFFFFFFF
-
-#: A surfel counts as above the tangent plane when its centre rises more than this
-#: fraction of its (scaled) radius over it.
-PLANE_TOLERANCE = 1e-3
+#: A raster pixel whose nearest core is a disc seen from behind: occluded, sends nothing.
+BACK_FACE = 0xFFFFFFFE
 
 
 @dataclass(frozen=True)
@@ -197,7 +197,11 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         sm = dr.gather(mi.Vector3f, cloud.normals, js, take_s)
         sr = dr.gather(mi.Float, cloud.radii, js, take_s) * scale
         sv = sp - p
-        ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr) & (dr.dot(sm, sv) < 0)
+        # A disc seen from behind is splatted too: it occludes, as in the exact ray cast
+        # (culling it let pixels see through gaps of a solid's near side onto the
+        # front-facing discs behind it: +2 % light against reference_gather).
+        ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr)
+        back_s = dr.dot(sm, sv) >= 0
         s['j'] = dr.select(take_s, js + 1, js)
 
         # 2. or tests a node: cull, accept as one disc, or open.
@@ -223,10 +227,14 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         sum_cos = cone_cos * spread_cos - cone_sin * spread_sin
         view_cos = dr.dot(axis, -nv) / dr.maximum(dist_n, 1e-30)
         facing_away = outside & (sum_cos > 0) & (view_cos <= -sum_sin)
-        cull = take_n & (below | facing_away)
         solid = dr.gather(mi.Float, cloud.area, node, take_n) / dr.maximum(dist_n * dist_n,
                                                                            1e-30)
-        accept = take_n & ~cull & outside & (solid < max_solid_angle)
+        small = outside & (solid < max_solid_angle)
+        # A node facing away is culled only where it would be accepted as one disc (its
+        # back sends nothing, and clusters do not occlude by their back); a larger one is
+        # opened so that its discs occlude what lies behind them, as they do in the ray cast.
+        cull = take_n & (below | (facing_away & small))
+        accept = take_n & ~cull & small
         leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
         open_leaf = take_n & ~cull & ~accept & leaf
         first = dr.gather(mi.UInt32, cloud.start, node, open_leaf)
@@ -260,7 +268,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['box_w'] = dr.select(new, box_w, s['box_w'])
         s['box_size'] = dr.select(new, mi.UInt32(i1 - i0 + 1) * box_w, s['box_size'])
         s['cursor'] = dr.select(new, 0, s['cursor'])
-        s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG, js), s['e_id'])
+        s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG,
+                                             dr.select(back_s, BACK_FACE, js)), s['e_id'])
         s['e_is_node'] = dr.select(new, ok_n, s['e_is_node'])
         s['e_pos'] = dr.select(new, dr.select(ok_n, centre, sp), s['e_pos'])
         s['e_nrm'] = dr.select(new, sm, s['e_nrm'])
@@ -349,7 +358,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
     count = raster.count
     # Cores on one surface overlap each other's rims at similar depths; only a rim this
     # much nearer than the core disputes it.
-    margin = 1.0 - min(0.5, max(0.05, settings.max_solid_angle ** 0.5))
+    margin = 1.0 - min(0.5, settings.max_solid_angle ** 0.5)
     tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
 
     lane = dr.arange(mi.UInt32, width)
@@ -362,13 +371,13 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                              | (rim.read(k, active) < margin * depth.read(k, active)))
         d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
         _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.radius_scale,
-                                        disputed)
+                                        disputed, plane=frame.n)
         # A disc crossed from behind occludes but sends nothing this way.
         facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
                         d) < 0
         occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
         element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
-                            element)
+                            dr.select(element == BACK_FACE, NO_ELEMENT, element))
         if record:
             dr.scatter(elements, element, lane * count + q, active)
         light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
@@ -403,7 +412,8 @@ def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, act
         k = dr.gather(mi.UInt32, raster.pixels, q)
         local = dr.gather(mi.Vector3f, raster.direction, k)
         d = frame.to_world(local)
-        _, hit = raycast_brute_force(cloud, p, d, tmin, dr.inf, settings.radius_scale, active)
+        _, hit = raycast_brute_force(cloud, p, d, tmin, dr.inf, settings.radius_scale, active,
+                                     plane=n)
         some = active & (hit != NO_HIT)
         seen = some & (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0)
         w = dr.gather(mi.Float, raster.cos_weight, k)

@@ -18,9 +18,15 @@ NO_HIT = 0xFFFFFFFF
 #: Back-facing hits are pushed back by this fraction of the disc radius.
 BACKFACE_BIAS = 1e-3
 
+#: A disc counts as above a gather's tangent plane when its centre rises more than this
+#: fraction of its (scaled) radius over it.
+PLANE_TOLERANCE = 1e-3
 
-def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active):
-    """Distance key of surfel j's disc along the ray, and whether it beats best_t."""
+
+def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
+    """Distance key of surfel j's disc along the ray, and whether it beats best_t.
+    With `plane` (the normal of a tangent plane through o), only discs whose centre lies
+    above that plane count."""
     p = dr.gather(mi.Point3f, cloud.positions, j, active)
     n = dr.gather(mi.Vector3f, cloud.normals, j, active)
     r = dr.gather(mi.Float, cloud.radii, j, active) * radius_scale
@@ -30,6 +36,11 @@ def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active):
     key = t + dr.select(cos > 0, BACKFACE_BIAS * r, 0.0)
     hit = active & (dr.abs(cos) > 1e-12) & (t > tmin) & (dr.squared_norm(q) <= r * r) \
         & (key < best_t)
+    if plane is not None:
+        # A gather ignores discs centred on or below its tangent plane: the neighbours on
+        # its own surface, and the enlarged discs of a convex edge's other face, which
+        # overhang the edge and would shadow the directions that graze past it.
+        hit &= dr.dot(p - o, plane) > PLANE_TOLERANCE * r
     return key, hit
 
 
@@ -47,11 +58,11 @@ def _safe_inverse(d):
     return dr.rcp(dr.select(dr.abs(d) < tiny, dr.copysign(tiny, d), d))
 
 
-def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True):
+def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True, plane=None):
     """Nearest disc along each ray through the octree: (distance key, surfel index).
 
     The index is NO_HIT where no disc lies in (tmin, tmax). `cloud` is a
-    :class:`~mi_pcb.point_cloud.DeviceCloud`.
+    :class:`~mi_pcb.point_cloud.DeviceCloud`; `plane` as for :func:`disc_hit`.
     """
     o, d = mi.Point3f(o), mi.Vector3f(d)
     inv_d = _safe_inverse(d)
@@ -66,7 +77,7 @@ def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True):
     def body(node, j, j_end, best_t, best, visits):
         # Lanes with queued leaf surfels test one disc.
         in_leaf = j < j_end
-        key, hit = disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, in_leaf)
+        key, hit = disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, in_leaf, plane)
         best_t = dr.select(hit, key, best_t)
         best = dr.select(hit, j, best)
         j = dr.select(in_leaf, j + 1, j)
@@ -95,15 +106,16 @@ def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True):
     return best_t, best, visits
 
 
-def raycast_brute_force(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True):
+def raycast_brute_force(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True, plane=None):
     """Reference for :func:`raycast_octree`: tests every disc, in surfel order."""
     o, d = mi.Point3f(o), mi.Vector3f(d)
+    plane = None if plane is None else mi.Vector3f(plane)
     width = dr.width(o)
     surfel_count = dr.opaque(mi.UInt32, cloud.surfel_count)
     state = (mi.UInt32(0), dr.zeros(mi.Float, width) + tmax, dr.full(mi.UInt32, NO_HIT, width))
 
     def body(j, best_t, best):
-        key, hit = disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, True)
+        key, hit = disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, True, plane)
         return j + 1, dr.select(hit, key, best_t), dr.select(hit, j, best)
 
     j, best_t, best = dr.while_loop(

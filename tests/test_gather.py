@@ -41,18 +41,44 @@ def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_c
     for max_solid_angle in (0.1, 0.03, 0.0):
         g = gather(cloud, p, n, GatherSettings(max_solid_angle=max_solid_angle))
         errors[max_solid_angle] = relative_l1(g.radiance.numpy(), ref_radiance)
-        # Mean light within 5 % at every setting.
+        # Mean light within 5 % at every setting (clusters' harmonics approximate).
         assert g.radiance.numpy().mean(axis=1) == pytest.approx(ref_radiance.mean(axis=1),
                                                                  rel=0.05)
         if max_solid_angle == 0.0:
             # No clusters: the same discs, so the same covered hemisphere.
             assert np.allclose(g.occlusion.numpy(), ref.occlusion.numpy(), atol=1e-5)
-    # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0.
-    assert errors[0.1] < 0.12 and errors[0.03] < 0.09 and errors[0.0] < 0.06
+            # and the same nearest disc but for ties between coplanar neighbours (their
+            # ray distances are equal, a fifth of the pixels here): those swap one
+            # surfel's light-sample noise for its neighbour's, unbiased, ~0.1 % on the
+            # mean of ~5000 swapped pixels with 4 light samples. 0.5 % bounds it.
+            assert g.radiance.numpy().mean(axis=1) == pytest.approx(
+                ref_radiance.mean(axis=1), rel=5e-3)
+    # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0;
+    # at 0 only the tie swaps above remain (a fifth of the pixels, ~10 % apart: ~2 %).
+    assert errors[0.1] < 0.12 and errors[0.03] < 0.09 and errors[0.0] < 0.03
     assert errors[0.0] < errors[0.03] < errors[0.1]
 
 
-def test02_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb):
+def test02_without_clusters_gather_equals_reference_for_uniform_light(variant_llvm_ad_rgb,
+                                                                     cornell_cloud):
+    # Every disc sends 1 (0 from behind): without clusters the gather sees the nearest
+    # disc the reference's exact ray cast sees, so both sum the same pixel weights. Only a
+    # tie of a front and a back disc at one distance (a solid's edge) may differ: at most
+    # one pixel (weight <= 4 / res^2 = 0.0625) in a few lanes.
+    host, p, n = cornell_cloud
+    cloud = host.device()
+    ones = dr.full(mi.Color3f, 1.0, len(host))
+    power = NodeHarmonics(host.octree, host.normals, host.radii).power(ones)
+    settings = GatherSettings(max_solid_angle=0.0)
+    g = gather(cloud, p, n, settings, radiance=ones, sh_power=power).radiance.numpy()[0]
+    ref = reference_gather(cloud, p, n, settings, radiance=ones).radiance.numpy()[0]
+    diff = np.abs(g - ref)
+    assert np.mean(diff <= 1e-5) >= 0.99
+    assert diff.max() <= 0.0625 + 1e-5
+    assert g.mean() == pytest.approx(ref.mean(), rel=1e-4)
+
+
+def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb):
     # Inside a closed sphere of uniform radiance 1 every pixel sees 1: the sum is pi.
     scene = mi.load_dict({'type': 'scene', 'sphere': {
         'type': 'sphere', 'flip_normals': True, 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
@@ -72,7 +98,7 @@ def test02_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb):
     assert g.occlusion.numpy().mean() == pytest.approx(1.0, abs=2e-4)
 
 
-def test03_node_harmonics_on_device_match_host_build(variant_llvm_ad_rgb, cornell_cloud):
+def test04_node_harmonics_on_device_match_host_build(variant_llvm_ad_rgb, cornell_cloud):
     host, _, _ = cornell_cloud
     # The host build of the same (already Morton-ordered) surfels gives the same nodes.
     tree = build_octree(host.positions, host.normals, host.radii, host.radiance)
@@ -87,7 +113,7 @@ def test03_node_harmonics_on_device_match_host_build(variant_llvm_ad_rgb, cornel
     assert np.allclose(host.octree.sh_power, power, atol=1e-6 * np.abs(power).max())
 
 
-def test04_settings_are_validated():
+def test05_settings_are_validated():
     for kwargs, name in (({'max_solid_angle': -1.0}, 'max_solid_angle'),
                          ({'raster_res': 1}, 'raster_res'),
                          ({'radius_scale': 0.5}, 'radius_scale')):
