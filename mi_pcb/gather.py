@@ -14,7 +14,8 @@ indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``;
   per pixel (ray-disc), which keeps corners and contact regions free of leaks.
 
 Every element has a solid core (its true cap or disc; per pixel, the nearest core
-wins) and a rim out to ``radius_scale`` times its radius. Then each pixel is resolved:
+wins) and a rim out to ``radius_scale`` (at least ``COVER_SCALE``) times its radius.
+Then each pixel is resolved:
 one that no core covers, or whose nearest rim lies clearly in front of its core (a gap
 between discs, or a silhouette), is ray cast exactly through the octree. A node's
 radiance towards the lane is its power over its projected area (both from spherical
@@ -43,12 +44,30 @@ NO_ELEMENT = 0xFFFFFFFF
 BACK_FACE = 0xFFFFFFFE
 
 
+#: Discs are splatted (rim) and ray cast at no less than this multiple of their radius.
+#: A disc has its surfel's share of the surface as area, so true discs cannot
+#: tile it: circles of the cells' area leave 9 % of a hexagonal layout and more of a
+#: stratified one uncovered, and a ray cast at radius_scale 1.0 saw through the surface
+#: there (-24 % indirect light on the Cornell box). 1.5 is the default radius_scale, the
+#: scale at which the area mode's layouts were checked to close (sphere furnace:
+#: 1e-4 of the hemisphere lost at 2 000 surfels).
+COVER_SCALE = 1.5
+
+
 @dataclass(frozen=True)
 class GatherSettings:
     """Gather parameters (documented with the ``pcb`` plugin)."""
     max_solid_angle: float = 0.03
     raster_res: int = 8
     radius_scale: float = 1.5
+
+    @property
+    def disc_scale(self):
+        """Scale of the discs' rims and of the exact ray casts: radius_scale, but never
+        below COVER_SCALE. The rim must reach as far as the cast discs, or the pixels
+        where those differ from the cores are never disputed (radius_scale 1.0 with the
+        cast alone at 1.5 still lost 2-3 % of one bounce on the Cornell box)."""
+        return max(self.radius_scale, COVER_SCALE)
 
     def __post_init__(self):
         if not isinstance(self.max_solid_angle, (int, float)) or \
@@ -159,7 +178,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     frame = mi.Frame3f(n)
     width = dr.width(p)
     active = mi.Bool(active)
-    scale = settings.radius_scale
+    scale = settings.disc_scale
     node_count = dr.opaque(mi.UInt32, cloud.node_count)
     max_solid_angle = dr.opaque(mi.Float, settings.max_solid_angle)
 
@@ -370,7 +389,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         disputed = active & ((element == NO_ELEMENT)
                              | (rim.read(k, active) < margin * depth.read(k, active)))
         d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
-        _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.radius_scale,
+        _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
                                         disputed, plane=frame.n)
         # A disc crossed from behind occludes but sends nothing this way.
         facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
@@ -399,7 +418,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
 
 def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True):
     """Slow reference for :func:`gather`: every pixel's ray cast against every surfel disc
-    (``radius_scale`` times its radius; a disc crossed from behind occludes and sends
+    (``disc_scale`` times its radius; a disc crossed from behind occludes and sends
     nothing), no octree, no clusters."""
     radiance = cloud.radiance if radiance is None else radiance
     raster = device_raster(settings.raster_res)
@@ -412,7 +431,7 @@ def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, act
         k = dr.gather(mi.UInt32, raster.pixels, q)
         local = dr.gather(mi.Vector3f, raster.direction, k)
         d = frame.to_world(local)
-        _, hit = raycast_brute_force(cloud, p, d, tmin, dr.inf, settings.radius_scale, active,
+        _, hit = raycast_brute_force(cloud, p, d, tmin, dr.inf, settings.disc_scale, active,
                                      plane=n)
         some = active & (hit != NO_HIT)
         seen = some & (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0)

@@ -78,8 +78,11 @@ def test02_without_clusters_gather_equals_reference_for_uniform_light(variant_ll
     assert g.mean() == pytest.approx(ref.mean(), rel=1e-4)
 
 
-def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb):
-    # Inside a closed sphere of uniform radiance 1 every pixel sees 1: the sum is pi.
+@pytest.mark.parametrize('radius_scale', [1.0, 1.5])
+def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb, radius_scale):
+    # Inside a closed sphere of uniform radiance 1 every pixel sees 1: the sum is pi, at
+    # every radius_scale of the documented range (true discs alone leave gaps: 1.0 once
+    # saw 0.951 pi).
     scene = mi.load_dict({'type': 'scene', 'sphere': {
         'type': 'sphere', 'flip_normals': True, 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
         'emitter': {'type': 'area', 'radiance': 1.0}}})
@@ -90,7 +93,8 @@ def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb):
     n = dr.gather(mi.Vector3f, cloud.normals, idx)
     ones = dr.full(mi.Color3f, 1.0, len(host))
     power = NodeHarmonics(host.octree, host.normals, host.radii).power(ones)
-    g = gather(cloud, p, n, GatherSettings(), radiance=ones, sh_power=power)
+    g = gather(cloud, p, n, GatherSettings(radius_scale=radius_scale), radiance=ones,
+               sh_power=power)
     # Energy lost between discs: at most 2e-4 on average (what albedo 0.99 tolerates)
     # and 1 % anywhere.
     assert g.radiance.numpy().mean() == pytest.approx(np.pi, rel=2e-4)
