@@ -20,7 +20,8 @@ import numpy as np
 from .gather import gather, regather
 from .node_harmonics import NodeHarmonics
 
-#: Two successive decay-ratio estimates this close (relative) allow the closed-form tail.
+#: Two successive decay-ratio estimates lambda this close, relative to 1 - lambda, allow
+#: the closed-form tail: the tail factor lambda / (1 - lambda) is then known to ~1 %.
 RATIO_STABILITY = 0.01
 
 #: Decay ratios are clamped below this (the tail stays finite).
@@ -91,8 +92,11 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
             prev_norm = _area_dot(area, previous, previous)
             new_ratio = np.clip(_area_dot(area, delta, previous) / np.maximum(prev_norm, 1e-30),
                                 0.0, MAX_RATIO)
+            # The tail's error is d lambda / (1 - lambda)^2 per unit update: a stability test
+            # relative to lambda itself accepted lambda 0.988 for 0.989 in the cube furnace
+            # (albedo 0.99: 84 instead of 93), so it is measured against 1 - lambda.
             stable = ratio is not None and np.all(
-                np.abs(new_ratio - ratio) <= RATIO_STABILITY * np.maximum(new_ratio, 1e-6))
+                np.abs(new_ratio - ratio) <= RATIO_STABILITY * np.maximum(1.0 - new_ratio, 1e-6))
             ratio = new_ratio
             solution.ratio = ratio.tolist()
             if stable:
