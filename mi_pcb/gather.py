@@ -4,7 +4,9 @@ Per lane, one symbolic ``dr.while_loop`` walks the depth-first node array with s
 indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``; see
 :mod:`mi_pcb.raster`):
 
-* a node wholly below the tangent plane, or facing away by its normal cone, is culled;
+* a node wholly below the tangent plane is culled, and so is one facing away by its
+  normal cone that would be accepted as one disc (a larger one is opened: discs seen
+  from behind occlude, as in the exact ray cast);
 * a node the lane lies outside of, whose area subtends less than ``max_solid_angle``,
   is accepted as one disc: a cap of directions of its projected area towards the lane
   (from its area harmonics);
@@ -12,7 +14,8 @@ indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``;
   per pixel (ray-disc), which keeps corners and contact regions free of leaks.
 
 Every element has a solid core (its true cap or disc; per pixel, the nearest core
-wins) and a rim out to ``radius_scale`` times its radius. Then each pixel is resolved:
+wins) and a rim out to ``radius_scale`` (at least ``COVER_SCALE``) times its radius.
+Then each pixel is resolved:
 one that no core covers, or whose nearest rim lies clearly in front of its core (a gap
 between discs, or a silhouette), is ray cast exactly through the octree. A node's
 radiance towards the lane is its power over its projected area (both from spherical
@@ -31,16 +34,24 @@ import mitsuba as mi
 import numpy as np
 
 from .raster import check_raster_res, make_raster
-from .raycast import NO_HIT, raycast_brute_force, raycast_octree
+from .raycast import NO_HIT, PLANE_TOLERANCE, raycast_brute_force, raycast_octree
 from .sh import SH_COEFFS, sh_basis
 
 #: Element ids in the raster: surfel index, or node index with this bit set.
 NODE_FLAG = 0x80000000
 NO_ELEMENT = 0xFFFFFFFF
+#: A raster pixel whose nearest core is a disc seen from behind: occluded, sends nothing.
+BACK_FACE = 0xFFFFFFFE
 
-#: A surfel counts as above the tangent plane when its centre rises more than this
-#: fraction of its (scaled) radius over it.
-PLANE_TOLERANCE = 1e-3
+
+#: Discs are splatted (rim) and ray cast at no less than this multiple of their radius.
+#: A disc has its surfel's share of the surface as area, so true discs cannot
+#: tile it: circles of the cells' area leave 9 % of a hexagonal layout and more of a
+#: stratified one uncovered, and a ray cast at radius_scale 1.0 saw through the surface
+#: there (-24 % indirect light on the Cornell box). 1.5 is the default radius_scale, the
+#: scale at which the area mode's layouts were checked to close (sphere furnace:
+#: 1e-4 of the hemisphere lost at 2 000 surfels).
+COVER_SCALE = 1.5
 
 
 @dataclass(frozen=True)
@@ -49,6 +60,14 @@ class GatherSettings:
     max_solid_angle: float = 0.03
     raster_res: int = 8
     radius_scale: float = 1.5
+
+    @property
+    def disc_scale(self):
+        """Scale of the discs' rims and of the exact ray casts: radius_scale, but never
+        below COVER_SCALE. The rim must reach as far as the cast discs, or the pixels
+        where those differ from the cores are never disputed (radius_scale 1.0 with the
+        cast alone at 1.5 still lost 2-3 % of one bounce on the Cornell box)."""
+        return max(self.radius_scale, COVER_SCALE)
 
     def __post_init__(self):
         if not isinstance(self.max_solid_angle, (int, float)) or \
@@ -159,7 +178,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     frame = mi.Frame3f(n)
     width = dr.width(p)
     active = mi.Bool(active)
-    scale = settings.radius_scale
+    scale = settings.disc_scale
     node_count = dr.opaque(mi.UInt32, cloud.node_count)
     max_solid_angle = dr.opaque(mi.Float, settings.max_solid_angle)
 
@@ -197,7 +216,11 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         sm = dr.gather(mi.Vector3f, cloud.normals, js, take_s)
         sr = dr.gather(mi.Float, cloud.radii, js, take_s) * scale
         sv = sp - p
-        ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr) & (dr.dot(sm, sv) < 0)
+        # A disc seen from behind is splatted too: it occludes, as in the exact ray cast
+        # (culling it let pixels see through gaps of a solid's near side onto the
+        # front-facing discs behind it: +2 % light against reference_gather).
+        ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr)
+        back_s = dr.dot(sm, sv) >= 0
         s['j'] = dr.select(take_s, js + 1, js)
 
         # 2. or tests a node: cull, accept as one disc, or open.
@@ -223,10 +246,14 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         sum_cos = cone_cos * spread_cos - cone_sin * spread_sin
         view_cos = dr.dot(axis, -nv) / dr.maximum(dist_n, 1e-30)
         facing_away = outside & (sum_cos > 0) & (view_cos <= -sum_sin)
-        cull = take_n & (below | facing_away)
         solid = dr.gather(mi.Float, cloud.area, node, take_n) / dr.maximum(dist_n * dist_n,
                                                                            1e-30)
-        accept = take_n & ~cull & outside & (solid < max_solid_angle)
+        small = outside & (solid < max_solid_angle)
+        # A node facing away is culled only where it would be accepted as one disc (its
+        # back sends nothing, and clusters do not occlude by their back); a larger one is
+        # opened so that its discs occlude what lies behind them, as they do in the ray cast.
+        cull = take_n & (below | (facing_away & small))
+        accept = take_n & ~cull & small
         leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
         open_leaf = take_n & ~cull & ~accept & leaf
         first = dr.gather(mi.UInt32, cloud.start, node, open_leaf)
@@ -260,7 +287,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['box_w'] = dr.select(new, box_w, s['box_w'])
         s['box_size'] = dr.select(new, mi.UInt32(i1 - i0 + 1) * box_w, s['box_size'])
         s['cursor'] = dr.select(new, 0, s['cursor'])
-        s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG, js), s['e_id'])
+        s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG,
+                                             dr.select(back_s, BACK_FACE, js)), s['e_id'])
         s['e_is_node'] = dr.select(new, ok_n, s['e_is_node'])
         s['e_pos'] = dr.select(new, dr.select(ok_n, centre, sp), s['e_pos'])
         s['e_nrm'] = dr.select(new, sm, s['e_nrm'])
@@ -349,7 +377,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
     count = raster.count
     # Cores on one surface overlap each other's rims at similar depths; only a rim this
     # much nearer than the core disputes it.
-    margin = 1.0 - min(0.5, max(0.05, settings.max_solid_angle ** 0.5))
+    margin = 1.0 - min(0.5, settings.max_solid_angle ** 0.5)
     tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
 
     lane = dr.arange(mi.UInt32, width)
@@ -361,14 +389,14 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         disputed = active & ((element == NO_ELEMENT)
                              | (rim.read(k, active) < margin * depth.read(k, active)))
         d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
-        _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.radius_scale,
-                                        disputed)
+        _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
+                                        disputed, plane=frame.n)
         # A disc crossed from behind occludes but sends nothing this way.
         facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
                         d) < 0
         occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
         element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
-                            element)
+                            dr.select(element == BACK_FACE, NO_ELEMENT, element))
         if record:
             dr.scatter(elements, element, lane * count + q, active)
         light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
@@ -390,7 +418,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
 
 def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True):
     """Slow reference for :func:`gather`: every pixel's ray cast against every surfel disc
-    (``radius_scale`` times its radius; a disc crossed from behind occludes and sends
+    (``disc_scale`` times its radius; a disc crossed from behind occludes and sends
     nothing), no octree, no clusters."""
     radiance = cloud.radiance if radiance is None else radiance
     raster = device_raster(settings.raster_res)
@@ -403,7 +431,8 @@ def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, act
         k = dr.gather(mi.UInt32, raster.pixels, q)
         local = dr.gather(mi.Vector3f, raster.direction, k)
         d = frame.to_world(local)
-        _, hit = raycast_brute_force(cloud, p, d, tmin, dr.inf, settings.radius_scale, active)
+        _, hit = raycast_brute_force(cloud, p, d, tmin, dr.inf, settings.disc_scale, active,
+                                     plane=n)
         some = active & (hit != NO_HIT)
         seen = some & (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0)
         w = dr.gather(mi.Float, raster.cos_weight, k)
