@@ -121,3 +121,50 @@ def test07_settings_are_validated(variant_llvm_ad_rgb):
                       ({'frustum_scale': 0.5}, 'frustum_scale')):
         with pytest.raises(ValueError, match=f"'{name}'"):
             mi_pcb.bake(scene, **bad)
+
+
+def closed_cube(rho):
+    """Camera at the centre of a closed diffuse cube of albedo rho emitting 1 inwards:
+    radiance 1 / (1 - rho) everywhere; most of the cube lies outside the frustum."""
+    return mi.load_dict({
+        'type': 'scene',
+        'sensor': {'type': 'perspective', 'fov': 90,
+                   'film': {'type': 'hdrfilm', 'width': 16, 'height': 16}},
+        'cube': {'type': 'cube', 'flip_normals': True, 'to_world': mi.ScalarTransform4f().scale(2),
+                 'bsdf': {'type': 'diffuse', 'reflectance': rho},
+                 'emitter': {'type': 'area', 'radiance': 1.0}}})
+
+
+def test08_camera_mode_covers_surfaces_outside_the_frustum(variant_llvm_ad_rgb):
+    # The frustum sees a fifth of the cube; the line bundles must cover the rest. A
+    # face of side 4 takes the points of a lattice of spacing h = sqrt(96 / 6000): its
+    # count is off by at most a row along each edge, 2 h / 4 (8 %); the whole cube's
+    # errors average out (1 %).
+    cloud = mi_pcb.bake(closed_cube(0.9), surfels=6000, surfel_mode='camera', light_samples=1)
+    assert cloud.areas.sum() == pytest.approx(96.0, rel=0.01)
+    h = math.sqrt(96 / 6000)
+    for axis in range(3):
+        for side in (-2, 2):
+            face = np.abs(cloud.positions[:, axis] - side) < 1e-4
+            assert cloud.areas[face].sum() == pytest.approx(16.0, rel=2 * h / 4)
+    # Furnace: 10 where rho = 0.9. Tolerance 4 %: area mode loses 2.8 % here (the cube's
+    # edges, issue 8, a gather fault); camera mode may not lose more than that plus 1 %.
+    image = np.array(mi.render(closed_cube(0.9), integrator=mi.load_dict(
+        {'type': 'pcb', 'surfels': 6000, 'surfel_mode': 'camera', 'light_samples': 4}), spp=4))
+    assert image.mean() == pytest.approx(10.0, rel=0.04)
+
+
+def test09_camera_mode_indirect_light_matches_area_mode(variant_llvm_ad_rgb):
+    # Cornell box: the tall box's top lies at eye height, seen edge-on by the camera.
+    # Both modes gather with the same kernel from clouds of one density, so their
+    # indirect light may differ by the clouds' discretisation only: 3 % (issue 8).
+    import os
+    from conftest import SCENES
+    scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=32)
+    indirect = {}
+    for mode in ('area', 'camera'):
+        integrator = mi.load_dict({'type': 'pcb', 'max_depth': 3, 'surfels': 30000,
+                                   'surfel_mode': mode, 'aovs': 'indirect'})
+        indirect[mode] = np.array(mi.render(scene, integrator=integrator, spp=4))[..., 3:6]
+    ratio = indirect['camera'].mean(axis=(0, 1)) / indirect['area'].mean(axis=(0, 1))
+    assert ratio == pytest.approx(np.ones(3), abs=0.03)
