@@ -168,3 +168,26 @@ def test09_camera_mode_indirect_light_matches_area_mode(variant_llvm_ad_rgb):
         indirect[mode] = np.array(mi.render(scene, integrator=integrator, spp=4))[..., 3:6]
     ratio = indirect['camera'].mean(axis=(0, 1)) / indirect['area'].mean(axis=(0, 1))
     assert ratio == pytest.approx(np.ones(3), abs=0.03)
+
+
+def test10_stratified_light_samples_beat_independent_ones(variant_llvm_ad_rgb):
+    # test05's disk light at 16 samples. One independent sample has a relative standard
+    # deviation of 0.17 here (16 independent samples: RMS 0.044, measured); a
+    # Hammersley set shifted per surfel converges at least as N^-3/4 on this smooth
+    # integrand, 16^-3/4 x 0.17 = 0.021. Bound: 0.025, below half of independent sampling.
+    rho, le, a, h = 0.5, 3.0, 0.1, 0.5
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene',
+        'plane': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': rho}},
+        'light': {'type': 'disk',
+                  'to_world': T().translate([0, 0, h]).scale(a).rotate([1, 0, 0], 180),
+                  'emitter': {'type': 'area', 'radiance': le}}})
+    cloud = mi_pcb.bake(scene, surfels=20000, light_samples=16)
+    on_plane = np.abs(cloud.positions[:, 2]) < 1e-4
+    r2 = np.sum(cloud.positions[on_plane, :2] ** 2, axis=1)
+    s = h * h + r2 + a * a
+    form_factor = 0.5 * (1 - (h * h + r2 - a * a) / np.sqrt(s * s - 4 * a * a * r2))
+    ratio = cloud.radiance[on_plane] / (rho * le * form_factor)[:, None]
+    assert ratio.mean() == pytest.approx(1.0, abs=0.005)
+    assert np.sqrt(np.mean((ratio - 1) ** 2)) < 0.025
