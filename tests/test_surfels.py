@@ -149,8 +149,10 @@ def test08_camera_mode_covers_surfaces_outside_the_frustum(variant_llvm_ad_rgb):
             assert cloud.areas[face].sum() == pytest.approx(16.0, rel=2 * h / 4)
     # Furnace: 10 where rho = 0.9. Tolerance 4 %: area mode loses 2.8 % here (the cube's
     # edges, issue 8, a gather fault); camera mode may not lose more than that plus 1 %.
+    # 64 light samples: emitter sampling of the cube from points near its edges is
+    # heavy-tailed (1 / r^2), its mean over the cloud is +-8 % at 4 samples, 0.5 % at 64.
     image = np.array(mi.render(closed_cube(0.9), integrator=mi.load_dict(
-        {'type': 'pcb', 'surfels': 6000, 'surfel_mode': 'camera', 'light_samples': 4}), spp=4))
+        {'type': 'pcb', 'surfels': 6000, 'surfel_mode': 'camera', 'light_samples': 64}), spp=4))
     assert image.mean() == pytest.approx(10.0, rel=0.04)
 
 
