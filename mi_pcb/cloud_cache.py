@@ -43,14 +43,14 @@ def _package_version():
         return 'unknown'
 
 
-def cloud_key(scene, settings):
-    """Hex key of the cloud `settings` (a BakeSettings) bake from `scene`."""
+def scene_key(scene, camera=False):
+    """Hex key of `scene`'s content as ``mi.traverse`` exposes it (with its sensors when
+    `camera`): equal for two loads of the same files, different after any edit."""
     digest = hashlib.blake2b(digest_size=20)
-    digest.update(f'mi_pcb {_package_version()} {sorted(settings.to_dict().items())}'.encode())
     params = mi.traverse(scene)
     for key in params.keys():
         node = params.properties[key][2]
-        if isinstance(node, (mi.Sensor, mi.Film)) and settings.surfel_mode != 'camera':
+        if isinstance(node, (mi.Sensor, mi.Film)) and not camera:
             continue
         # Unnamed objects are called object_<address>: a name that differs per process.
         digest.update(f'{_OBJECT_ID.sub("object", key)} {node.class_name()}'.encode())
@@ -58,6 +58,15 @@ def cloud_key(scene, settings):
             data = np.asarray(leaf.numpy()) if dr.is_array_v(leaf) else np.asarray(leaf)
             digest.update(data.dtype.str.encode() + np.ascontiguousarray(data).tobytes())
     return digest.hexdigest()
+
+
+def cloud_key(scene, settings):
+    """Hex key of the cloud `settings` (a BakeSettings) bake from `scene` with this
+    version of the package."""
+    camera = settings.surfel_mode == 'camera'
+    text = f'mi_pcb {_package_version()} {sorted(settings.to_dict().items())} ' \
+        f'{scene_key(scene, camera)}'
+    return hashlib.blake2b(text.encode(), digest_size=20).hexdigest()
 
 
 class CloudCache:
@@ -70,9 +79,12 @@ class CloudCache:
         return os.path.join(self.folder, f'{key}.npz')
 
     def get(self, scene, settings, bake):
-        """(cloud, True when it came from the cache)."""
+        """(cloud, True when it came from the cache). A baked cloud records the key of
+        the scene it was baked from (a file saved from it can then be checked)."""
         if not self.folder:
-            return bake(), False
+            cloud = bake()
+            cloud.scene_key = scene_key(scene, settings.surfel_mode == 'camera')
+            return cloud, False
         key = cloud_key(scene, settings)
         path = self.path(key)
         if os.path.isfile(path):
@@ -81,6 +93,7 @@ class CloudCache:
             cloud.timings = {'cache load': time.perf_counter() - start}
             return cloud, True
         cloud = bake()
+        cloud.scene_key = scene_key(scene, settings.surfel_mode == 'camera')
         os.makedirs(self.folder, exist_ok=True)
         with atomic_path(path) as tmp:
             cloud.save(tmp)

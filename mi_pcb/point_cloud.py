@@ -6,10 +6,12 @@ as PLY with colours for point-cloud viewers.
 """
 
 import json
+import zipfile
 from dataclasses import dataclass
 
 import numpy as np
 
+from .cloud_check import check_cloud_arrays
 from .octree import Octree
 
 #: Surfel arrays, each (N, 3) float32 except radii (N,).
@@ -60,6 +62,7 @@ class PointCloud:
         self.octree = octree
         self.settings = dict(settings or {})
         self.timings = dict(timings or {})
+        self.scene_key = None   # the content key of the scene it was baked from, if known
         self._device = None
 
     def __len__(self):
@@ -109,20 +112,37 @@ class PointCloud:
         """Writes the cloud to a compressed ``.npz`` file."""
         arrays = {name: getattr(self, name) for name in SURFEL_ARRAYS}
         arrays.update({'octree_' + name: getattr(self.octree, name) for name in Octree.ARRAYS})
-        meta = {'version': FILE_VERSION, 'settings': self.settings, 'timings': self.timings}
+        meta = {'version': FILE_VERSION, 'settings': self.settings, 'timings': self.timings,
+                'scene_key': self.scene_key}
         np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
 
     @classmethod
     def load(cls, path):
-        """Reads a cloud written by :meth:`save`."""
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data['meta']))
-            if meta.get('version') != FILE_VERSION:
-                raise ValueError(f"mi_pcb: point cloud file '{path}' has version "
-                                 f"{meta.get('version')}, expected {FILE_VERSION}")
-            octree = Octree(**{name: data['octree_' + name] for name in Octree.ARRAYS})
-            return cls(*(data[name] for name in SURFEL_ARRAYS), octree=octree,
-                       settings=meta['settings'], timings=meta['timings'])
+        """Reads a cloud written by :meth:`save` (a path or a file object); raises
+        ValueError naming the file and the fault of a truncated, foreign, inconsistent or
+        corrupted file."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in data.files}
+        except (zipfile.BadZipFile, EOFError, OSError, ValueError) as error:
+            if isinstance(error, FileNotFoundError):
+                raise
+            raise ValueError(f"mi_pcb: point cloud file '{path}' is truncated or not a "
+                             f"point cloud file ({type(error).__name__}: {error})") from None
+        try:
+            meta = json.loads(str(arrays.pop('meta')))
+        except (KeyError, ValueError):
+            raise ValueError(f"mi_pcb: point cloud file '{path}' has no readable "
+                             "metadata") from None
+        if meta.get('version') != FILE_VERSION:
+            raise ValueError(f"mi_pcb: point cloud file '{path}' has version "
+                             f"{meta.get('version')}, expected {FILE_VERSION}")
+        check_cloud_arrays(path, arrays)
+        octree = Octree(**{name: arrays['octree_' + name] for name in Octree.ARRAYS})
+        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS), octree=octree,
+                    settings=meta.get('settings'), timings=meta.get('timings'))
+        cloud.scene_key = meta.get('scene_key')
+        return cloud
 
     def write_ply(self, path, exposure=1.0):
         """Binary PLY: position, normal, sRGB colour of (emission + radiance), radius."""

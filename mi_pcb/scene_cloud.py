@@ -6,7 +6,7 @@ import os
 import mitsuba as mi
 
 from .bake import bake
-from .cloud_cache import CloudCache
+from .cloud_cache import CloudCache, scene_key
 from .point_cloud import PointCloud
 from .scene_fingerprint import changed_groups, scene_fingerprint
 
@@ -33,9 +33,10 @@ class SceneCloud:
     references); rendering another scene bakes anew.
     """
 
-    def __init__(self, settings, path='', cache=''):
+    def __init__(self, settings, path='', cache='', force=False):
         self.settings = settings
         self.path = resolve_cloud_file(path) if path else ''
+        self.force = force
         self.cache = CloudCache(cache)
         self.from_cache = False
         self.scene = None
@@ -47,7 +48,15 @@ class SceneCloud:
     def get(self, scene):
         if self.path:
             if self.cloud is None:
-                self.cloud = PointCloud.load(self.path)
+                cloud = PointCloud.load(self.path)
+                camera = cloud.settings.get('surfel_mode') == 'camera'
+                if cloud.scene_key and cloud.scene_key != scene_key(scene, camera) \
+                        and not self.force:
+                    raise ValueError(
+                        f"mi_pcb: parameter 'point_cloud': '{self.path}' was baked for "
+                        "another scene (or this one before an edit); bake it again, or set "
+                        "'force_point_cloud' to render with it anyway")
+                self.cloud = cloud
             return self.cloud
         fingerprint = scene_fingerprint(scene)
         if scene is not self.scene:
@@ -69,3 +78,11 @@ class SceneCloud:
         bakes anew."""
         self.scene, self.cloud, self.fingerprint = scene, cloud, scene_fingerprint(scene)
         self.changes, self.pinned = [], True
+
+
+def warn_ignored_bake_settings(props, names):
+    """With ``point_cloud``, the cloud's own bake settings hold: say so for each one set."""
+    given = [name for name in names if name in props]
+    if props.get('point_cloud', '') and given:
+        mi.Log(mi.LogLevel.Warn, f"mi_pcb: {', '.join(given)} ignored: the point cloud "
+               f"'{props['point_cloud']}' keeps the settings it was baked with")

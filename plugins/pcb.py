@@ -8,7 +8,7 @@ from mi_pcb.bounces import solve_bounces
 from mi_pcb.gather import GatherSettings, gather
 from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
-from mi_pcb.scene_cloud import SceneCloud
+from mi_pcb.scene_cloud import SceneCloud, warn_ignored_bake_settings
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
 
@@ -48,6 +48,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
      * - point_cloud
        - |string|
        - A ``.npz`` cloud (``PointCloud.save``) to use instead of baking. (Default: none)
+
+     * - force_point_cloud
+       - |bool|
+       - Render with ``point_cloud`` even when it was baked for another scene (its
+         file records the scene's content key; a mismatch is refused). (Default: no)
 
      * - cache
        - |string|
@@ -136,13 +141,16 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self.hide_emitters = bool(props.get('hide_emitters', False))
         self.point_cloud = str(props.get('point_cloud', ''))
         self.cache = str(props.get('cache', default_cache_folder()))
+        self.force_point_cloud = bool(props.get('force_point_cloud', False))
+        warn_ignored_bake_settings(props, BakeSettings.names())
         aovs = str(props.get('aovs', ''))
         self.aovs = [a.strip() for a in aovs.split(',') if a.strip()]
         unknown = [a for a in self.aovs if a not in AOV_CHANNELS]
         if unknown:
             raise ValueError(f"mi_pcb: parameter 'aovs' has unknown entries {unknown}; "
                              f"choose from {', '.join(AOV_CHANNELS)}")
-        self.clouds = SceneCloud(self.bake_settings, self.point_cloud, self.cache)
+        self.clouds = SceneCloud(self.bake_settings, self.point_cloud, self.cache,
+                                 self.force_point_cloud)
         self.solution = (None, None)
         self.timings = {}
         self._pixel_count = 1

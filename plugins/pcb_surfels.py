@@ -5,7 +5,7 @@ import mitsuba as mi
 
 from mi_pcb.raycast import raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
-from mi_pcb.scene_cloud import SceneCloud
+from mi_pcb.scene_cloud import SceneCloud, warn_ignored_bake_settings
 from mi_pcb.settings import BakeSettings
 
 
@@ -53,6 +53,11 @@ class PcbSurfelsIntegrator(mi.SamplingIntegrator):
        - A ``.npz`` file written by ``PointCloud.save`` to render instead of baking.
          (Default: none, bake the scene)
 
+     * - force_point_cloud
+       - |bool|
+       - Render with ``point_cloud`` even when it was baked for another scene (its
+         file records the scene's content key; a mismatch is refused). (Default: no)
+
      * - cache
        - |string|
        - As for ``pcb``: folder of baked clouds keyed by the scene's content; empty
@@ -79,8 +84,11 @@ class PcbSurfelsIntegrator(mi.SamplingIntegrator):
                              f"(got {self.radius_scale})")
         self.point_cloud = str(props.get('point_cloud', ''))
         self.cache = str(props.get('cache', default_cache_folder()))
+        self.force_point_cloud = bool(props.get('force_point_cloud', False))
+        warn_ignored_bake_settings(props, BakeSettings.names())
         self.hide_emitters = bool(props.get('hide_emitters', False))
-        self.clouds = SceneCloud(self.settings, self.point_cloud, self.cache)
+        self.clouds = SceneCloud(self.settings, self.point_cloud, self.cache,
+                                 self.force_point_cloud)
         self.timings = {}
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
