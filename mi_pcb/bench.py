@@ -4,6 +4,8 @@
     python -m mi_pcb.bench surfels [-m VARIANT] [--res 2000] [--surfels 1000000] [--spp 1]
     python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 16]
                                    [--max-depth 3] [--ref-spp 8192]
+    python -m mi_pcb.bench flicker [-m VARIANT] [--scene scenes/bleeding_room.xml] [--res 128]
+                                   [--frames 8] [--spp 16] [--max-depth -1]
 
 ``bake``: stage timings of ``mi_pcb.bake`` on the Cornell box per surfel count: the
 best of ``--repeats`` warm runs (kernels compiled), the first run's total beside it.
@@ -12,7 +14,14 @@ with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same
 ``pcb``: the pcb integrator on the Cornell box: first (cold) render, warm full render
 (bake + bounces + gather, a fresh integrator), warm render with the cloud reused, relMSE
 against a path reference made on the same device, and path's spp ladder (time, relMSE)
-up to the point where it reaches pcb's error.
+up to the point where it reaches pcb's error; the kernels a warm render launches with
+its cloud in hand (``dr.kernel_history``), and the gather's throughput in raster samples
+per second (gathers x raster pixels over the warm render time: a lower bound).
+``flicker``: temporal stability of a static view rendered as a sequence of frames (a new
+seed each): pcb with one bake for all frames, path at about pcb's time per frame, and
+path + OIDN at about that time; per method the time per frame, the mean relMSE of a
+frame against the reference, and the flicker: the temporal variance of each pixel over
+the frames relative to the reference, var_k(x_k) / (ref^2 + 0.01), averaged over pixels.
 """
 
 import argparse
@@ -20,8 +29,11 @@ import argparse
 import mi_pcb
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
 from .cli import select_variant
+from .compare import load_scene
+from .gather import device_raster
 from .device_info import device_label
 from .metrics import relmse
 from .scenes import cornell_box
@@ -108,6 +120,12 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
     print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
     print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in full_timings.items()))
     print(f'  warm render, cloud reused       {render_only * 1e3:9.1f} ms')
+    launches, kernels = _launches(scene, integrator, spp)
+    print(f'  kernel launches, cloud reused   {launches:9d}  ({kernels} compiled kernels)')
+    gathers = resolution * resolution * min(integrator.gather_samples, spp)
+    samples = gathers * device_raster(integrator.gather_settings.raster_res).count
+    print(f'  gather throughput               {samples / render_only / 1e9:9.2f} G raster '
+          f'samples/s ({gathers / render_only / 1e6:.1f} M gathers/s)')
     print(f'  pcb relMSE                      {error:.3e}')
     # Path at growing spp: time and error, until it reaches pcb's error.
     path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
@@ -125,6 +143,60 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
               f'(pcb warm full {full * 1e3:.1f} ms: ratio path/pcb {reached[1] / full:.2f})')
     else:
         print('  path does not reach pcb relMSE within 1024 spp')
+
+
+def _launches(scene, integrator, spp):
+    """(kernel launches of every kind, JIT kernels) of one warm render."""
+    dr.sync_thread()
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    dr.kernel_history_clear()
+    dr.eval(mi.render(scene, integrator=integrator, spp=spp, seed=99))
+    dr.sync_thread()
+    history = dr.kernel_history()
+    dr.set_flag(dr.JitFlag.KernelHistory, False)
+    return len(history), sum(k['type'] == dr.KernelType.JIT for k in history)
+
+
+def bench_flicker(scene_file, resolution, frames, spp, max_depth, ref_spp):
+    from .denoise import Denoiser, available
+    scene, _ = load_scene(scene_file, resolution, 'box')
+    ref = np.array(_path_reference(scene, max_depth, ref_spp))
+    weight = 1.0 / (ref ** 2 + 0.01)
+    pcb = mi.load_dict({'type': 'pcb', 'max_depth': max_depth})
+    mi.render(scene, integrator=pcb, spp=spp)   # bake once, compile
+    path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
+    denoiser = Denoiser() if available() else None
+
+    def sequence(render):
+        seconds, images = [], []
+        render(0)                               # compile
+        for k in range(frames):
+            t, image = timed(lambda: render(k + 1))
+            seconds.append(t)
+            images.append(np.array(image))
+        images = np.stack(images)
+        return (float(np.median(seconds)), float(np.mean([relmse(x, ref) for x in images])),
+                float(np.mean(images.var(axis=0) * weight)))
+
+    rows = [('pcb (one bake)', spp) + sequence(
+        lambda k: mi.render(scene, integrator=pcb, spp=spp, seed=k))]
+    budget = rows[0][2]
+    # path and path + OIDN at about pcb's time per frame: the largest spp within it.
+    peers = [('path', lambda n, k: mi.render(scene, integrator=path, spp=n, seed=k))]
+    if denoiser is not None:
+        peers.append(('path + OIDN', lambda n, k: denoiser(
+            scene, mi.render(scene, integrator=path, spp=n, seed=k), n, seed=k)))
+    for name, render in peers:
+        n = 1
+        while timed(lambda: render(2 * n, 0))[0] <= budget and n < 4096:
+            n *= 2
+        rows.append((name, n) + sequence(lambda k: render(n, k)))
+    print(f'flicker of {scene_file} {resolution}x{resolution}, max_depth {max_depth}, '
+          f'{frames} frames of a static view; {mi.variant()} on {device_label()}; '
+          f'reference path {ref_spp} spp')
+    print(f"  {'method':<16} {'spp':>5} {'ms/frame':>9} {'relMSE':>10} {'flicker':>10}")
+    for name, n, seconds, error, flicker in rows:
+        print(f'  {name:<16} {n:>5} {seconds * 1e3:>9.1f} {error:>10.3e} {flicker:>10.3e}')
 
 
 def main(argv=None):
@@ -146,7 +218,14 @@ def main(argv=None):
     pcb.add_argument('--max-depth', type=int, default=3)
     pcb.add_argument('--ref-spp', type=int, default=8192)
     pcb.add_argument('--repeats', type=int, default=3)
-    for p in (bake, surf, pcb):
+    flicker = sub.add_parser('flicker')
+    flicker.add_argument('--scene', default='scenes/bleeding_room.xml')
+    flicker.add_argument('--res', type=int, default=128)
+    flicker.add_argument('--frames', type=int, default=8)
+    flicker.add_argument('--spp', type=int, default=16)
+    flicker.add_argument('--max-depth', type=int, default=-1)
+    flicker.add_argument('--ref-spp', type=int, default=8192)
+    for p in (bake, surf, pcb, flicker):
         p.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS)
     args = parser.parse_args(argv)
     select_variant(args.variant)
@@ -154,6 +233,8 @@ def main(argv=None):
         bench_bake([int(float(s)) for s in args.sizes.split(',')], args.repeats)
     elif args.command == 'surfels':
         bench_surfels(args.res, args.surfels, args.spp, args.repeats)
+    elif args.command == 'flicker':
+        bench_flicker(args.scene, args.res, args.frames, args.spp, args.max_depth, args.ref_spp)
     else:
         bench_pcb(args.res, args.surfels, args.spp, args.max_depth, args.ref_spp, args.repeats)
 
