@@ -1,0 +1,111 @@
+"""``mi-pcb diagnose``: numbers of the error budget that hold by construction."""
+
+import argparse
+import csv
+import os
+
+import mitsuba as mi
+import numpy as np
+import pytest
+
+from mi_pcb import diagnose
+from mi_pcb.images import write_exr
+from mi_pcb.metrics import relmse
+
+from conftest import SCENES
+
+CORNELL = os.path.join(SCENES, 'cornell_box.xml')
+
+
+def path_reference(tmp_path, res, max_depth, spp):
+    """A path render of the Cornell box, written as the EXR that --reference takes."""
+    scene = mi.load_file(CORNELL, res=res)
+    image = diagnose.render_passes(scene, mi.load_dict({'type': 'path', 'max_depth': max_depth}),
+                                   spp, diagnose.REFERENCE_SEED)
+    path = str(tmp_path / f'ref_{res}_{max_depth}.exr')
+    write_exr(path, image)
+    return path
+
+
+def test01_camera_pass_is_pcb_without_its_gathered_light(variant_llvm_ad_rgb):
+    # On the Cornell box every camera ray's first hit is diffuse (delta throughput 1),
+    # so pcb's image minus its camera pass must be its `indirect` AOV. Both come from
+    # float32 sums of terms up to the light's radiance (18.4): rounding ~1e-6.
+    scene = mi.load_file(CORNELL, res=16, surfels=2000)
+    props = diagnose.pcb_properties(scene.integrator(), 3)
+    full = np.array(mi.render(scene, integrator=mi.load_dict(dict(props, aovs='indirect')),
+                              spp=4, seed=0))
+    camera = np.array(mi.render(scene, integrator=diagnose.camera_pass_integrator(props),
+                                spp=4, seed=0))
+    indirect = full[..., 3:6]
+    assert indirect.max() > 0.05               # there is gathered light to account for
+    assert np.abs(full[..., :3] - camera - indirect).max() < 1e-4
+
+
+def test02_direct_and_indirect_rows_split_the_error(variant_llvm_ad_rgb, tmp_path):
+    # The direct row swaps the camera pass C for C_N, the indirect row pcb's indirect
+    # light P - C for R - C_N: their two errors add up to the default's, pixel by pixel
+    # (float64 sums of float32 images: rounding ~1e-6).
+    ref = path_reference(tmp_path, 16, 3, 256)
+    rows, images = diagnose.diagnose_scene(
+        CORNELL, res=16, spp=4, max_depth=3, defines={'surfels': '2000'}, reference=ref,
+        direct_spp=256, sources=('direct', 'indirect'), out_dir=str(tmp_path), log=print)
+    r = images['reference']
+    split = (images['direct'] - r) + (images['indirect'] - r)
+    assert np.abs(split - (images['default'] - r)).max() < 1e-5
+    by_source = {row['source']: row for row in rows}
+    assert by_source['direct']['relmse_before'] == pytest.approx(relmse(images['default'], r))
+    assert by_source['indirect']['relmse_after'] == pytest.approx(relmse(images['indirect'], r))
+    # The indirect row keeps only the camera pass's noise: C_s - C_N.
+    noise = images['camera_pass'] - images['camera_pass_converged']
+    assert by_source['indirect']['relmse_after'] == pytest.approx(
+        float(np.mean(noise ** 2 / (r ** 2 + 0.01))), rel=1e-6)
+
+
+def test03_direct_row_removes_the_direct_noise(variant_llvm_ad_rgb, tmp_path):
+    # At max_depth 2 pcb is its camera pass, an unbiased estimator of variance V/s per
+    # pixel at s spp. Swapping it for the pass at N spp lowers relMSE in expectation
+    # by mean(V (1/s - 1/N) / (R^2 + 0.01)). Brute force: V/s from K independent
+    # renders at s spp. Tolerance: 4 standard errors of the budget's one realisation
+    # and of the brute-force mean, both estimated from the same K renders.
+    res, s, n, k = 32, 4, 4096, 16
+    ref_file = path_reference(tmp_path, res, 2, 4096)
+    rows, images = diagnose.diagnose_scene(
+        CORNELL, res=res, spp=s, max_depth=2, reference=ref_file, direct_spp=n,
+        sources=('direct',), out_dir=str(tmp_path), log=print)
+    weight = 1.0 / (images['reference'] ** 2 + 0.01)
+    scene = mi.load_file(CORNELL, res=res)
+    pcb = mi.load_dict({'type': 'pcb', 'max_depth': 2})
+    renders = np.array([np.array(mi.render(scene, integrator=pcb, spp=s, seed=100 + j))
+                        for j in range(k)], np.float64)
+    deviation = renders - renders.mean(axis=0)
+    # Per pixel, each render's weighted squared deviation (channels summed: they are
+    # correlated); its mean over renders estimates V/s (k - 1 degrees of freedom).
+    per_pixel = np.sum(deviation ** 2 * weight, axis=-1) / 3
+    variance = per_pixel.sum(axis=0) / (k - 1)
+    expected = float(np.mean(variance)) * (1 - s / n)
+    spread = np.sqrt(np.sum(np.var(per_pixel, axis=0)) * (1 + 1 / k)) / variance.size
+    measured = rows[0]['reduction']
+    assert measured > 0
+    assert abs(measured - expected) < 4 * spread, (measured, expected, spread)
+    # What is left is the converged pass's error: the reference's noise and N's.
+    assert rows[0]['relmse_after'] < 0.05 * rows[0]['relmse_before']
+
+
+def test04_command_writes_the_csv(variant_llvm_ad_rgb, tmp_path, capsys):
+    ref = path_reference(tmp_path, 8, 2, 64)
+    parser = argparse.ArgumentParser()
+    diagnose.add_parser(parser.add_subparsers(dest='command'))
+    out = tmp_path / 'budget' / 'cornell.csv'
+    args = parser.parse_args(['diagnose', CORNELL, '-m', 'llvm_ad_rgb', '--res', '8',
+                              '--spp', '2', '--max-depth', '2', '--reference', ref,
+                              '--direct-spp', '64', '-o', str(out)])
+    assert diagnose.command(args) == 0
+    printed = capsys.readouterr().out
+    assert '[1/1]' in printed and '| cornell_box | direct |' in printed
+    with open(out, newline='') as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == diagnose.CSV_COLUMNS
+        rows = list(reader)
+    assert [r['source'] for r in rows] == ['direct', 'indirect']
+    assert not [f for f in os.listdir(out.parent) if f.startswith('.diagnose-')]
