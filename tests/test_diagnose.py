@@ -42,24 +42,31 @@ def test01_camera_pass_is_pcb_without_its_gathered_light(variant_llvm_ad_rgb):
     assert np.abs(full[..., :3] - camera - indirect).max() < 1e-4
 
 
-def test02_direct_and_indirect_rows_split_the_error(variant_llvm_ad_rgb, tmp_path):
+def test02_rows_split_the_error(variant_llvm_ad_rgb, tmp_path):
     # The direct row swaps the camera pass C for C_N, the indirect row pcb's indirect
     # light P - C for R - C_N: their two errors add up to the default's, pixel by pixel
     # (float64 sums of float32 images: rounding ~1e-6).
     ref = path_reference(tmp_path, 16, 3, 256)
     rows, images = diagnose.diagnose_scene(
-        CORNELL, res=16, spp=4, max_depth=3, defines={'surfels': '2000'}, reference=ref,
-        direct_spp=256, sources=('direct', 'indirect'), out_dir=str(tmp_path), log=print)
+        CORNELL, res=16, spp=4, max_depth=3, defines={'surfels': '1000'}, reference=ref,
+        direct_spp=256, out_dir=str(tmp_path), log=print)
     r = images['reference']
     split = (images['direct'] - r) + (images['indirect'] - r)
     assert np.abs(split - (images['default'] - r)).max() < 1e-5
     by_source = {row['source']: row for row in rows}
+    assert list(by_source) == list(diagnose.SOURCES)
     assert by_source['direct']['relmse_before'] == pytest.approx(relmse(images['default'], r))
-    assert by_source['indirect']['relmse_after'] == pytest.approx(relmse(images['indirect'], r))
     # The indirect row keeps only the camera pass's noise: C_s - C_N.
     noise = images['camera_pass'] - images['camera_pass_converged']
     assert by_source['indirect']['relmse_after'] == pytest.approx(
         float(np.mean(noise ** 2 / (r ** 2 + 0.01))), rel=1e-6)
+    # Every cloud row draws the default's camera samples, so what it adds to the camera
+    # pass is gathered light alone: never negative (diffuse box), where other samples
+    # would leave the direct light's noise, of either sign (up to ~1 here).
+    for source in diagnose.CLOUD_SOURCES + ('cloud',):
+        assert (images[source] - images['camera_pass']).min() > -1e-4, source
+    # Transport starts where the converged cloud ends.
+    assert by_source['transport']['relmse_before'] == by_source['cloud']['relmse_after']
 
 
 def test03_direct_row_removes_the_direct_noise(variant_llvm_ad_rgb, tmp_path):
