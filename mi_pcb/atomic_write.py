@@ -5,6 +5,8 @@ was and no partial or 0-byte file behind; two processes writing one path never l
 mix of both.
 """
 
+import csv
+import io
 import os
 import tempfile
 from contextlib import contextmanager
@@ -36,3 +38,13 @@ def write_text(path, text):
     with atomic_path(path) as tmp:
         with open(tmp, 'w', newline='') as f:
             f.write(text)
+
+
+def write_csv(path, columns, rows):
+    """Writes dict `rows` under a header of `columns` to `path` atomically."""
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=columns)
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row.get(k) for k in columns})
+    write_text(path, text.getvalue())

@@ -3,12 +3,14 @@
     mi-pcb render SCENE.xml [-o OUT.exr] [-m VARIANT] [-D key=value]... [--ply CLOUD.ply]
     mi-pcb compare [SCENE.xml ...] [-m VARIANT] [-o DIR] [--res 256] [--max-depth -1]
     mi-pcb frames SCENE.xml (--orbit N | --sensors) -o DIR [--workers K] [--address ADDR]
+    mi-pcb diagnose SCENE.xml ... [-m VARIANT] [--res 64] [--spp 64] [-o CSV]
     mi-pcb plot DIR/compare.csv
 
 ``render`` writes an EXR (float32 RGB) and a PNG preview beside it, and prints stage
 timings. ``compare`` measures error against run time for pcb and path (see
 :mod:`mi_pcb.compare`); ``frames`` bakes once and renders many views (see
-:mod:`mi_pcb.frames`); ``plot`` redraws its plots and summary from its CSV.
+:mod:`mi_pcb.frames`); ``diagnose`` splits pcb's error into its sources (see
+:mod:`mi_pcb.diagnose`); ``plot`` redraws its plots and summary from its CSV.
 
 Every output is checked before any work (it may not be one of the scene's input files,
 and its extension must be the one written) and written atomically, so a failed command
@@ -26,6 +28,7 @@ import mi_pcb  # noqa: F401  (picks libLLVM before drjit loads it)
 import drjit as dr
 import mitsuba as mi
 
+from . import diagnose
 from .atomic_write import atomic_path
 from .images import write_preview
 from .scene_files import scene_inputs
@@ -256,6 +259,7 @@ def make_parser():
     frames.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS)
     frames.add_argument('-D', '--define', action='append', default=[], metavar='KEY=VALUE')
     frames.add_argument('--spp', type=_positive_int)
+    diagnose.add_parser(sub, parents=[common])
     plot_cmd = sub.add_parser('plot', help='redraw plots and summary from a compare CSV',
                               parents=[common])
     plot_cmd.add_argument('csv')
@@ -290,7 +294,8 @@ def error_line(error):
 def main(argv=None):
     args = make_parser().parse_args(argv)
     command = {'render': render_command, 'compare': compare_command,
-               'frames': frames_command, 'plot': plot_command}[args.command]
+               'frames': frames_command, 'diagnose': diagnose.command,
+               'plot': plot_command}[args.command]
     try:
         return command(args)
     except KeyboardInterrupt:

@@ -14,7 +14,6 @@ For each scene, on one variant and device, warm and synchronised:
 """
 
 import csv
-import io
 import os
 import shutil
 import tempfile
@@ -25,6 +24,7 @@ import mitsuba as mi
 from . import denoise
 from .device_info import device_label
 from .atomic_write import atomic_path, write_text
+from .atomic_write import write_csv as write_columns
 from .images import read_exr, write_exr
 from .metrics import METRICS, all_metrics
 from .timing import timed
@@ -199,12 +199,7 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
 
 
 def write_csv(path, rows):
-    text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=CSV_COLUMNS)
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: row.get(k) for k in CSV_COLUMNS})
-    write_text(path, text.getvalue())
+    write_columns(path, CSV_COLUMNS, rows)
 
 
 def read_csv(path):

@@ -29,9 +29,7 @@ image. The converged pass C_N is the same pass at ``direct_spp``; path's indirec
 is then R - C_N, which splits path's light the same way at every delta surface.
 """
 
-import csv
 import os
-import tempfile
 import time
 
 import drjit as dr
@@ -39,6 +37,7 @@ import mitsuba as mi
 import numpy as np
 
 from . import SUPPORTED_VARIANTS
+from .atomic_write import write_csv as write_columns
 from .compare import reference_path
 from .device_info import device_label
 from .images import read_exr, write_exr
@@ -242,25 +241,13 @@ def table(rows):
 
 
 def write_csv(path, rows):
-    """Writes the rows atomically: a temporary file in the same folder, then os.replace."""
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix='.diagnose-', suffix='.csv')
-    try:
-        with os.fdopen(fd, 'w', newline='') as f:
-            writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
-            writer.writeheader()
-            for row in rows:
-                writer.writerow({k: row.get(k) for k in CSV_COLUMNS})
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    write_columns(path, CSV_COLUMNS, rows)
 
 
-def add_parser(subparsers):
+def add_parser(subparsers, parents=()):
     """Defines ``mi-pcb diagnose`` on an argparse subparsers object."""
-    p = subparsers.add_parser('diagnose', help="split pcb's error into its sources")
+    p = subparsers.add_parser('diagnose', help="split pcb's error into its sources",
+                              parents=parents)
     p.add_argument('scenes', nargs='+', metavar='SCENE.xml', help='Mitsuba XML scenes')
     p.add_argument('-m', '--variant', choices=SUPPORTED_VARIANTS,
                    help='Mitsuba variant (default: cuda_ad_rgb if usable, else llvm_ad_rgb)')
@@ -282,14 +269,19 @@ def add_parser(subparsers):
 
 def command(args):
     """Runs ``mi-pcb diagnose``; returns the exit status."""
-    from .cli import _defines, select_variant
+    from .cli import UsageError, _defines, check_outputs, select_variant
+    from .scene_files import scene_inputs
     sources = [s.strip() for s in args.sources.split(',') if s.strip()]
     unknown = sorted(set(sources) - set(SOURCES))
     if unknown:
-        raise SystemExit(f"mi-pcb diagnose: unknown sources {unknown}; choose from "
-                         f"{', '.join(SOURCES)}")
+        raise UsageError(f"unknown --sources {unknown}; choose from {', '.join(SOURCES)}")
     if args.reference and len(args.scenes) > 1:
-        raise SystemExit('mi-pcb diagnose: --reference takes one scene')
+        raise UsageError('--reference takes one scene')
+    for scene in args.scenes:
+        if not os.path.isfile(scene):
+            raise UsageError(f"scene file '{scene}' does not exist")
+    check_outputs([('-o', args.output, '.csv')],
+                  set().union(*(scene_inputs(s) for s in args.scenes)))
     select_variant(args.variant)
     out_dir = os.path.dirname(os.path.abspath(args.output))
     rows, start = [], time.perf_counter()

@@ -1,0 +1,211 @@
+"""Every parameter of mi_pcb's plugins and of ``mi_pcb.bake``, in one table: its name,
+type, default, range and doc line. The table validates (one error style, naming the
+parameter), fills ``to_string()``, and generates the plugins' ``.. pluginparameters::``
+rows and the README's tables (``scripts/make_parameter_docs.py``; a test keeps them
+equal).
+
+Groups: ``bake`` (the point cloud: the same names in ``mi_pcb.bake`` and every plugin),
+``pcb`` and ``pcb_surfels`` (each plugin's own).
+"""
+
+import math
+from dataclasses import dataclass
+
+#: Bytes of local memory per lane and raster pixel in the gather: nearest depth (float),
+#: element id (uint32) and nearest rim depth (float).
+RASTER_BYTES_PER_PIXEL = 12
+#: Local memory per lane that a GPU launch of a large image can hold: at res 32 the raster
+#: takes 12 KiB a lane; at 64 it would take 48 KiB, which no launch of a 512x512 image fits.
+MAX_RASTER_RES = 32
+
+TYPES = {'int': '|int|', 'float': '|float|', 'bool': '|bool|', 'string': '|string|'}
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    type: str            # 'int', 'float', 'bool' or 'string'
+    default: object
+    doc: str             # one paragraph; the range is appended from low/high/choices
+    groups: tuple        # 'bake', 'pcb', 'pcb_surfels'
+    low: object = None   # inclusive bounds (None: unbounded)
+    high: object = None
+    low_open: bool = False
+    choices: tuple = ()
+    default_doc: str = ''  # the default in words, where it is not a literal
+
+    def range_text(self):
+        if self.choices:
+            return 'one of ' + ', '.join(f'``{c}``' for c in self.choices)
+        if self.low is not None and self.high is not None:
+            return f"in {'(' if self.low_open else '['}{self.low}, {self.high}]"
+        if self.low is not None:
+            return f"{'>' if self.low_open else '>='} {self.low}"
+        return ''
+
+    def check(self, value):
+        """`value` converted to the parameter's type, or ValueError naming it."""
+        def fail(what):
+            raise ValueError(f"mi_pcb: parameter '{self.name}' {what} (got {value!r})")
+        if self.type == 'int':
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                fail('must be an integer')
+            if isinstance(value, float):
+                if not value.is_integer():
+                    fail('must be an integer')
+                value = int(value)
+        elif self.type == 'float':
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value):
+                fail('must be a finite number')
+            value = float(value)
+        elif self.type == 'bool':
+            if not isinstance(value, bool):
+                fail('must be true or false')
+        elif not isinstance(value, str):
+            fail('must be a string')
+        if self.choices and value not in self.choices:
+            fail(f'must be {self.range_text()}')
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            fail(f'must be {self.range_text()}')
+        if self.high is not None and value > self.high:
+            fail(f'must be {self.range_text()}')
+        return value
+
+    def default_text(self):
+        if self.default_doc:
+            return self.default_doc
+        if self.type == 'bool':
+            return 'yes' if self.default else 'no'
+        if self.type == 'string':
+            return f'``{self.default}``' if self.default else 'none'
+        return f'{self.default}'
+
+
+def _p(*args, **kwargs):
+    return Parameter(*args, **kwargs)
+
+
+PARAMETERS = (
+    # The point cloud (mi_pcb.bake and every plugin).
+    _p('surfels', 'int', 200_000, 'Target surfel count. ``area`` mode places exactly this '
+       'many (plus a back-facing twin per surfel of a two-sided material); ``camera`` mode '
+       'reaches it by a pilot pass.', ('bake',), low=1),
+    _p('surfel_mode', 'string', 'area', '``area``: stratified, area-proportional placement '
+       'over every shape. ``camera``: rays from the sensor through a frustum enlarged by '
+       '``frustum_scale`` and bundles of parallel lines, a surfel at every surface each '
+       'crosses (use it for scenes with instances, which area mode cannot sample).',
+       ('bake',), choices=('area', 'camera')),
+    _p('leaf_size', 'int', 8, 'Most surfels per octree leaf.', ('bake',), low=1, high=1024),
+    _p('light_samples', 'int', 16, 'Emitter samples (with visibility) per surfel for its '
+       'direct light, stratified per surfel.', ('bake',), low=1),
+    _p('frustum_scale', 'float', 1.5, '``camera`` mode: enlargement of the sensor\'s '
+       'frustum per image axis.', ('bake',), low=1.0),
+    _p('seed', 'int', 0, "Seed of the surfels' light samples.", ('bake',), low=0),
+    # Both plugins.
+    _p('point_cloud', 'string', '', 'A ``.npz`` cloud written by ``PointCloud.save`` to '
+       'render instead of baking; a relative path is resolved against the scene file\'s '
+       'folder.', ('pcb', 'pcb_surfels')),
+    _p('force_point_cloud', 'bool', False, 'Render with ``point_cloud`` even when its file '
+       'records another scene (a mismatch is refused).', ('pcb', 'pcb_surfels')),
+    _p('cache', 'string', None, 'Folder of baked clouds keyed by the scene\'s content and '
+       'the bake settings: a later render of the same scene, in any process, loads its '
+       'cloud; any change to the scene, its meshes or textures bakes anew. An empty '
+       'string turns it off.', ('pcb', 'pcb_surfels'),
+       default_doc='``$MI_PCB_CACHE``, else ``~/.cache/mi_pcb``'),
+    _p('hide_emitters', 'bool', False, 'Hide directly visible emitters and the '
+       'environment.', ('pcb', 'pcb_surfels')),
+    # pcb_surfels.
+    _p('radius_scale', 'float', 1.5, 'Discs are intersected at this multiple of their '
+       'radius, closing the gaps between neighbours (their areas stay as baked).',
+       ('pcb_surfels',), low=1.0, high=4.0),
+    # pcb.
+    _p('max_depth', 'int', -1, 'As for ``path``: 1 shows emitters only, 2 adds direct '
+       'light, 3 one indirect bounce, ...; -1 is the converged solution (-1 or >= 1).',
+       ('pcb',), low=-1),
+    _p('max_solid_angle', 'float', 0.03, 'An octree node whose area over squared distance '
+       'is below this (sr) is gathered as one cluster; smaller is slower and more '
+       'accurate.', ('pcb',), low=0.0, high=round(4 * math.pi, 4)),
+    _p('raster_res', 'int', 8, 'Pixels per axis of the gather raster (a Nusselt-analog grid '
+       'over the hemisphere, about 0.785 res^2 pixels used; 12 bytes of local memory per '
+       'pixel and lane).', ('pcb',), low=2, high=MAX_RASTER_RES),
+    _p('radius_scale', 'float', 1.5, 'Discs and clusters are splatted out to this multiple '
+       'of their radius; the excess only flags pixels for an exact ray cast. Values below '
+       '1.5 act as 1.5 (true-size discs leave gaps between them).', ('pcb',), low=1.0,
+       high=4.0),
+    _p('gather_samples', 'int', 1, 'Samples per pixel that gather indirect light; every '
+       'sample of the pixel shares one of these gathers, so more spp clean direct light '
+       'and edges without more gathers.', ('pcb',), low=1),
+    _p('bounce_tolerance', 'float', 1e-3, '``max_depth=-1``: relative update (area-'
+       'weighted RMS) at which the surfel bounces stop, or the geometric tail is added '
+       'once the decay ratio of the updates is stable.', ('pcb',), low=0.0, high=1.0,
+       low_open=True),
+    _p('max_bounces', 'int', 64, '``max_depth=-1``: most surfel bounces.', ('pcb',), low=1),
+    _p('aovs', 'string', '', 'Comma-separated extra outputs: ``direct``, ``indirect`` (RGB '
+       'each), ``ao`` (point-based ambient occlusion: unoccluded cosine-weighted '
+       'fraction), ``cost`` (gather loop iterations).', ('pcb',)),
+)
+
+
+def parameters(group):
+    """The parameters of a group ('bake', 'pcb', 'pcb_surfels'), in table order; a
+    plugin's also include the bake group's."""
+    own = [p for p in PARAMETERS if group in p.groups]
+    return own if group == 'bake' else [p for p in PARAMETERS if 'bake' in p.groups] + own
+
+
+def parameter(group, name):
+    return next(p for p in parameters(group) if p.name == name)
+
+
+def read(props, group, defaults=None):
+    """{name: checked value} of every parameter of `group` from a Mitsuba ``Properties``
+    (or a dict); `defaults` supplies defaults the table cannot hold (the cache folder)."""
+    defaults = dict(defaults or {})
+    values = {}
+    for p in parameters(group):
+        if p.name in props:
+            values[p.name] = p.check(props[p.name])
+        else:
+            values[p.name] = defaults.get(p.name, p.default)
+    if group == 'pcb' and values['max_depth'] == 0:
+        raise ValueError("mi_pcb: parameter 'max_depth' must be -1 or at least 1 (got 0)")
+    return values
+
+
+def to_string(class_name, values):
+    body = ',\n'.join(f'  {k} = {v!r}' for k, v in values.items())
+    return f'{class_name}[\n{body}\n]'
+
+
+def rst_rows(group):
+    """The ``.. pluginparameters::`` rows of a plugin's docstring."""
+    rows = []
+    for p in parameters(group):
+        extra = f' Range: {p.range_text()}.' if p.range_text() and not p.choices else ''
+        rows.append(f' * - {p.name}\n   - {TYPES[p.type]}\n   - {p.doc}{extra} '
+                    f'(Default: {p.default_text()})\n')
+    return '\n'.join(rows)
+
+
+def with_parameter_rows(docstring, group):
+    """`docstring` with the table's rows after its ``.. pluginparameters::`` line
+    (indented as that line)."""
+    head, marker, tail = docstring.partition('.. pluginparameters::\n')
+    indent = head[len(head.rstrip(' ')):]
+    rows = '\n'.join(indent + line if line else line
+                     for line in rst_rows(group).splitlines())
+    return f'{head}{marker}\n{rows}\n{tail}'
+
+
+def markdown_table(group, own_only=True):
+    """The README's table of a group (a plugin's own parameters unless not `own_only`)."""
+    chosen = [p for p in PARAMETERS if group in p.groups] if own_only else parameters(group)
+    lines = ['| name | type | meaning | default |', '| --- | --- | --- | --- |']
+    for p in chosen:
+        doc = p.doc.replace('``', '`')
+        if p.range_text() and not p.choices:
+            doc += f' Range: {p.range_text()}.'
+        default = p.default_text().replace('``', '`')
+        lines.append(f'| `{p.name}` | {p.type} | {doc} | {default} |')
+    return '\n'.join(lines)
