@@ -111,7 +111,7 @@ def camera_pass_integrator(props):
     pcb_class = type(mi.load_dict({'type': 'pcb', 'max_depth': 2}))
 
     class CameraPass(pcb_class):
-        def prepare(self, scene):
+        def cloud_and_solution(self, scene):
             return None, None
 
     properties = mi.Properties('pcb')

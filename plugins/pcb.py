@@ -8,6 +8,9 @@ from mi_pcb.bounces import solve_bounces
 from mi_pcb.gather import GatherSettings, gather
 from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
+from mi_pcb.parameters import read as read_parameters
+from mi_pcb.parameters import to_string as parameters_string
+from mi_pcb.parameters import with_parameter_rows
 from mi_pcb.scene_cloud import SceneCloud, warn_ignored_bake_settings
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
@@ -30,77 +33,10 @@ class PcbIntegrator(mi.SamplingIntegrator):
     r"""
     .. _integrator-pcb:
 
-    Point-based color bleeding (:monospace:`pcb`)
-    ---------------------------------------------
+    Point-based color bleeding (:monosp:`pcb`)
+    ------------------------------------------
 
     .. pluginparameters::
-
-     * - max_depth
-       - |int|
-       - As for ``path``: 1 shows emitters only, 2 adds direct light, 3 one indirect
-         bounce, ...; -1 is the converged solution. (Default: -1)
-
-     * - surfels, surfel_mode, leaf_size, light_samples, frustum_scale, seed
-       - (see ``mi_pcb.BakeSettings``)
-       - The point cloud, baked before the first render of a scene.
-         (Defaults: 200000, ``area``, 8, 16, 1.5, 0)
-
-     * - point_cloud
-       - |string|
-       - A ``.npz`` cloud (``PointCloud.save``) to use instead of baking. (Default: none)
-
-     * - force_point_cloud
-       - |bool|
-       - Render with ``point_cloud`` even when it was baked for another scene (its
-         file records the scene's content key; a mismatch is refused). (Default: no)
-
-     * - cache
-       - |string|
-       - Folder of baked clouds, keyed by the scene's content and the bake settings: a
-         later render (in any process) of the same scene loads its cloud instead of
-         baking; any change to the scene gives a new bake. An empty string turns it off.
-         (Default: ``$MI_PCB_CACHE``, else ``~/.cache/mi_pcb``)
-
-     * - max_solid_angle
-       - |float|
-       - Octree nodes whose bounding sphere subtends less than this (sr) are gathered
-         as one disc; smaller is slower and more accurate. (Default: 0.03)
-
-     * - raster_res
-       - |int|
-       - Pixels per axis of the gather raster (a Nusselt-analog grid over the
-         hemisphere; about 0.785 res^2 pixels are used). (Default: 8)
-
-     * - radius_scale
-       - |float|
-       - Discs and clusters are splatted at this multiple of their radius (their area
-         stays as baked), closing the gaps between them. (Default: 1.5)
-
-     * - gather_samples
-       - |int|
-       - Samples per pixel that gather indirect light; every sample of the pixel
-         shares one of these gathers, so raising the spp to clean direct light and
-         edges does not multiply the cost of the gather. (Default: 1)
-
-     * - bounce_tolerance
-       - |float|
-       - ``max_depth=-1``: stop the surfel bounces when the update is below this
-         fraction (area-weighted RMS), or add the geometric tail once the decay ratio
-         of successive updates is stable. (Default: 0.001)
-
-     * - max_bounces
-       - |int|
-       - ``max_depth=-1``: most surfel bounces. (Default: 64)
-
-     * - hide_emitters
-       - |bool|
-       - Hide directly visible emitters. (Default: no)
-
-     * - aovs
-       - |string|
-       - Comma-separated extra outputs: ``direct``, ``indirect`` (RGB each), ``ao``
-         (point-based ambient occlusion: unoccluded cosine-weighted fraction) and
-         ``cost`` (gather loop iterations per sample). (Default: none)
 
     The camera ray follows delta BSDFs as ``path`` does. At the first diffuse or
     glossy hit it adds direct light by Mitsuba's emitter sampling and BSDF sampling
@@ -112,45 +48,47 @@ class PcbIntegrator(mi.SamplingIntegrator):
     1 or 2 or a scene without shapes, and no gather runs when no surfel sends any
     light (black, mirror and glass surfaces only, or no emitter reaching them) unless
     the ``ao`` or ``cost`` output asks for it.
+
+    .. tabs::
+
+        .. code-tab::  xml
+
+            <integrator type="pcb">
+                <integer name="max_depth" value="-1"/>
+                <integer name="surfels" value="200000"/>
+            </integrator>
+
+        .. code-tab:: python
+
+            'type': 'pcb',
+            'max_depth': -1,
+            'surfels': 200000
+
+    (``import mi_pcb`` registers the plugin; the rows above come from the table in
+    ``mi_pcb.parameters``.)
     """
 
     def __init__(self, props):
         super().__init__(props)
-        self.bake_settings = BakeSettings.from_properties(props)
-        self.max_depth = int(props.get('max_depth', -1))
-        if self.max_depth < -1 or self.max_depth == 0:
-            raise ValueError("mi_pcb: parameter 'max_depth' must be -1 or at least 1 "
-                             f"(got {self.max_depth})")
-        defaults = GatherSettings()
-        self.gather_settings = GatherSettings(
-            max_solid_angle=float(props.get('max_solid_angle', defaults.max_solid_angle)),
-            raster_res=int(props.get('raster_res', defaults.raster_res)),
-            radius_scale=float(props.get('radius_scale', defaults.radius_scale)))
-        self.gather_samples = int(props.get('gather_samples', 1))
-        if self.gather_samples < 1:
-            raise ValueError("mi_pcb: parameter 'gather_samples' must be at least 1 "
-                             f"(got {self.gather_samples})")
-        self.bounce_tolerance = float(props.get('bounce_tolerance', 1e-3))
-        if not 0.0 < self.bounce_tolerance < 1.0:
-            raise ValueError("mi_pcb: parameter 'bounce_tolerance' must lie in (0, 1) "
-                             f"(got {self.bounce_tolerance})")
-        self.max_bounces = int(props.get('max_bounces', 64))
-        if self.max_bounces < 1:
-            raise ValueError("mi_pcb: parameter 'max_bounces' must be at least 1 "
-                             f"(got {self.max_bounces})")
-        self.hide_emitters = bool(props.get('hide_emitters', False))
-        self.point_cloud = str(props.get('point_cloud', ''))
-        self.cache = str(props.get('cache', default_cache_folder()))
-        self.force_point_cloud = bool(props.get('force_point_cloud', False))
-        warn_ignored_bake_settings(props, BakeSettings.names())
-        aovs = str(props.get('aovs', ''))
-        self.aovs = [a.strip() for a in aovs.split(',') if a.strip()]
+        values = read_parameters(props, 'pcb', defaults={'cache': default_cache_folder()})
+        self.parameters = values
+        self.bake_settings = BakeSettings(**{n: values[n] for n in BakeSettings.names()})
+        self.gather_settings = GatherSettings(max_solid_angle=values['max_solid_angle'],
+                                              raster_res=values['raster_res'],
+                                              radius_scale=values['radius_scale'])
+        self.max_depth = values['max_depth']
+        self.gather_samples = values['gather_samples']
+        self.bounce_tolerance = values['bounce_tolerance']
+        self.max_bounces = values['max_bounces']
+        self.hide_emitters = values['hide_emitters']
+        self.aovs = [a.strip() for a in values['aovs'].split(',') if a.strip()]
         unknown = [a for a in self.aovs if a not in AOV_CHANNELS]
         if unknown:
             raise ValueError(f"mi_pcb: parameter 'aovs' has unknown entries {unknown}; "
                              f"choose from {', '.join(AOV_CHANNELS)}")
-        self.clouds = SceneCloud(self.bake_settings, self.point_cloud, self.cache,
-                                 self.force_point_cloud)
+        warn_ignored_bake_settings(props, BakeSettings.names())
+        self.clouds = SceneCloud(self.bake_settings, values['point_cloud'], values['cache'],
+                                 values['force_point_cloud'])
         self.solution = (None, None)
         self.timings = {}
         self._pixel_count = 1
@@ -160,11 +98,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
         """Gathers at the surfels that the camera gather needs: max_depth - 3 (or -1)."""
         return -1 if self.max_depth == -1 else max(0, self.max_depth - 3)
 
-    def prepare(self, scene):
+    def cloud_and_solution(self, scene):
         """(cloud, bounce solution) of `scene`. Both are None where no cloud is needed
         (no indirect bounce asked for, or no shapes); the solution is None where no
         surfel sends any light and no ``ao`` or ``cost`` output asks for the gather."""
-        if not self.gathers(scene):
+        if not self.needs_gather(scene):
             self.solution, self.timings = (None, None), {}
             return self.solution
         cloud = self.clouds.get(scene)
@@ -181,12 +119,12 @@ class PcbIntegrator(mi.SamplingIntegrator):
             self.timings = dict(cloud.timings, **watch.timings)
         return self.solution
 
-    def gathers(self, scene):
+    def needs_gather(self, scene):
         """Whether rendering `scene` can need the gather at all."""
         return (self.max_depth == -1 or self.max_depth >= 3) and len(scene.shapes()) > 0
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
-        self.prepare(scene)
+        self.cloud_and_solution(scene)
         # Lanes of one pixel are consecutive in Mitsuba's wavefront; a wavefront holds
         # every pixel of the film's crop once per sample of the pass actually traced
         # (Mitsuba splits a render into passes by `samples_per_pass`, and by itself past
@@ -198,7 +136,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
 
     # -- per sample -----------------------------------------------------------------------
     def sample(self, scene, sampler, ray, medium=None, active=True):
-        cloud, solution = self.prepare(scene)
+        cloud, solution = self.cloud_and_solution(scene)
         width = dr.width(ray.o)
         active = mi.Bool(active)
         ctx = mi.BSDFContext()
@@ -364,16 +302,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return [c for name in self.aovs for c in AOV_CHANNELS[name]]
 
     def to_string(self):
-        fields = dict(self.bake_settings.to_dict(), max_depth=self.max_depth,
-                      max_solid_angle=self.gather_settings.max_solid_angle,
-                      raster_res=self.gather_settings.raster_res,
-                      radius_scale=self.gather_settings.radius_scale,
-                      gather_samples=self.gather_samples,
-                      bounce_tolerance=self.bounce_tolerance, max_bounces=self.max_bounces,
-                      hide_emitters=self.hide_emitters, point_cloud=self.point_cloud,
-                      aovs=','.join(self.aovs))
-        body = ',\n'.join(f'  {k} = {v!r}' for k, v in fields.items())
-        return f'PcbIntegrator[\n{body}\n]'
+        return parameters_string('PcbIntegrator', self.parameters)
 
 
+PcbIntegrator.__doc__ = with_parameter_rows(PcbIntegrator.__doc__, 'pcb')
 mi.register_integrator('pcb', lambda props: PcbIntegrator(props))
