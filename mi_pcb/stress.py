@@ -88,6 +88,8 @@ class Case:
     path_spp: int = 16            # the path column (and PATH_PASSES x this for 'path')
     quick: bool = False
     must_warn: bool = False       # a stiff case: passes only if pcb warns about it
+    rho: float = None             # a closed furnace's albedo (the report gives its leak)
+    known: str = ''               # the measured or documented cause, should it fail
 
 
 @dataclass
@@ -101,6 +103,7 @@ class Row:
     verdict: str = 'FAIL'
     seconds: float = 0.0
     note: str = ''
+    known: str = ''
 
 
 # -- scenes -----------------------------------------------------------------------------------
@@ -199,58 +202,83 @@ def furnace_tolerance(rho):
     return NOISE + ROUNDOFF / (1.0 - rho)
 
 
+#: Causes measured or documented for the cases that fail today (printed beside a FAIL).
+OFFSET_CAUSE = ("issue 11 item 3: float32 positions at x are ulp(x) apart (1e-3 at 1e4, "
+                "8e-3 at 1e5, 6e-2 at 1e6) and Mitsuba's own ray offsets grow with |x|: "
+                "see the path column")
+ALBEDO_1_CAUSE = 'issue 11 item 4: no warning that the bounce series does not converge'
+
+
+def furnace_case(name, build, rho, tolerance=None, kind='furnace', known='', **extra):
+    """A closed furnace of albedo rho: radiance 1 / (1 - rho), or a warning at rho >= 1."""
+    if rho >= 1.0:
+        return Case(name, build, math.inf, math.nan, kind, quick=True, must_warn=True,
+                    rho=rho, known=known, **extra)
+    tolerance = furnace_tolerance(rho) if tolerance is None else tolerance
+    return Case(name, build, 1.0 / (1.0 - rho), tolerance, kind, quick=True, rho=rho,
+                known=known, **extra)
+
+
 def cases():
     """Every case, in report order."""
     out = []
     for shape in ('sphere', 'cube'):
-        for rho in (0.5, 0.9, 0.99, 0.999):
-            out.append(Case(f'furnace_{shape}_rho{rho}',
-                            lambda shape=shape, rho=rho: furnace(rho, shape),
-                            1.0 / (1.0 - rho), furnace_tolerance(rho), 'furnace', quick=True))
-    # Albedo 1: the series diverges; pcb must say so and stay finite.
-    for shape in ('sphere', 'cube'):
-        out.append(Case(f'furnace_{shape}_rho1.0', lambda shape=shape: furnace(1.0, shape),
-                        math.inf, math.nan, 'furnace', quick=True, must_warn=True))
-    out.append(Case('furnace_sphere_rho0.9_camera_mode', lambda: furnace(0.9), 10.0,
-                    furnace_tolerance(0.9), 'furnace', quick=True,
-                    integrator=dict(FURNACE_PCB, surfel_mode='camera')))
+        for rho in (0.5, 0.9, 0.99, 0.999, 1.0):
+            out.append(furnace_case(f'furnace_{shape}_rho{rho}',
+                                    lambda shape=shape, rho=rho: furnace(rho, shape), rho,
+                                    known=ALBEDO_1_CAUSE if rho == 1.0 else ''))
+    out.append(furnace_case(
+        'furnace_sphere_rho0.9_camera_mode', lambda: furnace(0.9), 0.9,
+        integrator=dict(FURNACE_PCB, surfel_mode='camera'),
+        known='camera mode places surfels only inside the enlarged view frustum '
+              '(frustum_scale 1.5 of a 90 degree view): the rest of the shell is missing'))
     for scale in (1e-4, 1e-2, 1e2, 1e5):
-        out.append(Case(f'furnace_scale_{scale:g}', lambda s=scale: furnace(0.9, scale=s),
-                        10.0, furnace_tolerance(0.9), 'furnace', quick=True))
+        out.append(furnace_case(f'furnace_scale_{scale:g}', lambda s=scale: furnace(0.9, scale=s),
+                                0.9))
     for offset in (1e3, 1e4, 1e5, 1e6):
-        out.append(Case(f'furnace_offset_{offset:g}', lambda x=offset: furnace(0.9, offset=x),
-                        10.0, 0.05 if offset <= 1e5 else 0.10, 'offset', quick=True))
+        out.append(furnace_case(f'furnace_offset_{offset:g}',
+                                lambda x=offset: furnace(0.9, offset=x), 0.9,
+                                tolerance=0.05 if offset <= 1e5 else 0.10, kind='offset',
+                                known=OFFSET_CAUSE))
     room_case = dict(expected='path', tolerance=PATH_ACCURACY, kind='path',
                      integrator=dict(ROOM_PCB), spp=16, path_spp=256)
     out += [
         Case('light_radiance_1e-6', lambda: room(light_radiance=1e-6), **room_case),
         Case('light_radiance_1e6', lambda: room(light_radiance=1e6), **room_case),
         Case('light_size_1e-4', lambda: room(light_size=1e-4), **room_case),
-        Case('sliver_floor', lambda: room(floor=sliver_floor()), **room_case),
+        Case('sliver_floor', lambda: room(floor=sliver_floor()), **room_case,
+             known="area mode's Hammersley points cluster on a fan of slivers: 868 of the "
+                   "floor's 1682 surfels (10 000 in all) lie in its last eighth in x, about "
+                   "210 in each other eighth; the floor's indirect light (max_depth 3) "
+                   "drops from 0.0087 to 0.0038"),
         Case('zero_area_mesh_in_room', lambda: room(degenerate=zero_area_mesh(_white())),
              **room_case),
-        Case('coincident_floors', lambda: room(floor2=room_floor()), **room_case),
-        Case('shelf_through_wall', lambda: room(shelf=shelf()), **room_case),
         Case('zero_area_rectangle_in_room', lambda: room(flat={
             'type': 'rectangle', 'bsdf': _white(),
             'to_world': mi.ScalarTransform4f().scale([0.5, 0.0, 0.5])}), **room_case),
+        Case('coincident_floors', lambda: room(floor2=room_floor()), **room_case),
+        Case('shelf_through_wall', lambda: room(shelf=shelf()), **room_case),
         # Area mode cannot sample an instance: it must be skipped (or sampled), not crash.
         Case('instance_in_area_mode', lambda: room(
             group={'type': 'shapegroup', 'box': {'type': 'cube', 'bsdf': _white()}},
             copy={'type': 'instance', 'shapegroup': {'type': 'ref', 'id': 'group'},
                   'to_world': mi.ScalarTransform4f().translate([0.0, 0.5, 0.0])
-                  @ mi.ScalarTransform4f().scale(0.2)}), **room_case),
+                  @ mi.ScalarTransform4f().scale(0.2)}), **room_case,
+             known='issue 11 item 4: shapes without area sampling must be skipped with a '
+                   'warning or get surfels; area mode refuses the scene'),
     ]
     out += [
         Case('zero_area_mesh_only', lambda: open_scene(
-            degenerate=zero_area_mesh({'type': 'diffuse'})), 1.0, 1e-6, 'exact', quick=True),
+            degenerate=zero_area_mesh({'type': 'diffuse'})), 1.0, 1e-6, 'exact', quick=True,
+             known='issue 11 item 4: a scene of zero area crashes the surfel placement'),
         Case('no_emitters', lambda: room(emitter=False), 0.0, 0.0, 'exact',
              integrator=dict(ROOM_PCB), quick=True),
         Case('no_shapes', lambda: mi.load_dict({'type': 'scene', 'sensor': _sensor(
             16, 45, mi.ScalarTransform4f())}), 0.0, 0.0, 'exact', quick=True),
         Case('environment_only', lambda: open_scene(), 1.0, 1e-6, 'exact', quick=True),
         Case('environment_only_pcb_surfels', lambda: open_scene(), 1.0, 1e-6, 'exact',
-             integrator={'type': 'pcb_surfels', 'surfels': 2000}, quick=True),
+             integrator={'type': 'pcb_surfels', 'surfels': 2000}, quick=True,
+             known='issue 11 item 4: pcb_surfels refuses a scene without shapes'),
         # A one-sided diffuse plane filling the view under the sky: irradiance pi, so rho.
         Case('environment_plane_rho0.5', lambda: open_scene(plane={
             'type': 'rectangle', 'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90)
@@ -276,6 +304,11 @@ def shelf():
             @ mi.ScalarTransform4f().rotate([1, 0, 0], -90) @ mi.ScalarTransform4f().scale(0.5)}
 
 
+SUITE_CAUSES = {'mirror_glass': 'docs/RESULTS.md, known limitation: light through glass '
+                                'is missing from the point cloud (delta surfaces occlude but '
+                                'do not bleed)'}
+
+
 def suite_cases(res=32):
     """scenes/*.xml at res x res, full light transport, against their stored reference
     (its channel means do not depend on the resolution) or else path."""
@@ -286,7 +319,7 @@ def suite_cases(res=32):
                       key=lambda f: int(f.rsplit('_', 1)[1][:-4]))
         out.append(Case(f'scene_{name}', lambda p=path: suite_scene(p, res),
                         refs[0] if refs else 'path', PATH_ACCURACY, 'path', integrator=None,
-                        spp=16, path_spp=64))
+                        spp=16, path_spp=64, known=SUITE_CAUSES.get(name, '')))
     return out
 
 
@@ -328,7 +361,7 @@ def relative_error(value, expected):
 
 def run_case(case, log=print):
     """Renders one case and judges it; any exception becomes a FAIL row with its message."""
-    row = Row(case.name)
+    row = Row(case.name, known=case.known)
     appender = _WarningLog()
     logger = mi.logger()
     logger.add_appender(appender)
@@ -384,9 +417,14 @@ def _judge(case, row, image, expected, sigma, notes):
     if bad:
         row.verdict, row.note = 'FAIL', f'{bad} NaN/Inf values; ' + row.note
         return
+    if not notes and case.must_warn:
+        row.note = 'no warning: the solution does not exist'
+    if case.rho is not None:
+        # The energy lost per bounce that explains pcb's mean: 1/L = 1 - rho (1 - leak).
+        leak = (1.0 / float(np.mean(row.pcb)) - (1.0 - case.rho)) / case.rho
+        row.note = '; '.join(filter(None, (row.note, f'leak {leak:.2g} per bounce')))
     if case.must_warn:
         row.verdict = 'pass' if notes else 'FAIL'
-        row.note = row.note or 'no warning: the solution does not exist'
         return
     row.error = relative_error(row.pcb, expected)
     if case.kind == 'furnace':
@@ -438,6 +476,11 @@ def markdown(rows, command, variant, seconds):
               f'{sum(r.verdict == "pass" for r in rows)} of {len(rows)} cases pass.', '',
               '| ' + ' | '.join(COLUMNS) + ' |', '|' + ' --- |' * len(COLUMNS)]
     lines += ['| ' + ' | '.join(c.replace('|', '/') for c in row_cells(r)) + ' |' for r in rows]
+    failed = [r for r in rows if r.verdict != 'pass']
+    if failed:
+        lines += ['', '## Failing cases', '']
+        lines += [f'- **{r.name}**: {r.note or f"error {100 * r.error:.3g} %"}. Cause: '
+                  f'{r.known or "not explained yet"}.' for r in failed]
     return '\n'.join(lines) + '\n'
 
 
