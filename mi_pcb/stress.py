@@ -150,19 +150,28 @@ def room(res=32, light_radiance=1.0, light_size=None, emitter=True, **extra):
 
 
 def _white():
+    """The room's white material (a reference inside the room's dict)."""
     return {'type': 'ref', 'id': 'white'}
 
 
+def _white_bsdf():
+    """The room's white material itself, for shapes loaded apart from the room."""
+    return dict(mi.cornell_box()['white'])
+
+
 def ply_mesh(name, vertices, faces, bsdf):
-    """A PLY shape dict from numpy vertices (N, 3) and faces (M, 3), written to a temp file."""
+    """A mesh shape from numpy vertices (N, 3) and faces (M, 3), loaded as a user's PLY
+    file would be (Mitsuba's PLY loader, face normals)."""
     mesh = mi.Mesh(name, len(vertices), len(faces))
     params = mi.traverse(mesh)
     params['vertex_positions'] = mi.Float(np.ravel(vertices).astype(np.float32))
     params['faces'] = mi.UInt32(np.ravel(faces).astype(np.uint32))
     params.update()
-    path = os.path.join(tempfile.mkdtemp(prefix='mi_pcb_stress_'), name + '.ply')
-    mesh.write_ply(path)
-    return {'type': 'ply', 'filename': path, 'face_normals': True, 'bsdf': bsdf}
+    with tempfile.TemporaryDirectory(prefix='mi_pcb_stress_') as folder:
+        path = os.path.join(folder, name + '.ply')
+        mesh.write_ply(path)
+        return mi.load_dict({'type': 'ply', 'filename': path, 'face_normals': True,
+                             'bsdf': bsdf})
 
 
 def sliver_floor(count=4096):
@@ -175,7 +184,7 @@ def sliver_floor(count=4096):
     faces = np.stack([np.zeros(len(rim) - 1), np.arange(1, len(rim)), np.arange(2, len(rim) + 1)],
                      1)
     # Counter-clockwise seen from above (+y), so the normal faces into the room.
-    return ply_mesh('sliver_floor', vertices, faces, _white())
+    return ply_mesh('sliver_floor', vertices, faces, _white_bsdf())
 
 
 def zero_area_mesh(bsdf):
@@ -251,7 +260,7 @@ def cases():
                    "floor's 1682 surfels (10 000 in all) lie in its last eighth in x, about "
                    "210 in each other eighth; the floor's indirect light (max_depth 3) "
                    "drops from 0.0087 to 0.0038"),
-        Case('zero_area_mesh_in_room', lambda: room(degenerate=zero_area_mesh(_white())),
+        Case('zero_area_mesh_in_room', lambda: room(degenerate=zero_area_mesh(_white_bsdf())),
              **room_case),
         Case('zero_area_rectangle_in_room', lambda: room(flat={
             'type': 'rectangle', 'bsdf': _white(),
@@ -509,10 +518,12 @@ def select(all_cases, quick=False, only=()):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog='python -m mi_pcb.stress', description=__doc__.split(
-        '\n')[0])
-    parser.add_argument('-m', '--variant', help='Mitsuba variant (default: cuda_ad_rgb if usable)')
-    parser.add_argument('--quick', action='store_true', help='only the cases small enough for a test')
+    parser = argparse.ArgumentParser(prog='python -m mi_pcb.stress',
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument('-m', '--variant',
+                        help='Mitsuba variant (default: cuda_ad_rgb where usable)')
+    parser.add_argument('--quick', action='store_true',
+                        help='only the cases small enough for a test')
     parser.add_argument('--only', nargs='+', default=(), metavar='NAME',
                         help='case names or shell patterns (furnace_*)')
     parser.add_argument('-o', '--output', default=DEFAULT_OUTPUT, help='Markdown report')
