@@ -266,7 +266,7 @@ def cases():
             'type': 'rectangle', 'bsdf': _white(),
             'to_world': mi.ScalarTransform4f().scale([0.5, 0.0, 0.5])}), **room_case),
         Case('coincident_floors', lambda: room(floor2=room_floor()), **room_case),
-        Case('shelf_through_wall', lambda: room(shelf=shelf()), **room_case),
+        Case('panel_through_wall', lambda: room(panel=panel()), **room_case),
         # Area mode cannot sample an instance: it must be skipped (or sampled), not crash.
         Case('instance_in_area_mode', lambda: room(
             group={'type': 'shapegroup', 'box': {'type': 'cube', 'bsdf': _white()}},
@@ -306,11 +306,12 @@ def room_floor():
             @ mi.ScalarTransform4f().rotate([1, 0, 0], -90)}
 
 
-def shelf():
-    """A horizontal white panel, 1 x 1, half inside the room, half behind its back wall."""
+def panel():
+    """A white panel, 1 x 1, turned 45 degrees to face the camera and the red wall, half
+    inside the room and half behind its back wall (z = -1)."""
     return {'type': 'rectangle', 'bsdf': _white(),
             'to_world': mi.ScalarTransform4f().translate([0, -0.2, -1])
-            @ mi.ScalarTransform4f().rotate([1, 0, 0], -90) @ mi.ScalarTransform4f().scale(0.5)}
+            @ mi.ScalarTransform4f().rotate([0, 1, 0], 45) @ mi.ScalarTransform4f().scale(0.5)}
 
 
 SUITE_CAUSES = {'mirror_glass': 'docs/RESULTS.md, known limitation: light through glass '
