@@ -70,3 +70,14 @@ def test06_report_is_written_atomically(tmp_path):
     text = target.read_text()
     assert '1 of 2 cases pass' in text and '| b | - | - | - | - | - | FAIL |' in text
     assert os.listdir(tmp_path) == ['STABILITY.md']  # no temporary file left behind
+
+
+def test07_command_line_writes_the_report(variant_llvm_ad_rgb, tmp_path, capsys):
+    # No shapes, no emitters: black, exactly 0 (nothing can send light).
+    out = tmp_path / 'report.md'
+    assert stress.main(['-m', 'llvm_ad_rgb', '--only', 'no_sh*', '-o', str(out)]) == 0
+    assert '[1/1] no_shapes ...' in capsys.readouterr().out
+    text = out.read_text()
+    assert '| no_shapes | 0 | 0 | 0 | 0 % | 0 % | pass |' in text and '1 of 1 cases pass' in text
+    with pytest.raises(SystemExit, match='no case matches nothing_like_this'):
+        stress.main(['-m', 'llvm_ad_rgb', '--only', 'nothing_like_this', '-o', str(out)])
