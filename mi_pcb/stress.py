@@ -70,8 +70,9 @@ TOLERANCES = {
     'exact': 'exactly the answer (absolute 0 for black, 1e-6 relative otherwise)',
 }
 
-#: pcb settings of the small cases (the furnace test's: 5000 surfels, 4 light samples).
-FURNACE_PCB = {'type': 'pcb', 'surfels': 5000, 'light_samples': 4}
+#: pcb settings of the small cases (the furnace test's: 5000 surfels, 4 light samples);
+#: its ``ao`` output, the unoccluded fraction, is how much a closed furnace's gather sees out.
+FURNACE_PCB = {'type': 'pcb', 'surfels': 5000, 'light_samples': 4, 'aovs': 'ao'}
 ROOM_PCB = {'type': 'pcb', 'surfels': 10000}
 
 
@@ -212,10 +213,19 @@ def furnace_tolerance(rho):
 
 
 #: Causes measured or documented for the cases that fail today (printed beside a FAIL).
-OFFSET_CAUSE = ("issue 11 item 3: float32 positions at x are ulp(x) apart (1e-3 at 1e4, "
-                "8e-3 at 1e5, 6e-2 at 1e6) and Mitsuba's own ray offsets grow with |x|: "
-                "see the path column")
+OFFSET_CAUSE = ("issue 11 item 3: the direct light (Mitsuba's emitter sampling, shadow rays "
+                "between two points of the shell), not the gather, which sees out 0: at "
+                "x = 1e5 pcb at max_depth 2 gives 1.092 and path 1.091 (answer 1.9), the "
+                "surfels' direct light is 0.173 (answer 0.9; 0.785 at x = 1e4). float32 "
+                "positions there are ulp(x) apart: 1e-3 at 1e4, 8e-3 at 1e5, 6e-2 at 1e6")
 ALBEDO_1_CAUSE = 'issue 11 item 4: no warning that the bounce series does not converge'
+SPHERE_CAUSE = ("not located: the camera gathers see out 0, so no gap; the loss is about "
+                "2.6e-5 per bounce at both rho 0.99 and 0.999, which only 1 / (1 - rho) >= "
+                "1000 lifts above the noise")
+CUBE_CAUSE = ("the gather sees out of the closed cube ('sees out', about the leak): single "
+              "raster pixels (weight ~0.02 each) whose exact ray cast finds no disc, mostly "
+              "at shading points near the cube's edges; 1.1e-3 at 5000 surfels and 1.6e-3 "
+              "at 20 000, so more surfels do not close it")
 
 
 def furnace_case(name, build, rho, tolerance=None, kind='furnace', known='', **extra):
@@ -233,9 +243,11 @@ def cases():
     out = []
     for shape in ('sphere', 'cube'):
         for rho in (0.5, 0.9, 0.99, 0.999, 1.0):
+            known = [ALBEDO_1_CAUSE] if rho == 1.0 else []
+            known += [CUBE_CAUSE if shape == 'cube' else SPHERE_CAUSE]
             out.append(furnace_case(f'furnace_{shape}_rho{rho}',
                                     lambda shape=shape, rho=rho: furnace(rho, shape), rho,
-                                    known=ALBEDO_1_CAUSE if rho == 1.0 else ''))
+                                    known='; '.join(known)))
     out.append(furnace_case(
         'furnace_sphere_rho0.9_camera_mode', lambda: furnace(0.9), 0.9,
         integrator=dict(FURNACE_PCB, surfel_mode='camera'),
@@ -258,8 +270,8 @@ def cases():
         Case('sliver_floor', lambda: room(floor=sliver_floor()), **room_case,
              known="area mode's Hammersley points cluster on a fan of slivers: 868 of the "
                    "floor's 1682 surfels (10 000 in all) lie in its last eighth in x, about "
-                   "210 in each other eighth; the floor's indirect light (max_depth 3) "
-                   "drops from 0.0087 to 0.0038"),
+                   "210 in each other eighth; at max_depth 3 the indirect light of the "
+                   "image's bottom quarter (floor) drops from 0.0087 to 0.0038"),
         Case('zero_area_mesh_in_room', lambda: room(degenerate=zero_area_mesh(_white_bsdf())),
              **room_case),
         Case('zero_area_rectangle_in_room', lambda: room(flat={
@@ -430,9 +442,12 @@ def _judge(case, row, image, expected, sigma, notes):
     if not notes and case.must_warn:
         row.note = 'no warning: the solution does not exist'
     if case.rho is not None:
-        # The energy lost per bounce that explains pcb's mean: 1/L = 1 - rho (1 - leak).
+        # The energy lost per bounce that explains pcb's mean: 1/L = 1 - rho (1 - leak),
+        # beside the fraction of the camera gathers that sees out of the closed shell.
         leak = (1.0 / float(np.mean(row.pcb)) - (1.0 - case.rho)) / case.rho
-        row.note = '; '.join(filter(None, (row.note, f'leak {leak:.2g} per bounce')))
+        seen_out = (f'sees out {image[..., 3].mean():.2g}'
+                    if (case.integrator or {}).get('aovs') == 'ao' else '')
+        row.note = '; '.join(filter(None, (row.note, f'leak {leak:.2g} per bounce', seen_out)))
     if case.must_warn:
         row.verdict = 'pass' if notes else 'FAIL'
         return
