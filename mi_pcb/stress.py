@@ -1,6 +1,7 @@
 """``python -m mi_pcb.stress``: stiff, extreme and degenerate scenes, each against its answer.
 
     python -m mi_pcb.stress [-m VARIANT] [--quick] [--only NAME ...] [-o docs/STABILITY.md]
+                            [--debug]   (prints each crash's traceback as well)
 
 Every case is a small scene, the pcb settings it is rendered with, and its expected
 answer: analytic where one exists (a closed furnace: 1 / (1 - rho)), else Mitsuba's
@@ -381,7 +382,7 @@ def relative_error(value, expected):
     return float(np.max(np.abs(value - expected) / scale))
 
 
-def run_case(case, log=print):
+def run_case(case, debug=False):
     """Renders one case and judges it; any exception becomes a FAIL row with its message."""
     row = Row(case.name, known=case.known)
     appender = _WarningLog()
@@ -402,7 +403,7 @@ def run_case(case, log=print):
         _judge(case, row, image, expected, sigma, notes)
     except Exception as error:  # noqa: BLE001  (a crash is a result: one line in the table)
         row.verdict, row.note = 'FAIL', 'crash: ' + crash_line(error)
-        if os.environ.get('MI_PCB_STRESS_DEBUG'):
+        if debug:
             traceback.print_exc()
     finally:
         logger.remove_appender(appender)
@@ -543,13 +544,14 @@ def main(argv=None):
     parser.add_argument('--only', nargs='+', default=(), metavar='NAME',
                         help='case names or shell patterns (furnace_*)')
     parser.add_argument('-o', '--output', default=DEFAULT_OUTPUT, help='Markdown report')
+    parser.add_argument('--debug', action='store_true', help="print each crash's traceback")
     args = parser.parse_args(argv)
     variant = select_variant(args.variant)
     chosen = select(cases(), args.quick, args.only)
     start, rows = time.perf_counter(), []
     for k, case in enumerate(chosen):
         print(f'[{k + 1}/{len(chosen)}] {case.name} ...', flush=True)
-        rows.append(run_case(case))
+        rows.append(run_case(case, args.debug))
         cells = row_cells(rows[-1])
         print('    ' + '  '.join(f'{c}={v}' for c, v in zip(COLUMNS[1:], cells[1:])), flush=True)
     seconds = time.perf_counter() - start
