@@ -55,20 +55,27 @@ class PcbSurfelsIntegrator(mi.SamplingIntegrator):
         self.timings = {}
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
-        # Bake before tracing the camera kernel (render re-enters itself once).
-        cloud = self.clouds.get(scene)
-        self.timings = dict(cloud.timings)
-        self.cloud = cloud.device()
+        # Bake before tracing the camera kernel (render re-enters itself once); a scene
+        # without shapes has no cloud: only its environment shows.
+        self.cloud, self.timings = None, {}
+        if len(scene.shapes()) > 0:
+            cloud = self.clouds.get(scene)
+            self.timings = dict(cloud.timings)
+            self.cloud = cloud.device()
         return super().render(scene, sensor, seed, spp, develop, evaluate)
 
     def sample(self, scene, sampler, ray, medium=None, active=True):
         cloud = self.cloud
-        _, index, _ = raycast_octree(cloud, ray.o, ray.d, 0.0, ray.maxt,
-                                     self.radius_scale, active)
-        hit = active & (index != NO_HIT)
-        L = dr.gather(mi.Color3f, cloud.radiance, index, hit)
+        hit = dr.zeros(mi.Bool, dr.width(ray.o))
+        L = dr.zeros(mi.Color3f, dr.width(ray.o))
+        if cloud is not None:
+            _, index, _ = raycast_octree(cloud, ray.o, ray.d, 0.0, ray.maxt,
+                                         self.radius_scale, active)
+            hit = active & (index != NO_HIT)
+            L = dr.gather(mi.Color3f, cloud.radiance, index, hit)
+            if not self.hide_emitters:
+                L += dr.gather(mi.Color3f, cloud.emission, index, hit)
         if not self.hide_emitters:
-            L += dr.gather(mi.Color3f, cloud.emission, index, hit)
             env = scene.environment()
             if env is not None:
                 si = dr.zeros(mi.SurfaceInteraction3f)

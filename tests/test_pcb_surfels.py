@@ -73,3 +73,12 @@ def test04_ply_export(variant_llvm_ad_rgb, tmp_path):
     assert np.array_equal(vertex['r'], cloud.radii)
     # The light's surfels are the brightest.
     assert vertex['rgb'][cloud.emission[:, 0] > 0].min() >= 250
+
+
+def test05_scene_without_shapes_shows_its_environment(variant_llvm_ad_rgb):
+    # No shapes, no cloud: every pixel sees the constant environment of radiance 1.
+    scene = mi.load_dict({'type': 'scene', 'sky': {'type': 'constant', 'radiance': 1.0},
+                          'sensor': {'type': 'perspective',
+                                     'film': {'type': 'hdrfilm', 'width': 8, 'height': 8}}})
+    image = np.array(mi.render(scene, integrator=mi.load_dict({'type': 'pcb_surfels'}), spp=1))
+    assert np.allclose(image, 1.0)
