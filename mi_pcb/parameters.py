@@ -136,6 +136,11 @@ PARAMETERS = (
     _p('gather_samples', 'int', 1, 'Samples per pixel that gather indirect light; every '
        'sample of the pixel shares one of these gathers, so more spp clean direct light '
        'and edges without more gathers.', ('pcb',), low=1),
+    _p('gather_spacing', 'int', 4, 'Pixels between the gathers of a sparse grid (each '
+       'image axis); the pixels in between interpolate its irradiance with geometry-aware '
+       'weights and gather themselves where the geometry or the gathered light changes '
+       '(silhouettes, creases, contact shadows) and on glossy surfaces. 1: every pixel '
+       'gathers.', ('pcb',), low=1),
     _p('bounce_tolerance', 'float', 1e-3, '``max_depth=-1``: relative update (area-'
        'weighted RMS) at which the surfel bounces stop, or the geometric tail is added '
        'once the decay ratio of the updates is stable.', ('pcb',), low=0.0, high=1.0,

@@ -12,6 +12,7 @@ from mi_pcb.parameters import read as read_parameters
 from mi_pcb.parameters import to_string as parameters_string
 from mi_pcb.parameters import with_parameter_rows
 from mi_pcb.scene_cloud import SceneCloud, warn_ignored_bake_settings
+from mi_pcb.sparse_gather import sparse_indirect
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
 
@@ -78,6 +79,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
                                               radius_scale=values['radius_scale'])
         self.max_depth = values['max_depth']
         self.gather_samples = values['gather_samples']
+        self.gather_spacing = values['gather_spacing']
         self.bounce_tolerance = values['bounce_tolerance']
         self.max_bounces = values['max_bounces']
         self.hide_emitters = values['hide_emitters']
@@ -92,6 +94,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self.solution = (None, None)
         self.timings = {}
         self._pixel_count = 1
+        self._film_size = (1, 1)
 
     # -- pre-pass: bake, then the bounces inside the cloud -------------------------------
     def surfel_bounces(self):
@@ -131,7 +134,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # 2^32 samples), so `sample` derives the pass's spp from its width and this count.
         film_sensor = scene.sensors()[sensor] if isinstance(sensor, int) else sensor
         size = film_sensor.film().crop_size()
-        self._pixel_count = int(size[0]) * int(size[1])
+        self._film_size = (int(size[0]), int(size[1]))
+        self._pixel_count = self._film_size[0] * self._film_size[1]
         return super().render(scene, sensor, seed, spp, develop, evaluate)
 
     # -- per sample -----------------------------------------------------------------------
@@ -249,6 +253,14 @@ class PcbIntegrator(mi.SamplingIntegrator):
     def _indirect(self, sampler, si, ctx, device, solution, active, width, carried):
         spp = max(1, width // self._pixel_count)
         per_pixel = min(self.gather_samples, spp)
+        if self.gather_spacing > 1:
+            # Gathers at a sparse grid of pixels, interpolated in between: the per-lane
+            # state is evaluated once (as below) for the grid and the interpolation.
+            sampler.schedule_state()
+            dr.eval(si, active, carried)
+            return sparse_indirect(
+                si, active, self._film_size, spp, self.gather_spacing,
+                lambda s, a, unit: self._gather(s, ctx, device, solution, a, unit))
         if per_pixel == spp:
             # Every sample gathers: nothing to share, and the gather joins the render's
             # one kernel.
@@ -279,14 +291,15 @@ class PcbIntegrator(mi.SamplingIntegrator):
         cost = dr.gather(mi.Float, cost_g, source, shared)
         return indirect, ao, cost
 
-    def _gather(self, si, ctx, device, solution, active):
+    def _gather(self, si, ctx, device, solution, active, unit_albedo=False):
         """The point-based gather at `si`, on the side the ray arrived from, weighted by
-        the BSDF (exact cosine weights for purely diffuse BSDFs)."""
+        the BSDF (exact cosine weights for purely diffuse BSDFs, with albedo 1 if
+        `unit_albedo`)."""
         bsdf = si.bsdf()
         side = dr.sign(si.wi.z)
         normal = si.sh_frame.n * side
         diffuse_only = ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Glossy)
-        albedo = bsdf.eval_diffuse_reflectance(si, active)
+        albedo = 1.0 if unit_albedo else bsdf.eval_diffuse_reflectance(si, active)
         frame = mi.Frame3f(normal)
 
         def lobe(local, cos_weight):

@@ -1,0 +1,147 @@
+"""Gathers at a sparse grid of pixels, interpolated in between (as an irradiance cache).
+
+Indirect light is smooth almost everywhere, so pcb gathers at every `spacing`-th pixel
+of each image axis (the last row and column too) and interpolates the others
+bilinearly from the four grid pixels around them, each weighted by how well it
+stands in for the shading point: a grid point lends its light only where the normals
+agree and the shading point lies on its tangent plane. Diffuse light is interpolated
+as irradiance (the gather with unit albedo) and multiplied by the shading point's own
+albedo, so textures stay sharp. A sample gathers itself instead where the
+interpolation cannot be trusted: a glossy BSDF (its gather depends on the view), too
+little accepted weight (a silhouette, a crease, another surface), or grid points whose
+light differs too much (contact shadows, light boundaries). Such samples of one pixel
+share the gather of the pixel's first one.
+
+:func:`sparse_indirect` needs the per-lane state evaluated (it gathers from it) and
+returns the indirect light, ambient occlusion and cost of every lane.
+"""
+
+import drjit as dr
+import mitsuba as mi
+
+#: A grid point stands in for a shading point whose normal is within about 25 degrees of
+#: its own (a curvature the raster's 8 x 8 resolution does not resolve better),
+NORMAL_COS = 0.9
+#: which lies on its tangent plane to within this fraction of their distance,
+PLANE_TOLERANCE = 0.05
+#: when the accepted grid points carry at least this share of the bilinear weight,
+MIN_WEIGHT = 0.5
+#: and their light differs by at most this contrast, (max - min) / (max + min).
+MAX_CONTRAST = 0.1
+
+NO_LANE = 0xFFFFFFFF
+
+
+def grid_size(width, height, spacing):
+    """Grid columns and rows: every `spacing`-th pixel and the last one of each axis."""
+    return (width - 2) // spacing + 2 if width > 1 else 1, \
+        (height - 2) // spacing + 2 if height > 1 else 1
+
+
+def _grid_coordinate(c, spacing, size):
+    return dr.minimum(c * spacing, size - 1)
+
+
+def _arrival_normal(si):
+    """The shading normal on the side the ray arrived from (where pcb gathers)."""
+    return mi.Vector3f(si.sh_frame.n * dr.sign(si.wi.z))
+
+
+def interpolate(grid, film, spacing, lane_pixel, p, n, active):
+    """(irradiance, ao, cost, ok) of shading points (p, n) in pixels `lane_pixel` from
+    the grid (a dict of evaluated per-grid-point arrays: p, n, light, ao, cost, valid)."""
+    width, height = film
+    columns, rows = grid_size(width, height, spacing)
+    x, y = lane_pixel % width, lane_pixel // width
+    # The grid cell around the pixel and its bilinear coordinates.
+    c0 = dr.minimum(x // spacing, max(columns - 2, 0))
+    r0 = dr.minimum(y // spacing, max(rows - 2, 0))
+    c1, r1 = dr.minimum(c0 + 1, columns - 1), dr.minimum(r0 + 1, rows - 1)
+    x0, x1 = _grid_coordinate(c0, spacing, width), _grid_coordinate(c1, spacing, width)
+    y0, y1 = _grid_coordinate(r0, spacing, height), _grid_coordinate(r1, spacing, height)
+    tx = dr.select(x1 > x0, mi.Float(x - x0) / mi.Float(dr.maximum(x1 - x0, 1)), 0.0)
+    ty = dr.select(y1 > y0, mi.Float(y - y0) / mi.Float(dr.maximum(y1 - y0, 1)), 0.0)
+
+    total = dr.zeros(mi.Color3f, dr.width(p))
+    ao, cost, weight = (dr.zeros(mi.Float, dr.width(p)) for _ in range(3))
+    lo = dr.full(mi.Float, dr.inf, dr.width(p))
+    hi = dr.zeros(mi.Float, dr.width(p))
+    for column, row, w in ((c0, r0, (1 - tx) * (1 - ty)), (c1, r0, tx * (1 - ty)),
+                           (c0, r1, (1 - tx) * ty), (c1, r1, tx * ty)):
+        k = row * columns + column
+        valid = active & dr.gather(mi.Bool, grid['valid'], k, active)
+        q = dr.gather(mi.Point3f, grid['p'], k, valid)
+        m = dr.gather(mi.Vector3f, grid['n'], k, valid)
+        offset = p - q
+        accept = valid & (dr.dot(n, m) > NORMAL_COS) & \
+            (dr.abs(dr.dot(offset, m)) <= PLANE_TOLERANCE * dr.norm(offset) + 1e-7)
+        w = dr.select(accept, w, 0.0)
+        light = dr.gather(mi.Color3f, grid['light'], k, accept)
+        total += w * light
+        ao += w * dr.gather(mi.Float, grid['ao'], k, accept)
+        cost += w * dr.gather(mi.Float, grid['cost'], k, accept)
+        weight += w
+        # The light's contrast among the grid points that carry weight.
+        level = mi.luminance(light)
+        counted = accept & (w > 0)
+        lo = dr.select(counted, dr.minimum(lo, level), lo)
+        hi = dr.select(counted, dr.maximum(hi, level), hi)
+    contrast = dr.select(hi > 0, (hi - lo) / (hi + lo), 0.0)
+    ok = active & (weight >= MIN_WEIGHT) & (contrast <= MAX_CONTRAST)
+    inv = dr.select(weight > 0, dr.rcp(weight), 0.0)
+    return total * inv, ao * inv, cost * inv, ok
+
+
+def sparse_indirect(si, active, film, spp, spacing, gather_at):
+    """Indirect light, ambient occlusion and gather cost of every lane (an evaluated
+    wavefront of `spp` consecutive samples per pixel of a `film` = (width, height)).
+
+    ``gather_at(si, active, unit_albedo)`` gathers (a GatherResult) at interactions;
+    with `unit_albedo` the diffuse lobe is weighted without its albedo."""
+    width, height = film
+    columns, rows = grid_size(width, height, spacing)
+    lanes = dr.width(si.p)
+
+    # 1. Gather at the grid pixels' first samples, diffuse ones as irradiance.
+    k = dr.arange(mi.UInt32, columns * rows)
+    gx = _grid_coordinate(k % columns, spacing, width)
+    gy = _grid_coordinate(k // columns, spacing, height)
+    grid_lane = (gy * width + gx) * spp
+    g_active = dr.gather(mi.Bool, active, grid_lane)
+    g_si = dr.gather(mi.SurfaceInteraction3f, si, grid_lane, g_active)
+    g_diffuse = ~mi.has_flag(g_si.bsdf().flags(), mi.BSDFFlags.Glossy)
+    g = gather_at(g_si, g_active & g_diffuse, True)
+    grid = dict(p=g_si.p, n=_arrival_normal(g_si), light=g.radiance, ao=1.0 - g.occlusion,
+                cost=mi.Float(g.cost), valid=g_active & g_diffuse)
+    dr.eval(*grid.values())
+
+    # 2. Every lane interpolates; a pixel whose samples cannot gathers at the first of them.
+    lane = dr.arange(mi.UInt32, lanes)
+    pixel = lane // spp
+    diffuse = ~mi.has_flag(si.bsdf().flags(), mi.BSDFFlags.Glossy)
+    irradiance, ao, cost, ok = interpolate(grid, film, spacing, pixel, si.p,
+                                           _arrival_normal(si), active & diffuse)
+    alone = active & ~ok
+    first_alone = dr.block_reduce(dr.ReduceOp.Min, dr.select(alone, lane, NO_LANE), spp)
+    own = dr.compress(first_alone != NO_LANE)          # the pixels that gather themselves
+    own_lane = dr.gather(mi.UInt32, first_alone, own)
+    r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True, False)
+    # Scattered into per-pixel arrays for the samples of those pixels.
+    pixels = width * height
+    own_light = dr.zeros(mi.Color3f, pixels)
+    own_ao, own_cost = dr.zeros(mi.Float, pixels), dr.zeros(mi.Float, pixels)
+    dr.scatter(own_light, r.radiance, own)
+    dr.scatter(own_ao, 1.0 - r.occlusion, own)
+    dr.scatter(own_cost, mi.Float(r.cost), own)
+    dr.eval(own_light, own_ao, own_cost)
+
+    # 3. Interpolated irradiance times the lane's own albedo, or the pixel's own gather.
+    albedo = si.bsdf().eval_diffuse_reflectance(si, active)
+    indirect = dr.select(alone, dr.gather(mi.Color3f, own_light, pixel, alone),
+                         albedo * irradiance)
+    ao = dr.select(alone, dr.gather(mi.Float, own_ao, pixel, alone), ao)
+    # Cost: the own gather's, or the grid's shared over the pixels of a cell.
+    cost = dr.select(alone, dr.gather(mi.Float, own_cost, pixel, alone),
+                     cost / (spacing * spacing))
+    return (dr.select(active, indirect, 0.0), dr.select(active, ao, 0.0),
+            dr.select(active, cost, 0.0))
