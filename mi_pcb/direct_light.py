@@ -4,14 +4,28 @@ A surfel reflects like a diffuse disc: outgoing radiance = albedo / pi x irradia
 where albedo is the BSDF's directional albedo for light leaving along the surfel's
 normal (exact for diffuse materials, the energy-preserving diffuse stand-in for
 glossy ones) and irradiance is estimated with ``light_samples`` emitter samples with
-visibility. Delta (mirror, glass) and black materials get albedo 0: their surfels
-occlude but do not bleed. Emission is stored apart and is not bled.
+visibility. Shadow rays pass see-through surfaces (``null``, ``thindielectric``,
+``mask``) with their null transmission; light that reaches a surfel by way of mirrors
+and glass is found by cosine-sampled rays that follow delta bounces. Delta (mirror,
+glass), see-through and black materials get albedo 0: their surfels occlude but do not
+bleed. Emission is stored apart and is not bled.
 """
 
 from dataclasses import dataclass
 
 import drjit as dr
 import mitsuba as mi
+
+
+#: Most surfaces a shadow ray passes (see-through) or a delta ray follows (mirror,
+#: glass, see-through) before it is given up.
+MAX_DELTA_VERTICES = 8
+
+
+def bends(flags):
+    """Whether `flags` hold a delta lobe that turns a ray (mi.BSDFFlags.Delta holds Null too)."""
+    return mi.has_flag(flags, mi.BSDFFlags.DeltaReflection) | \
+        mi.has_flag(flags, mi.BSDFFlags.DeltaTransmission)
 
 
 @dataclass
@@ -36,6 +50,88 @@ def surfel_interaction(s):
     return si
 
 
+def scene_bsdf_flags(scene):
+    """Union of the BSDF flags of the scene's shapes (all flags where one cannot be read)."""
+    flags = 0
+    for shape in scene.shapes():
+        bsdf = shape.bsdf()
+        # An instance's shapes sit in its shape group, out of reach: assume anything.
+        flags |= 0xFFFFFFFF if bsdf is None or shape.class_name() == 'Instance' \
+            else int(bsdf.flags())
+    return flags
+
+
+def null_transmittance(scene, ref, ds, active):
+    """Light passed by the see-through surfaces between `ref` and the emitter sample `ds`.
+
+    Follows the shadow ray through every surface whose BSDF transmits light unscattered
+    (``null``, ``mask``, ``thindielectric``), multiplying their null transmission, as
+    Mitsuba's volumetric path tracers do; any other surface blocks (0).
+    """
+    ray = ref.spawn_ray_to(ds.p)
+
+    # One surface per step; the ray keeps its direction and the remaining distance.
+    def body(ray, transmittance, active, depth):
+        si = scene.ray_intersect(ray, active)
+        hit = active & si.is_valid()
+        passed = si.bsdf(ray).eval_null_transmission(si, hit)
+        transmittance[hit] *= passed
+        remaining = ray.maxt - si.t
+        ray[hit] = si.spawn_ray(ray.d)
+        ray.maxt = dr.select(hit, remaining, ray.maxt)
+        active = hit & dr.any(transmittance > 0.0)
+        return ray, transmittance, active, depth + 1
+
+    ray, transmittance, active, depth = dr.while_loop(
+        state=(ray, mi.Color3f(1.0), mi.Bool(active), mi.UInt32(0)),
+        cond=lambda ray, transmittance, active, depth: active & (depth < MAX_DELTA_VERTICES),
+        body=body,
+        labels=('ray', 'transmittance', 'active', 'depth'),
+        label='mi_pcb.null_transmittance')
+    # A ray still inside a stack of see-through surfaces is given up (counted as blocked).
+    return dr.select(active, 0.0, transmittance)
+
+
+def delta_radiance(scene, si, d, rng, active):
+    """Emitted radiance that reaches the surfel `si` from direction `d` through delta bounces.
+
+    Emitter sampling cannot find a light seen in a mirror or through glass (a shadow ray
+    meets the mirror). This follows the ray through delta bounces (mirror, dielectric,
+    the coat of a mixed BSDF, sampled as Mitsuba's path does) and see-through surfaces,
+    and counts the emitter it reaches only when at least one vertex reflected or
+    refracted: the straight and see-through paths are emitter sampling's, so nothing is
+    counted twice. A smooth (diffuse, glossy) lobe ends the path: that is indirect light.
+    Returns the radiance and the advanced `rng`.
+    """
+    ctx = mi.BSDFContext()
+
+    # One surface per step: count its emission after a delta vertex, then sample on.
+    def body(ray, throughput, bent, active, depth, rng, radiance):
+        hit = scene.ray_intersect(ray, active)
+        counted = active & bent
+        radiance += dr.select(counted, throughput * hit.emitter(scene, counted).eval(
+            hit, counted), 0.0)
+        active &= hit.is_valid()
+        bs, weight = hit.bsdf(ray).sample(ctx, hit, rng.next_float32(active),
+                                          mi.Point2f(rng.next_float32(active),
+                                                     rng.next_float32(active)), active)
+        active &= (bs.pdf > 0) & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Smooth)
+        bent |= active & bends(bs.sampled_type)
+        throughput[active] *= weight
+        ray[active] = hit.spawn_ray(hit.to_world(bs.wo))
+        return ray, throughput, bent, active, depth + 1, rng, radiance
+
+    state = dr.while_loop(
+        state=(si.spawn_ray(d), mi.Color3f(1.0), mi.Bool(False), mi.Bool(active),
+               mi.UInt32(0), rng, mi.Color3f(0.0)),
+        cond=lambda ray, throughput, bent, active, depth, rng, radiance:
+            active & (depth <= MAX_DELTA_VERTICES),
+        body=body,
+        labels=('ray', 'throughput', 'bent', 'active', 'depth', 'rng', 'radiance'),
+        label='mi_pcb.delta_radiance')
+    return state[-1], state[-2]
+
+
 def surfel_lighting(scene, s, light_samples, seed=0):
     """Albedo, emission and direct outgoing radiance of the surfels `s`."""
     n = len(s)
@@ -44,6 +140,13 @@ def surfel_lighting(scene, s, light_samples, seed=0):
     smooth = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
     ctx = mi.BSDFContext()
     rng = mi.PCG32(size=n, initstate=mi.UInt64(seed) * 0x9E3779B97F4A7C15)
+    flags = scene_bsdf_flags(scene)
+    # Shadow rays follow see-through surfaces only where the scene has some (the plain
+    # visibility test is one ray); cosine rays look for light by way of mirrors and
+    # glass only where the scene has delta lobes.
+    see_through = bool(flags & int(mi.BSDFFlags.Null))
+    has_delta = bool(bends(flags))
+    frame = mi.Frame3f(s.n)
     # Light samples: a Hammersley set of light_samples points, shifted per surfel
     # (Cranley-Patterson rotation, unbiased). Independent samples left the surfels'
     # light 14 % RMS noisy at 16 samples on the Cornell box (blotches in the indirect
@@ -51,18 +154,30 @@ def surfel_lighting(scene, s, light_samples, seed=0):
     # each emitter's surface the error falls faster than 1 / sqrt(samples).
     shift = mi.Point2f(rng.next_float32(), rng.next_float32())
 
-    # Irradiance by emitter sampling and directional albedo by BSDF sampling.
+    # Irradiance by emitter sampling (and cosine rays through delta bounces), and
+    # directional albedo by BSDF sampling.
     def body(k, irradiance, albedo, rng):
         u = mi.Point2f((mi.Float(k) + 0.5) / light_samples + shift.x,
                        mi.radical_inverse_2(k, mi.UInt32(0)) + shift.y)
         u = u - dr.floor(u)
-        ds, weight = scene.sample_emitter_direction(si, u, True)
+        ds, weight = scene.sample_emitter_direction(si, u, not see_through)
+        if see_through:
+            weight *= null_transmittance(scene, si, ds, ds.pdf > 0)
         cos = dr.dot(ds.d, s.n)
         irradiance += dr.select(cos > 0, weight * cos, 0.0)
+        if has_delta:
+            # Cosine-distributed: irradiance = pi x mean radiance.
+            d = frame.to_world(mi.warp.square_to_cosine_hemisphere(u))
+            radiance, rng = delta_radiance(scene, si, d, rng, smooth)
+            irradiance += dr.pi * radiance
         bs, bsdf_weight = bsdf.sample(ctx, si, rng.next_float32(),
                                       mi.Point2f(rng.next_float32(), rng.next_float32()),
                                       smooth)
-        albedo += dr.select(smooth & (bs.pdf > 0), bsdf_weight, 0.0)
+        # Only the smooth lobes reflect as a diffuse surfel; a sampled null or delta
+        # lobe (a mask's see-through part, a coat) is not albedo: counting it gave a
+        # mask of opacity 0 albedo 1 (+17 % light behind it).
+        albedo += dr.select(mi.has_flag(bs.sampled_type, mi.BSDFFlags.Smooth) & (bs.pdf > 0),
+                            bsdf_weight, 0.0)
         return k + 1, irradiance, albedo, rng
 
     k, irradiance, albedo, rng = dr.while_loop(

@@ -1,0 +1,135 @@
+"""The surfels' direct light: through see-through surfaces, by way of mirrors and glass."""
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+import pytest
+
+import mi_pcb
+
+
+
+#: The test rig: a diffuse floor [-1, 1]^2 at z = 0 under a square light of half-side
+#: LIGHT_HALF at height LIGHT_HEIGHT facing down, radiance LIGHT_RADIANCE.
+FLOOR_ALBEDO, LIGHT_RADIANCE, LIGHT_HALF, LIGHT_HEIGHT = 0.5, 2.0, 0.5, 1.0
+
+
+def rig(pane_bsdf=None, pane_height=0.5):
+    """The floor and the light, with a 1.6 x 1.6 pane of `pane_bsdf` between them."""
+    T = mi.ScalarTransform4f
+    scene = {
+        'type': 'scene',
+        'floor': {'type': 'rectangle',
+                  'bsdf': {'type': 'diffuse', 'reflectance': FLOOR_ALBEDO}},
+        'light': {'type': 'rectangle',
+                  'to_world': T().translate([0, 0, LIGHT_HEIGHT]).scale(LIGHT_HALF)
+                  .rotate([1, 0, 0], 180),
+                  'emitter': {'type': 'area', 'radiance': LIGHT_RADIANCE}}}
+    if pane_bsdf is not None:
+        # Every line from the light to the floor crosses z = 0.5 within |x|, |y| < 0.75.
+        scene['pane'] = {'type': 'rectangle', 'bsdf': pane_bsdf,
+                         'to_world': T().translate([0, 0, pane_height]).scale(0.8)}
+    return mi.load_dict(scene)
+
+
+def corner_form_factor(a, b, h):
+    """Point-to-rectangle form factor, rectangle [0, a] x [0, b] parallel at height h
+    above the point (signed: odd in a and in b)."""
+    A, B = a / h, b / h
+    sa, sb = np.sqrt(1 + A * A), np.sqrt(1 + B * B)
+    return (A / sa * np.arctan(B / sa) + B / sb * np.arctan(A / sb)) / (2 * np.pi)
+
+
+def rectangle_form_factor(xy, x0, x1, y0, y1, h):
+    """Form factor from floor points `xy` (N, 2) to the parallel rectangle
+    [x0, x1] x [y0, y1] at height h (inclusion-exclusion of corner rectangles)."""
+    x, y = xy[:, 0], xy[:, 1]
+    return (corner_form_factor(x1 - x, y1 - y, h) - corner_form_factor(x0 - x, y1 - y, h)
+            - corner_form_factor(x1 - x, y0 - y, h) + corner_form_factor(x0 - x, y0 - y, h))
+
+
+def floor_radiance(cloud):
+    """Floor surfels (z = 0, facing up): positions (N, 3) and radiance (N, 3)."""
+    on_floor = (np.abs(cloud.positions[:, 2]) < 1e-4) & (cloud.normals[:, 2] > 0)
+    return cloud.positions[on_floor], cloud.radiance[on_floor]
+
+
+def light_quadrature(xy, transmittance=None, grid=200):
+    """Brute force over the light (midpoint rule, n = grid^2 points): for floor points
+    `xy` (N, 2), the mean and the relative variance of one emitter sample's estimate of
+    irradiance / radiance, w = A T(cos) cos^2 / r^2 (A the light's area; parallel planes,
+    so both cosines are h / r), T = 1 or `transmittance(cos)`."""
+    t = (np.arange(grid) + 0.5) / grid * 2 * LIGHT_HALF - LIGHT_HALF
+    lx, ly = np.meshgrid(t, t)
+    dx = xy[:, 0, None] - lx.ravel()[None]
+    dy = xy[:, 1, None] - ly.ravel()[None]
+    r2 = dx * dx + dy * dy + LIGHT_HEIGHT ** 2
+    cos = LIGHT_HEIGHT / np.sqrt(r2)
+    w = (2 * LIGHT_HALF) ** 2 * cos * cos / r2
+    if transmittance is not None:
+        w *= transmittance(cos)
+    mean = w.mean(axis=1)
+    return mean, (w * w).mean(axis=1) / (mean * mean) - 1
+
+
+def assert_unbiased(estimate, exact, relvar, samples):
+    """Per-surfel ratio estimate / exact (one channel: all three are alike). The
+    estimator is unbiased, so the ratio's mean lies within 4 standard errors of 1 (the
+    spread measured on the surfels themselves; 1e-4 for float32 sums). Its RMS stays
+    within that of `samples` independent emitter samples (sqrt(mean relvar / samples),
+    relvar from the quadrature): the stratified set is never worse."""
+    ratio = estimate[:, 0] / exact
+    standard_error = ratio.std() / np.sqrt(ratio.size)
+    assert abs(ratio.mean() - 1) < 4 * standard_error + 1e-4, (ratio.mean(), standard_error)
+    assert np.sqrt(np.mean((ratio - 1) ** 2)) < np.sqrt(np.mean(relvar) / samples)
+
+
+def test01_analytic_floor_under_a_square_light(variant_llvm_ad_rgb):
+    # The rig without a pane against the closed-form form factor.
+    cloud = mi_pcb.bake(rig(), surfels=8000, light_samples=16)
+    p, radiance = floor_radiance(cloud)
+    exact = FLOOR_ALBEDO * LIGHT_RADIANCE * rectangle_form_factor(
+        p, -LIGHT_HALF, LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF, LIGHT_HEIGHT)
+    quadrature, relvar = light_quadrature(p[::16])
+    # The quadrature agrees with the closed form (midpoint rule, smooth integrand).
+    assert quadrature * FLOOR_ALBEDO * LIGHT_RADIANCE / np.pi == \
+        pytest.approx(exact[::16], rel=1e-4)
+    assert_unbiased(radiance, exact, relvar, 16)
+
+
+@pytest.mark.parametrize('pane', [{'type': 'null'},
+                                  {'type': 'mask', 'opacity': 0.0,
+                                   'bsdf': {'type': 'diffuse', 'reflectance': 0.9}}],
+                         ids=['null', 'mask0'])
+def test02_pane_that_transmits_all_light_changes_nothing(variant_llvm_ad_rgb, pane):
+    # A null BSDF or a mask of opacity 0 passes all light: the floor's light is the
+    # closed form of test01 (same bounds). Before the fix shadow rays stopped at the pane
+    # (floor black) and the mask's surfels took albedo 0.9 from its see-through lobe.
+    cloud = mi_pcb.bake(rig(pane), surfels=8000, light_samples=16)
+    p, radiance = floor_radiance(cloud)
+    exact = FLOOR_ALBEDO * LIGHT_RADIANCE * rectangle_form_factor(
+        p, -LIGHT_HALF, LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF, LIGHT_HEIGHT)
+    assert_unbiased(radiance, exact, light_quadrature(p[::16])[1], 16)
+    # The pane's own surfels neither reflect nor send light.
+    on_pane = np.abs(cloud.positions[:, 2] - 0.5) < 1e-4
+    assert on_pane.sum() > 0
+    assert np.all(cloud.albedo[on_pane] == 0) and np.all(cloud.radiance[on_pane] == 0)
+
+
+def thin_dielectric_transmittance(cos, eta=1.5):
+    """thindielectric's transmission, all orders of the slab's internal reflections:
+    T = (1 - R) / (1 + R), R the interface's Fresnel reflectance."""
+    fresnel = np.array(mi.fresnel(mi.Float(cos.ravel().astype(np.float32)), eta)[0])
+    fresnel = fresnel.reshape(cos.shape)
+    return (1 - fresnel) / (1 + fresnel)
+
+
+def test03_thindielectric_pane_passes_its_transmittance(variant_llvm_ad_rgb):
+    # thindielectric (eta 1.5) transmits about 0.92 at normal incidence. Reference: the
+    # brute-force quadrature over the light (its midpoint error is below 1e-4, test01).
+    cloud = mi_pcb.bake(rig({'type': 'thindielectric'}), surfels=8000, light_samples=16)
+    p, radiance = floor_radiance(cloud)
+    p, radiance = p[::4], radiance[::4]
+    irradiance, relvar = light_quadrature(p, thin_dielectric_transmittance)
+    exact = FLOOR_ALBEDO / np.pi * LIGHT_RADIANCE * irradiance
+    assert_unbiased(radiance, exact, relvar, 16)
