@@ -133,3 +133,85 @@ def test03_thindielectric_pane_passes_its_transmittance(variant_llvm_ad_rgb):
     irradiance, relvar = light_quadrature(p, thin_dielectric_transmittance)
     exact = FLOOR_ALBEDO / np.pi * LIGHT_RADIANCE * irradiance
     assert_unbiased(radiance, exact, relvar, 16)
+
+
+def test04_vertical_mirror_adds_the_lights_image(variant_llvm_ad_rgb):
+    # A floor [0, 2] x [-1, 1] beside a vertical mirror (x = 0, facing +x, 3 wide, 2
+    # high) under the square light centred at x = 1: the mirror adds the light's image
+    # centred at x = -1, both in closed form (test01's form factor); at the mirror's foot
+    # the irradiance doubles. Emitter sampling finds the light, the cosine rays its
+    # image: one cosine sample is pi or 0 (a Bernoulli of p = the image's form factor).
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene',
+        'floor': {'type': 'rectangle', 'to_world': T().translate([1, 0, 0]),
+                  'bsdf': {'type': 'diffuse', 'reflectance': FLOOR_ALBEDO}},
+        'light': {'type': 'rectangle',
+                  'to_world': T().translate([1, 0, LIGHT_HEIGHT]).scale(LIGHT_HALF)
+                  .rotate([1, 0, 0], 180),
+                  'emitter': {'type': 'area', 'radiance': LIGHT_RADIANCE}},
+        'mirror': {'type': 'rectangle',
+                   'to_world': T().translate([0, 0, 1]).rotate([0, 1, 0], 90).scale([1, 1.5, 1]),
+                   'bsdf': {'type': 'conductor', 'material': 'none'}}})
+    cloud = mi_pcb.bake(scene, surfels=12000, light_samples=16)
+    p, radiance = floor_radiance(cloud)
+    direct = rectangle_form_factor(p, 1 - LIGHT_HALF, 1 + LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF,
+                                   LIGHT_HEIGHT)
+    image = rectangle_form_factor(p, -1 - LIGHT_HALF, -1 + LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF,
+                                  LIGHT_HEIGHT)
+    relvar = np.interp(np.arange(len(p)), np.arange(0, len(p), 16),
+                       light_quadrature(p[::16] - [1, 0, 0])[1])
+    # Per-sample variance of irradiance / radiance: emitter sampling's plus the cosine
+    # rays' Bernoulli, over the squared total (both pi x form factor).
+    variance = relvar * (np.pi * direct) ** 2 + np.pi ** 2 * image * (1 - image)
+    relvar_total = variance / (np.pi * (direct + image)) ** 2
+    exact = FLOOR_ALBEDO * LIGHT_RADIANCE * (direct + image)
+    assert_unbiased(radiance, exact, relvar_total, 16)
+
+
+def glass_slab(floor_albedo, patch=None):
+    """The rig with a glass slab (eta 1.5, 1.2 x 1.2 x 0.1) at height 0.5 over the floor;
+    `patch` (x, y, half-side): a black square just above the floor carrying an
+    irradiance meter (the reference sees only light that reaches the floor)."""
+    T = mi.ScalarTransform4f
+    scene = {
+        'type': 'scene',
+        'floor': {'type': 'rectangle',
+                  'bsdf': {'type': 'diffuse', 'reflectance': floor_albedo}},
+        'light': {'type': 'rectangle',
+                  'to_world': T().translate([0, 0, LIGHT_HEIGHT]).scale(LIGHT_HALF)
+                  .rotate([1, 0, 0], 180),
+                  'emitter': {'type': 'area', 'radiance': LIGHT_RADIANCE}},
+        'slab': {'type': 'cube', 'to_world': T().translate([0, 0, 0.5]).scale([0.6, 0.6, 0.05]),
+                 'bsdf': {'type': 'dielectric', 'int_ior': 1.5}}}
+    if patch is not None:
+        x, y, half = patch
+        scene['patch'] = {
+            'type': 'rectangle', 'to_world': T().translate([x, y, 1e-3]).scale(half),
+            'bsdf': {'type': 'diffuse', 'reflectance': 0.0},
+            'sensor': {'type': 'irradiancemeter',
+                       'film': {'type': 'hdrfilm', 'width': 1, 'height': 1,
+                                'rfilter': {'type': 'box'}, 'pixel_format': 'rgb'}}}
+    return mi.load_dict(scene)
+
+
+def test05_glass_slab_over_a_floor_against_path(variant_llvm_ad_rgb):
+    # The light reaches the floor under the slab only through two refractions: emitter
+    # sampling finds none of it. Reference: path (max_depth -1) through an irradiance
+    # meter on a patch of the floor (the mean irradiance over the patch), 8 renders of
+    # 32768 spp with different seeds, their spread giving its standard error. The
+    # surfels' mean over the patch has its own standard error (spread / sqrt(count)).
+    # Bound: 4 combined standard errors.
+    cloud = mi_pcb.bake(glass_slab(FLOOR_ALBEDO), surfels=20000, light_samples=16)
+    p, radiance = floor_radiance(cloud)
+    for x, y, half in ((0.0, 0.0, 0.25), (0.45, 0.3, 0.15)):
+        scene = glass_slab(0.0, (x, y, half))
+        path = mi.load_dict({'type': 'path'})
+        reference = np.array([np.array(mi.render(scene, integrator=path, spp=32768,
+                                                 seed=seed)).ravel()[0] for seed in range(8)])
+        inside = (np.abs(p[:, 0] - x) < half) & (np.abs(p[:, 1] - y) < half)
+        irradiance = radiance[inside, 0] * np.pi / FLOOR_ALBEDO
+        standard_error = np.hypot(reference.std(ddof=1) / np.sqrt(8),
+                                  irradiance.std(ddof=1) / np.sqrt(inside.sum()))
+        assert abs(irradiance.mean() - reference.mean()) < 4 * standard_error, \
+            (x, y, irradiance.mean(), reference.mean(), standard_error)
