@@ -97,10 +97,10 @@ def delta_radiance(scene, si, d, rng, active):
 
     Emitter sampling cannot find a light seen in a mirror or through glass (a shadow ray
     meets the mirror). This follows the ray through delta bounces (mirror, dielectric,
-    the coat of a mixed BSDF, sampled as Mitsuba's path does) and see-through surfaces,
-    and counts the emitter it reaches only when at least one vertex reflected or
+    sampled as Mitsuba's path does) and see-through surfaces, and counts the emitter it reaches only when at least one vertex reflected or
     refracted: the straight and see-through paths are emitter sampling's, so nothing is
-    counted twice. A smooth (diffuse, glossy) lobe ends the path: that is indirect light.
+    counted twice. A surface with a smooth (diffuse, glossy) lobe ends the path: that is
+    indirect light, the cloud's.
     Returns the radiance and the advanced `rng`.
     """
     ctx = mi.BSDFContext()
@@ -111,11 +111,15 @@ def delta_radiance(scene, si, d, rng, active):
         counted = active & bent
         radiance += dr.select(counted, throughput * hit.emitter(scene, counted).eval(
             hit, counted), 0.0)
-        active &= hit.is_valid()
-        bs, weight = hit.bsdf(ray).sample(ctx, hit, rng.next_float32(active),
-                                          mi.Point2f(rng.next_float32(active),
-                                                     rng.next_float32(active)), active)
-        active &= (bs.pdf > 0) & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Smooth)
+        # A surface with a smooth lobe ends the path: its surfels carry all its light,
+        # its delta lobes included (albedo's stand-in); following its coat counted the
+        # light twice (mirror blend furnace 14.2 for path's 8.4).
+        bsdf = hit.bsdf(ray)
+        active &= hit.is_valid() & ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
+        bs, weight = bsdf.sample(ctx, hit, rng.next_float32(active),
+                                 mi.Point2f(rng.next_float32(active), rng.next_float32(active)),
+                                 active)
+        active &= bs.pdf > 0
         bent |= active & bends(bs.sampled_type)
         throughput[active] *= weight
         ray[active] = hit.spawn_ray(hit.to_world(bs.wo))
@@ -173,10 +177,11 @@ def surfel_lighting(scene, s, light_samples, seed=0):
         bs, bsdf_weight = bsdf.sample(ctx, si, rng.next_float32(),
                                       mi.Point2f(rng.next_float32(), rng.next_float32()),
                                       smooth)
-        # Only the smooth lobes reflect as a diffuse surfel; a sampled null or delta
-        # lobe (a mask's see-through part, a coat) is not albedo: counting it gave a
-        # mask of opacity 0 albedo 1 (+17 % light behind it).
-        albedo += dr.select(mi.has_flag(bs.sampled_type, mi.BSDFFlags.Smooth) & (bs.pdf > 0),
+        # Light a sampled null lobe (a mask's see-through part) passes on is not
+        # reflected: counting it gave a mask of opacity 0 albedo 1 (+17 % light behind
+        # it). A delta lobe beside smooth ones (plastic's coat) stays in, as the
+        # energy-preserving stand-in the cloud's bounces need.
+        albedo += dr.select(~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Null) & (bs.pdf > 0),
                             bsdf_weight, 0.0)
         return k + 1, irradiance, albedo, rng
 
