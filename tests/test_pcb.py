@@ -188,15 +188,19 @@ def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variant_llvm_ad_r
     assert image.mean() == pytest.approx(path.mean(), rel=0.03)
 
 
-@pytest.mark.parametrize('spp, gather_samples, extra_kernels', [(4, 4, 0), (4, 1, 2)])
-def test10_kernel_launches(variant_llvm_ad_rgb, spp, gather_samples, extra_kernels):
+@pytest.mark.parametrize('spp, gather_samples, gather_spacing, extra_kernels',
+                         [(4, 4, 1, 0), (4, 1, 1, 2), (4, 1, 4, 5)])
+def test10_kernel_launches(variant_llvm_ad_rgb, spp, gather_samples, gather_spacing,
+                           extra_kernels):
     # With its cloud in hand, a render compiles what path's does (one kernel for the
     # samples, one to develop the film) and, when a pixel's samples share fewer gathers,
-    # two more: the per-lane state evaluated once, then the compacted gather. Nothing is
-    # evaluated once per field of an interaction.
+    # two more: the per-lane state evaluated once, then the compacted gather. A sparse
+    # grid of gathers takes five: the per-lane state, the grid's gathers, the
+    # interpolation (deciding which pixels gather themselves), their compaction, and
+    # their own gathers. Nothing is evaluated once per field of an interaction.
     scene = cornell_box(32)
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'gather_samples': gather_samples,
-                        'max_depth': 3})
+                        'gather_spacing': gather_spacing, 'max_depth': 3})
     counts = {}
     for name, integrator in (('path', mi.load_dict({'type': 'path', 'max_depth': 3})),
                              ('pcb', pcb)):
@@ -248,3 +252,46 @@ def test11_scene_edits_reach_the_next_render(variant_llvm_ad_rgb, key, groups):
     cloud = pcb.clouds.cloud
     mi.render(scene, integrator=pcb, spp=4, seed=0)
     assert pcb.clouds.cloud is cloud
+
+
+def test12_sparse_gathers_interpolate_exactly_on_planes(variant_llvm_ad_rgb, monkeypatch):
+    # A stand-in gather whose light is linear in the position: under an orthographic
+    # camera looking down, positions on a plane are linear in the pixel, so bilinear
+    # interpolation between grid points of one plane is exact; near the box's edges the
+    # grid points of the other surface are refused, and the rest differ by at most the
+    # contrast the interpolation accepts (MAX_CONTRAST), which bounds the error there.
+    from mi_pcb.gather import GatherResult
+    from mi_pcb.sparse_gather import MAX_CONTRAST
+
+    def linear_light(self, si, ctx, device, solution, active, unit_albedo=False):
+        albedo = 1.0 if unit_albedo else si.bsdf().eval_diffuse_reflectance(si, active)
+        light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
+        return GatherResult(radiance=dr.select(active, albedo * light, 0.0),
+                            occlusion=dr.zeros(mi.Float, dr.width(si.p)),
+                            cost=dr.zeros(mi.UInt32, dr.width(si.p)))
+
+    scene = mi.load_dict({
+        'type': 'scene',
+        'sensor': {'type': 'orthographic',
+                   'to_world': mi.ScalarTransform4f().look_at([0, 5, 0], [0, 0, 0], [0, 0, 1])
+                   @ mi.ScalarTransform4f().scale([2, 2, 1]),
+                   'film': {'type': 'hdrfilm', 'width': 37, 'height': 37,
+                            'rfilter': {'type': 'box'}},
+                   # Pixel centres: positions exactly linear in the pixel.
+                   'sampler': {'type': 'stratified', 'sample_count': 1, 'jitter': False}},
+        'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
+                  'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90).scale(3)},
+        'box': {'type': 'cube', 'bsdf': {'type': 'diffuse', 'reflectance': 0.8},
+                'to_world': mi.ScalarTransform4f().translate([0.3, 0.5, -0.2]).scale(0.5)},
+        'light': {'type': 'constant', 'radiance': 1.0}})
+    images = {}
+    for spacing in (1, 4):
+        pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3,
+                            'gather_spacing': spacing, 'aovs': 'indirect'})
+        monkeypatch.setattr(type(pcb), '_gather', linear_light)
+        images[spacing] = np.array(mi.render(scene, integrator=pcb, spp=1))[..., 3:6]
+    dense, sparse = images[1], images[4]
+    error = np.abs(sparse - dense) / np.maximum(dense, 1e-6)
+    assert dense.min() > 0.3                        # every pixel sees the floor or the box
+    assert np.mean(error < 1e-4) > 0.85
+    assert error.max() <= MAX_CONTRAST
