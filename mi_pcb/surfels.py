@@ -6,6 +6,7 @@ BSDF and emitter). Lighting is computed afterwards by :mod:`mi_pcb.direct_light`
 """
 
 from dataclasses import dataclass
+import warnings
 
 import drjit as dr
 import mitsuba as mi
@@ -38,17 +39,6 @@ class SurfelSamples:
         return dr.width(self.area)
 
 
-def radical_inverse_2(k):
-    """Van der Corput radical inverse in base 2 of uint32 numpy array k, as float64."""
-    k = k.astype(np.uint32)
-    k = ((k << 16) | (k >> 16)).astype(np.uint32)
-    k = (((k & 0x00FF00FF) << 8) | ((k & 0xFF00FF00) >> 8)).astype(np.uint32)
-    k = (((k & 0x0F0F0F0F) << 4) | ((k & 0xF0F0F0F0) >> 4)).astype(np.uint32)
-    k = (((k & 0x33333333) << 2) | ((k & 0xCCCCCCCC) >> 2)).astype(np.uint32)
-    k = (((k & 0x55555555) << 1) | ((k & 0xAAAAAAAA) >> 1)).astype(np.uint32)
-    return k.astype(np.float64) / 2.0**32
-
-
 def allocate_counts(areas, total):
     """Splits `total` over shapes in proportion to area (largest remainder), >= 1 each."""
     areas = np.asarray(areas, np.float64)
@@ -58,6 +48,55 @@ def allocate_counts(areas, total):
     if left > 0:
         counts[np.argsort(counts - share)[:left]] += 1
     return np.where(areas > 0, np.maximum(counts, 1), 0)
+
+
+def systematic_counts(share):
+    """Integer counts summing to round(share.sum()) with every partial sum within 1/2 of
+    the shares' (systematic sampling): pieces much smaller than one surfel get one in
+    turn, in their order, instead of all rounding to zero."""
+    edges = np.round(np.concatenate(([0.0], np.cumsum(share))))
+    return np.diff(edges).astype(np.int64)
+
+
+def _row_counts(piece_of_row, share_of_row, counts):
+    """Points per row: counts[p] over the rows of piece p, one each and the rest by the
+    largest remainder of the rows' area shares (share_of_row sums to 1 per piece)."""
+    rows_per_piece = np.bincount(piece_of_row, minlength=len(counts))
+    extra = counts - rows_per_piece
+    want = share_of_row * extra[piece_of_row]
+    base = np.floor(want).astype(np.int64)
+    left = extra - np.bincount(piece_of_row, weights=base, minlength=len(counts)).astype(np.int64)
+    # Rank of each row's remainder within its piece, largest first.
+    order = np.lexsort((base - want, piece_of_row))
+    first_row = np.cumsum(rows_per_piece) - rows_per_piece
+    rank = np.empty(len(order), np.int64)
+    rank[order] = np.arange(len(order)) - first_row[piece_of_row[order]]
+    return 1 + base + (rank < left[piece_of_row])
+
+
+def _rows(rows):
+    """Piece of each row and the row's index within its piece, rows[p] rows per piece."""
+    piece_of_row = np.repeat(np.arange(len(rows)), rows)
+    k = np.arange(len(piece_of_row)) - np.repeat(np.cumsum(rows) - rows, rows)
+    return piece_of_row, k
+
+
+def row_lattice(counts, piece_of_row, share_of_row):
+    """A lattice of rows over pieces (parameter squares [0, 1]^2, rows stacked along t):
+    counts[p] points for piece p, spaced evenly along each row at s = (j + 1/2) / n_row.
+    Returns each point's row, its s, and the share of its piece's area it stands for."""
+    per_row = _row_counts(piece_of_row, share_of_row, counts)
+    row = np.repeat(np.arange(len(per_row)), per_row)
+    j = np.arange(len(row)) - np.repeat(np.cumsum(per_row) - per_row, per_row)
+    return row, (j + 0.5) / per_row[row], share_of_row[row] / per_row[row]
+
+
+def row_count(height, area, count):
+    """Rows of a lattice of `count` points over a piece of `area` `height` across its
+    rows: square cells of side sqrt(area / count), at least one row, at most count."""
+    spacing = np.sqrt(area / np.maximum(count, 1))
+    return np.clip(np.round(height / np.maximum(spacing, 1e-30)), 1, np.maximum(count, 1)
+                   ).astype(np.int64)
 
 
 def concat(arrays):
@@ -92,41 +131,212 @@ def _with_back_twins(s):
     return SurfelSamples(p=p, n=n, n_geo=n_geo, uv=uv, area=area, shape=shape)
 
 
+@dataclass
+class _Pieces:
+    """A mesh cut into lattice pieces, each the image of the parameter square under
+    p(s, t) = corner + s along + t across - taper s t along: parallelograms (taper 0,
+    two triangles that share their longest edge) and single triangles (taper 1: rows
+    parallel to the longest edge, shrinking to the apex at t = 1)."""
+    corner: np.ndarray   # (P, 3) float64
+    along: np.ndarray    # (P, 3): the longer side (a parallelogram's) or the longest edge
+    across: np.ndarray   # (P, 3)
+    taper: np.ndarray    # (P,) 0 or 1
+    area: np.ndarray     # (P,)
+    tri_s: np.ndarray    # (P,) triangle holding the points with s >= t
+    tri_t: np.ndarray    # (P,) triangle holding the points with s < t
+
+    def height(self):
+        """Extent across the rows (perpendicular to `along`)."""
+        return self.area * (1.0 + self.taper) / np.maximum(np.linalg.norm(self.along, axis=1),
+                                                            1e-300)
+
+    def point(self, piece, s, t):
+        s, t = s[:, None], t[:, None]
+        return (self.corner[piece] + s * self.along[piece] + t * self.across[piece]
+                - (self.taper[piece, None] * s * t) * self.along[piece])
+
+
+def _mesh_pieces(vertices, faces):
+    """Lattice pieces of a triangle mesh, in the order of their first triangle."""
+    v = vertices[faces]                                  # (T, 3 corners, 3)
+    area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+    # Edge k lies opposite corner k; the longest one is the base, its opposite the apex.
+    edge_len = np.linalg.norm(v[:, [2, 0, 1]] - v[:, [1, 2, 0]], axis=2)
+    apex = np.argmax(edge_len, axis=1)
+    rows = np.arange(len(faces))
+    a, b, c = v[rows, (apex + 1) % 3], v[rows, (apex + 2) % 3], v[rows, apex]
+
+    # Pairs: triangles whose longest edges join the same two points (by position: split
+    # vertices share none of their indices) and whose apexes mirror each other through
+    # its midpoint, to float32 precision of the coordinates.
+    ends = np.stack((a, b), axis=1).astype(np.float32)
+    _, point_id = np.unique(ends.reshape(-1, 3).view(np.dtype((np.void, 12))),
+                            return_inverse=True)
+    point_id = point_id.reshape(-1, 2).astype(np.int64)
+    key = np.min(point_id, axis=1) * (int(point_id.max()) + 1) + np.max(point_id, axis=1)
+    order = np.argsort(key, kind='stable')
+    same = key[order[1:]] == key[order[:-1]]
+    alone = np.ones(len(order) + 1, bool)
+    alone[1:-1] = ~same
+    # Exactly two triangles on the edge: order[i], order[i + 1] with i a pair start.
+    first = np.flatnonzero(same & alone[:-2] & alone[2:])
+    t1, t2 = order[first], order[first + 1]
+    scale = np.max(np.abs(np.concatenate((a[t1], b[t1], c[t1], c[t2]), axis=1)), axis=1)
+    mirror = np.linalg.norm(c[t1] + c[t2] - a[t1] - b[t1], axis=1)
+    flat = mirror <= 16 * np.finfo(np.float32).eps * (scale + edge_len[t1, apex[t1]])
+    flat &= (area[t1] > 0) & (area[t2] > 0)
+    t1, t2 = t1[flat], t2[flat]
+    paired = np.zeros(len(faces), bool)
+    paired[t1] = paired[t2] = True
+    single = np.flatnonzero(~paired)
+
+    # Parallelogram a, c1, b, c2: edges from a to either apex, rows along the longer.
+    e1, e2 = c[t1] - a[t1], c[t2] - a[t1]
+    swap = np.linalg.norm(e2, axis=1) > np.linalg.norm(e1, axis=1)
+    along = np.where(swap[:, None], e2, e1)
+    across = np.where(swap[:, None], e1, e2)
+    # Points with more of e1 than of e2 lie in t1's half.
+    tri_s = np.where(swap, t2, t1)
+    tri_t = np.where(swap, t1, t2)
+    parts = _Pieces(corner=np.concatenate((a[t1], a[single])),
+                    along=np.concatenate((along, b[single] - a[single])),
+                    across=np.concatenate((across, c[single] - a[single])),
+                    taper=np.concatenate((np.zeros(len(t1)), np.ones(len(single)))),
+                    area=np.concatenate((area[t1] + area[t2], area[single])),
+                    tri_s=np.concatenate((tri_s, single)), tri_t=np.concatenate((tri_t, single)))
+    first_triangle = np.argsort(np.concatenate((np.minimum(t1, t2), single)), kind='stable')
+    return _Pieces(*(getattr(parts, f)[first_triangle] for f in _Pieces.__dataclass_fields__))
+
+
+def _barycentric(p, v0, v1, v2):
+    """Barycentric coordinates (b1, b2) of points p in triangles (v0, v1, v2)."""
+    e1, e2, d = v1 - v0, v2 - v0, p - v0
+    d11, d12, d22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    d1, d2 = (d * e1).sum(1), (d * e2).sum(1)
+    det = np.maximum(d11 * d22 - d12 * d12, 1e-300)
+    b1 = np.clip((d22 * d1 - d12 * d2) / det, 0.0, 1.0)
+    b2 = np.clip((d11 * d2 - d12 * d1) / det, 0.0, 1.0 - b1)
+    return b1, b2
+
+
+def mesh_lattice(vertices, faces, count):
+    """`count` surfels over a triangle mesh: (triangle, barycentric b1, b2, area) each.
+
+    Why a lattice of rows per piece: sampling the mesh through its triangle
+    distribution (Mitsuba's sample_position) warps a stratified square into each
+    triangle, which stretches cells along the edges and leaves gaps between the last
+    surfels and the edge: in a closed cube of 12 triangles 1e-3 of what a surfel sees
+    was uncovered, 95 instead of 100 in the albedo 0.99 furnace. Rows of square cells
+    whose first and last rows and points lie half a cell inside the piece's sides put
+    a surfel within a disc's reach of every point up to the edges; quads (two
+    triangles) take one lattice, so their diagonal is no seam. Pieces far smaller than
+    a surfel get one in turn (systematic), and lend their area to the next piece that
+    has one."""
+    pieces = _mesh_pieces(vertices, faces)
+    counts = systematic_counts(pieces.area / pieces.area.sum() * count)
+    has = counts > 0
+    owner = np.minimum.accumulate(np.where(has, np.arange(len(counts)), len(counts))[::-1])[::-1]
+    owner[owner == len(counts)] = np.flatnonzero(has)[-1]
+    area = np.bincount(owner, weights=pieces.area, minlength=len(counts))
+    # Rows of square cells; a row's share of the piece is its length times its height.
+    piece_of_row, k = _rows(np.where(has, row_count(pieces.height(), pieces.area, counts), 0))
+    rows = np.bincount(piece_of_row, minlength=len(counts))[piece_of_row]
+    t0, t1 = k / rows, (k + 1) / rows
+    taper = pieces.taper[piece_of_row]
+    width = (t1 - t0) * (1.0 - 0.5 * taper * (t0 + t1))            # integral of 1 - taper t
+    moment = (t1 ** 2 - t0 ** 2) / 2 - taper * (t1 ** 3 - t0 ** 3) / 3
+    share = width / (1.0 - 0.5 * taper)
+    row, s, fraction = row_lattice(counts, piece_of_row, share)
+    piece = piece_of_row[row]
+    t = (moment / width)[row]                                       # the row's centroid
+    p = pieces.point(piece, s, t)
+    triangle = np.where(s >= t, pieces.tri_s[piece], pieces.tri_t[piece])
+    v = vertices[faces[triangle]]
+    b1, b2 = _barycentric(p, v[:, 0], v[:, 1], v[:, 2])
+    return triangle, b1, b2, area[piece] * fraction
+
+
+def param_lattice(curve_u, curve_v, count, area):
+    """`count` points (u, v, share of the area) of a lattice of rows over a shape of
+    `area` whose sample_position maps the unit square uniformly onto it: rows along the longer
+    of the curves p(u, 1/2), p(1/2, v) (given as points at equal parameter steps),
+    spaced at equal arc length along the other, each row's points at equal steps."""
+    def cumulative(curve):
+        return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))))
+    arc_u, arc_v = cumulative(curve_u), cumulative(curve_v)
+    swap = arc_v[-1] > arc_u[-1]
+    arc = arc_u if swap else arc_v                   # across the rows
+    steps = np.linspace(0.0, 1.0, len(arc))
+    rows = int(row_count(arc[-1], area, count))
+    bounds = np.interp(np.linspace(0.0, arc[-1], rows + 1), arc, steps)
+    mids = np.interp((np.arange(rows) + 0.5) * arc[-1] / rows, arc, steps)
+    row, s, fraction = row_lattice(np.array([count]), np.zeros(rows, np.int64), np.diff(bounds))
+    t = mids[row]
+    return (t, s, fraction) if swap else (s, t, fraction)
+
+
+#: Points per curve that measure a shape's parameterization for param_lattice.
+CURVE_POINTS = 33
+
+
+def _usable(shapes):
+    """The shapes with a finite, positive area, and one warning naming the others."""
+    areas = np.array([float(s.surface_area()[0]) for s in shapes])
+    ok = np.isfinite(areas) & (areas > 0)
+    if not ok.all():
+        names = ', '.join(sorted({s.id() or s.class_name() for s, k in zip(shapes, ok) if not k}))
+        warnings.warn(f'mi_pcb: {int((~ok).sum())} shape(s) of zero or non-finite area get '
+                      f'no surfels ({names})', stacklevel=3)
+    return [s for s, k in zip(shapes, ok) if k], areas[ok]
+
+
 def sample_area(scene, count):
-    """Stratified, area-proportional surfels over every shape (``area`` mode)."""
+    """Surfels over every shape in proportion to area, on a lattice of rows per shape
+    (quad or triangle of a mesh) that reaches its edges (``area`` mode). None where the
+    scene has no area."""
     shapes = list(scene.shapes())
-    if not shapes:
-        raise ValueError('mi_pcb: the scene has no shapes to place surfels on')
     instances = [s for s in shapes if _is_instance(s)]
     if instances:
         raise ValueError(f"mi_pcb: surfel_mode='area' cannot sample instances (the scene "
                          f"has {len(instances)}); use surfel_mode='camera'")
-    areas = np.array([float(s.surface_area()[0]) for s in shapes])
+    shapes, areas = _usable(shapes)
+    if not shapes:
+        return None
     counts = allocate_counts(areas, count)
 
-    # Hammersley points per shape, (k + 1/2) / c by the radical inverse of k.
-    shape_of = np.repeat(np.arange(len(shapes)), counts)
-    first = np.cumsum(counts) - counts
-    k = np.arange(len(shape_of)) - first[shape_of]
-    c = counts[shape_of]
-    u = (k + 0.5) / c
-    v = radical_inverse_2(k) + 0.5 / np.exp2(np.ceil(np.log2(np.maximum(c, 2))))
-
-    # One call per shape (not a virtual call over ShapePtr: that would trace the method
-    # of every live shape, other scenes' instances included).
-    parts = []
+    # Meshes on the host, from their triangles; other shapes through sample_position
+    # at lattice points, after one kernel that measures their parameterizations.
+    steps = mi.Float(np.linspace(0.0, 1.0, CURVE_POINTS))
+    half = dr.full(mi.Float, 0.5, CURVE_POINTS)
+    curves = {i: (s.sample_position(0.0, mi.Point2f(steps, half)).p,
+                  s.sample_position(0.0, mi.Point2f(half, steps)).p)
+              for i, s in enumerate(shapes) if not s.is_mesh()}
+    dr.eval(curves)
+    parts, area_parts, id_parts = [], [], []
     for i, shape in enumerate(shapes):
-        rows = np.flatnonzero(shape_of == i)
-        if len(rows) == 0:
-            continue
-        ps = shape.sample_position(0.0, mi.Point2f(mi.Float(u[rows]), mi.Float(v[rows])))
-        ids = dr.full(mi.UInt32, dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0],
-                      len(rows))
-        # Broadcast fields a shape returns as constants (a rectangle's normal).
-        parts.append([x + dr.zeros(type(x), len(rows)) for x in (ps.p, ps.n, ps.uv)] + [ids])
-    p, n, uv, shape_ids = (concat([part[k] for part in parts]) for k in range(4))
-    area = mi.Float((areas / np.maximum(counts, 1))[shape_of])
-    s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=area, shape=shape_ids)
+        if shape.is_mesh():
+            vertices = shape.vertex_positions_buffer().numpy().reshape(-1, 3).astype(np.float64)
+            faces = shape.faces_buffer().numpy().reshape(-1, 3).astype(np.int64)
+            triangle, b1, b2, area = mesh_lattice(vertices, faces, counts[i])
+            pi = dr.zeros(mi.PreliminaryIntersection3f, len(area))
+            pi.prim_index = mi.UInt32(triangle.astype(np.uint32))
+            pi.prim_uv = mi.Point2f(b1.astype(np.float32), b2.astype(np.float32))
+            pi.t = 1.0
+            si = shape.compute_surface_interaction(dr.zeros(mi.Ray3f, len(area)), pi)
+            parts.append((si.p, si.n, si.uv))
+        else:
+            u, v, fraction = param_lattice(*(c.numpy().T for c in curves[i]), counts[i], areas[i])
+            ps = shape.sample_position(0.0, mi.Point2f(u.astype(np.float32),
+                                                       v.astype(np.float32)))
+            # Broadcast fields a shape returns as constants (a rectangle's normal).
+            parts.append(tuple(x + dr.zeros(type(x), len(u)) for x in (ps.p, ps.n, ps.uv)))
+            area = areas[i] * fraction
+        area_parts.append(area)
+        id_parts.append(np.full(len(area), dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0],
+                                np.uint32))
+    p, n, uv = (concat([part[k] for part in parts]) for k in range(3))
+    s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=mi.Float(np.concatenate(area_parts)),
+                      shape=mi.UInt32(np.concatenate(id_parts)))
     return _with_back_twins(s)
 
 

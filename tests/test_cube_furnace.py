@@ -24,8 +24,6 @@ def test01_furnace_albedo_09_is_10(variant_llvm_ad_rgb):
     assert image.mean() == pytest.approx(10.0, rel=0.02)
 
 
-@pytest.mark.xfail(strict=True, reason='area-mode placement (surfels.py) leaves holes near '
-                   "the cube's edges: 7e-4..1e-3 of the hemisphere unseen, 91-94 of 100")
 def test02_furnace_albedo_099_is_100(variant_llvm_ad_rgb):
     # Exact: 100. At albedo 0.99 an uncovered fraction e of the hemisphere costs
     # 99 e / (1 - 0.99 (1 - e)) of it: 2 % (the target) allows e <= 2e-4.

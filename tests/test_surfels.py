@@ -193,3 +193,46 @@ def test10_stratified_light_samples_beat_independent_ones(variant_llvm_ad_rgb):
     ratio = cloud.radiance[on_plane] / (rho * le * form_factor)[:, None]
     assert ratio.mean() == pytest.approx(1.0, abs=0.005)
     assert np.sqrt(np.mean((ratio - 1) ** 2)) < 0.025
+
+
+def triangle_mesh(vertices, faces):
+    """A mesh shape of the given triangles."""
+    mesh = mi.Mesh('mesh', len(vertices), len(faces))
+    params = mi.traverse(mesh)
+    params['vertex_positions'] = np.ravel(np.asarray(vertices, np.float32))
+    params['faces'] = np.ravel(np.asarray(faces, np.uint32))
+    params.update()
+    return mesh
+
+
+@pytest.mark.parametrize('shape', ['cube', 'triangle', 'long_rectangle', 'disk'])
+def test11_area_mode_discs_cover_surfaces_up_to_their_edges(variant_llvm_ad_rgb, shape):
+    # The gather draws every disc at COVER_SCALE times its radius. A lattice of cells
+    # whose surfels lie half a cell inside the sides covers the whole surface with such
+    # discs (a cell of aspect up to 2.4 lies within 1.5 r of its centre), so every point
+    # of the surface must lie in the plane of some disc and within its reach: 0 points
+    # uncovered of 20 000 uniform ones, up to the edges and corners (the old placement
+    # through the mesh's triangle sampling left 1e-3 of a cube's hemispheres uncovered).
+    # A lone triangle (no partner to form a quad) is covered once its sides span several
+    # cells (here ~30); with ~5 cells a side its corners stick out (2 of 20 000 points at
+    # 300 surfels, 1.03 times the reach), and angles far below 45 degrees leave slivers.
+    from mi_pcb.gather import COVER_SCALE
+    T = mi.ScalarTransform4f
+    shapes = {'cube': {'type': 'cube', 'to_world': T().scale([1.0, 0.5, 2.0])},
+              'triangle': triangle_mesh([[0, 0, 0], [2, 0, 0], [0.2, 1.8, 0]], [[0, 1, 2]]),
+              'long_rectangle': {'type': 'rectangle', 'to_world': T().scale([10.0, 1.0, 1.0])},
+              'disk': {'type': 'disk'}}
+    scene = mi.load_dict({'type': 'scene', 'shape': shapes[shape]})
+    cloud = mi_pcb.bake(scene, surfels=1500, light_samples=1)
+    rng = np.random.default_rng(1)
+    sample = mi.Point2f(rng.random(20000).astype(np.float32), rng.random(20000).astype(np.float32))
+    x = np.array(scene.shapes()[0].sample_position(0.0, sample).p).T
+    reach = COVER_SCALE * cloud.radii
+    covered = np.zeros(len(x), bool)
+    for p, n, r in zip(cloud.positions, cloud.normals, reach):
+        d = x - p
+        height = d @ n
+        covered |= (np.abs(height) < 1e-5) & (np.sum(d * d, axis=1) - height ** 2 <= r * r)
+    assert np.count_nonzero(~covered) == 0
+    assert cloud.areas.sum() == pytest.approx(float(scene.shapes()[0].surface_area()[0]),
+                                              rel=1e-5)
