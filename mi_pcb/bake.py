@@ -26,7 +26,8 @@ def bake(scene, settings=None, **params):
     `settings` is a :class:`~mi_pcb.BakeSettings`, or pass its fields as keywords
     (``surfels=``, ``surfel_mode=``, ``leaf_size=``, ``light_samples=``, ...). Returns a
     :class:`~mi_pcb.PointCloud` already uploaded to the device; its ``timings`` hold
-    seconds per stage (sampling, direct light, octree, SH, upload).
+    seconds per stage (sampling, direct light, octree, SH, upload). None where no shape
+    of the scene has any area (shapes of zero area are skipped with a warning).
     """
     check_variant()
     if settings is None:
@@ -37,6 +38,8 @@ def bake(scene, settings=None, **params):
 
     with watch.stage('sampling', sync_device=True):
         s = sample_surfels(scene, settings)
+    if s is None:   # no shape has any area: no cloud
+        return None
     with watch.stage('direct light', sync_device=True):
         light = surfel_lighting(scene, s, settings.light_samples, settings.seed)
         positions, normals = _host(s.p), _host(s.n)

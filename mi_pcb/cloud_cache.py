@@ -81,6 +81,8 @@ class CloudCache:
             cloud.timings = {'cache load': time.perf_counter() - start}
             return cloud, True
         cloud = bake()
+        if cloud is None:   # a scene without area has no cloud to keep
+            return None, False
         os.makedirs(self.folder, exist_ok=True)
         with atomic_path(path) as tmp:
             cloud.save(tmp)

@@ -563,10 +563,11 @@ def sample_camera(scene, count, frustum_scale, seed=0):
 
 
 def sample_surfels(scene, settings):
-    """Surfels of `scene` by settings.surfel_mode."""
+    """Surfels of `scene` by settings.surfel_mode (None where the scene has no area)."""
     if settings.surfel_mode == 'area':
         s = sample_area(scene, settings.surfels)
     else:
         s = sample_camera(scene, settings.surfels, settings.frustum_scale, settings.seed)
-    dr.eval(s.p, s.n, s.n_geo, s.uv, s.area, s.shape)
+    if s is not None:
+        dr.eval(s.p, s.n, s.n_geo, s.uv, s.area, s.shape)
     return s

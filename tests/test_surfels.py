@@ -236,3 +236,36 @@ def test11_area_mode_discs_cover_surfaces_up_to_their_edges(variant_llvm_ad_rgb,
     assert np.count_nonzero(~covered) == 0
     assert cloud.areas.sum() == pytest.approx(float(scene.shapes()[0].surface_area()[0]),
                                               rel=1e-5)
+
+
+def zero_area_mesh():
+    """Two triangles whose corners lie on one line (zero area)."""
+    return triangle_mesh([[0, 0, 0], [1, 1, 1], [2, 2, 2], [3, 3, 3]], [[0, 1, 2], [1, 2, 3]])
+
+
+def test12_zero_area_shapes_are_skipped_with_one_warning(variant_llvm_ad_rgb):
+    # A rectangle (area 4) beside a mesh of zero-area triangles: the mesh gets no
+    # surfels, the rectangle all of them, and the bake warns once, naming the count.
+    scene = mi.load_dict({'type': 'scene', 'flat': {'type': 'rectangle'},
+                          'line': zero_area_mesh()})
+    with pytest.warns(UserWarning, match='1 shape') as record:
+        cloud = mi_pcb.bake(scene, surfels=1000, light_samples=1)
+    assert len(record) == 1
+    assert len(cloud) == 1000
+    assert cloud.areas.sum() == pytest.approx(4.0, rel=1e-5)
+    assert np.all(np.abs(cloud.positions[:, 2]) < 1e-6)
+
+
+def test13_scene_of_zero_area_has_no_cloud_and_renders_direct_light(variant_llvm_ad_rgb):
+    # The only shape has no area: no cloud, and pcb renders what it sees directly, here
+    # the constant environment (radiance 0.5 exactly, wherever the camera looks).
+    scene = mi.load_dict({
+        'type': 'scene', 'line': zero_area_mesh(),
+        'env': {'type': 'constant', 'radiance': 0.5},
+        'sensor': {'type': 'perspective', 'film': {'type': 'hdrfilm', 'width': 8, 'height': 8}}})
+    with pytest.warns(UserWarning, match='zero or non-finite area'):
+        assert mi_pcb.bake(scene, surfels=1000) is None
+    with pytest.warns(UserWarning, match='zero or non-finite area'):
+        image = np.array(mi.render(scene, integrator=mi.load_dict(
+            {'type': 'pcb', 'surfels': 1000, 'cache': ''}), spp=1))
+    assert np.allclose(image, 0.5, rtol=1e-6)
