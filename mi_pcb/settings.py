@@ -1,8 +1,24 @@
 """Point-cloud parameters shared by ``mi_pcb.bake`` and every plugin (same names everywhere)."""
 
+import os
 from dataclasses import dataclass, fields
 
 SURFEL_MODES = ('area', 'camera')
+
+#: Peak host memory of a bake per requested surfel: 600-640 bytes per placed surfel
+#: measured (llvm_ad_rgb, 2e5 and 1e6 surfels, peak RSS), twice as many surfels placed
+#: where every surface is two-sided (back twins).
+BAKE_BYTES_PER_SURFEL = 1300
+
+
+def host_memory_bytes():
+    """Physical memory of this host."""
+    return os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
+
+
+def max_surfels():
+    """The most surfels whose bake fits this host's memory."""
+    return host_memory_bytes() // BAKE_BYTES_PER_SURFEL
 
 
 @dataclass(frozen=True)
@@ -62,6 +78,11 @@ class BakeSettings:
                 fail(name, 'must be an integer')
         if self.surfels < 1:
             fail('surfels', 'must be at least 1')
+        # Refused before any array is allocated (numpy would ask for terabytes).
+        if self.surfels > max_surfels():
+            fail('surfels', f'must be at most {max_surfels()}: a bake takes '
+                 f'{BAKE_BYTES_PER_SURFEL} bytes per surfel and this host has '
+                 f'{host_memory_bytes() / 2**30:.1f} GiB of memory')
         if self.surfel_mode not in SURFEL_MODES:
             fail('surfel_mode', f"must be one of {', '.join(SURFEL_MODES)}")
         if not 1 <= self.leaf_size <= 1024:

@@ -269,3 +269,20 @@ def test13_scene_of_zero_area_has_no_cloud_and_renders_direct_light(variant_llvm
         image = np.array(mi.render(scene, integrator=mi.load_dict(
             {'type': 'pcb', 'surfels': 1000, 'cache': ''}), spp=1))
     assert np.allclose(image, 0.5, rtol=1e-6)
+
+
+def test14_surfel_count_beyond_host_memory_is_refused_before_baking(variant_llvm_ad_rgb):
+    # The bound is the host's memory over the bake's measured peak bytes per surfel: the
+    # largest count that fits is accepted (settings only, nothing allocated), one more
+    # is refused at once, naming the parameter and the memory.
+    from mi_pcb.settings import BAKE_BYTES_PER_SURFEL, BakeSettings, host_memory_bytes, \
+        max_surfels
+    limit = max_surfels()
+    assert limit * BAKE_BYTES_PER_SURFEL <= host_memory_bytes() < (limit + 1) * BAKE_BYTES_PER_SURFEL
+    assert BakeSettings(surfels=limit).surfels == limit
+    with pytest.raises(ValueError, match=rf"'surfels' must be at most {limit}: .* GiB of memory"):
+        BakeSettings(surfels=limit + 1)
+    scene, _ = shapes_scene()
+    with pytest.raises(ValueError, match="'surfels' must be at most") as error:
+        mi_pcb.bake(scene, surfels=999_999_999_999)
+    assert '\n' not in str(error.value)
