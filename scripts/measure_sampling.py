@@ -1,0 +1,87 @@
+"""Timings of surfel placement and of the host octree build (2-core CPU, llvm_ad_rgb).
+
+    MI_PCB_CACHE= .venv/bin/python scripts/measure_sampling.py [area|camera|octree]...
+
+area:   area-mode sampling of a scene of 71 shapes (rectangles, cubes, spheres), cold,
+        then warm: the same scene again and a fresh load of it.
+camera: camera-mode sampling of scenes/large_scene.xml at 200 000 surfels, warm.
+octree: build_octree against one stable np.argsort of its Morton keys (2e5, 1e6).
+"""
+
+import os
+import sys
+import time
+
+import mi_pcb
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from mi_pcb.settings import BakeSettings
+from mi_pcb.surfels import sample_surfels
+
+mi.set_variant('llvm_ad_rgb')
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
+
+
+def many_shapes(count=71):
+    T = mi.ScalarTransform4f
+    d = {'type': 'scene'}
+    for i in range(count):
+        at = [i % 9 * 1.5, i // 9 * 1.5, 0.0]
+        kind = ('rectangle', 'cube', 'sphere')[i % 3]
+        d[f's{i}'] = {'type': kind, 'to_world': T().translate(at).scale(0.4 + 0.01 * i),
+                      'bsdf': {'type': 'diffuse', 'reflectance': 0.1 + 0.01 * i}}
+    return d
+
+
+def timed(f, repeat=3):
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        f()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def area():
+    settings = BakeSettings(surfels=200_000)
+    scene = mi.load_dict(many_shapes())
+    start = time.perf_counter()
+    sample_surfels(scene, settings)
+    print(f'area, 71 shapes, 200k surfels: cold {time.perf_counter() - start:.3f} s, '
+          f'same scene {timed(lambda: sample_surfels(scene, settings)):.3f} s, '
+          f'fresh load {timed(lambda: sample_surfels(mi.load_dict(many_shapes()), settings)) :.3f} s '
+          f'(load included; load alone {timed(lambda: mi.load_dict(many_shapes())):.3f} s)')
+
+
+def camera():
+    settings = BakeSettings(surfels=200_000, surfel_mode='camera')
+    scene = mi.load_file(os.path.join(ROOT, 'scenes', 'large_scene.xml'), res=64)
+    start = time.perf_counter()
+    s = sample_surfels(scene, settings)
+    cold = time.perf_counter() - start
+    print(f'camera, large_scene, 200k surfels: {len(s)} placed, cold {cold:.2f} s, '
+          f'warm {timed(lambda: sample_surfels(scene, settings), 2):.2f} s')
+
+
+def octree():
+    from mi_pcb.octree import build_octree, morton_codes
+    scene = mi.load_file(os.path.join(ROOT, 'scenes', 'cornell_box.xml'), res=8)
+    for n in (200_000, 1_000_000):
+        s = sample_surfels(scene, BakeSettings(surfels=n))
+        p = np.ascontiguousarray(s.p.numpy().T, np.float32)
+        nrm = np.ascontiguousarray(s.n.numpy().T, np.float32)
+        r = np.sqrt(np.asarray(s.area.numpy(), np.float32) / np.pi)
+        radiance = np.random.default_rng(0).random((len(r), 3)).astype(np.float32)
+        lo = p.min(axis=0).astype(np.float64)
+        codes = morton_codes(p, lo, float((p.max(axis=0) - lo).max()) * (1 + 1e-6))
+        sort = timed(lambda: np.argsort(codes, kind='stable'), 5)
+        build = timed(lambda: build_octree(p, nrm, r, radiance, 8, harmonics=False), 5)
+        print(f'octree {len(r)} surfels: build {build * 1e3:.1f} ms, stable argsort of the '
+              f'keys {sort * 1e3:.1f} ms, ratio {build / sort:.2f}')
+
+
+if __name__ == '__main__':
+    for what in sys.argv[1:] or ['area', 'camera', 'octree']:
+        globals()[what]()
