@@ -256,27 +256,25 @@ def mesh_lattice(vertices, faces, count):
     return triangle, b1, b2, area[piece] * fraction
 
 
-def param_lattice(curve_u, curve_v, count, area):
-    """`count` points (u, v, share of the area) of a lattice of rows over a shape of
-    `area` whose sample_position maps the unit square uniformly onto it: rows along the longer
-    of the curves p(u, 1/2), p(1/2, v) (given as points at equal parameter steps),
-    spaced at equal arc length along the other, each row's points at equal steps."""
-    def cumulative(curve):
-        return np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))))
-    arc_u, arc_v = cumulative(curve_u), cumulative(curve_v)
-    swap = arc_v[-1] > arc_u[-1]
-    arc = arc_u if swap else arc_v                   # across the rows
-    steps = np.linspace(0.0, 1.0, len(arc))
-    rows = int(row_count(arc[-1], area, count))
-    bounds = np.interp(np.linspace(0.0, arc[-1], rows + 1), arc, steps)
-    mids = np.interp((np.arange(rows) + 0.5) * arc[-1] / rows, arc, steps)
-    row, s, fraction = row_lattice(np.array([count]), np.zeros(rows, np.int64), np.diff(bounds))
-    t = mids[row]
-    return (t, s, fraction) if swap else (s, t, fraction)
+def radical_inverse_2(k):
+    """Van der Corput radical inverse in base 2 of uint32 numpy array k, as float64."""
+    k = k.astype(np.uint32)
+    k = ((k << 16) | (k >> 16)).astype(np.uint32)
+    k = (((k & 0x00FF00FF) << 8) | ((k & 0xFF00FF00) >> 8)).astype(np.uint32)
+    k = (((k & 0x0F0F0F0F) << 4) | ((k & 0xF0F0F0F0) >> 4)).astype(np.uint32)
+    k = (((k & 0x33333333) << 2) | ((k & 0xCCCCCCCC) >> 2)).astype(np.uint32)
+    k = (((k & 0x55555555) << 1) | ((k & 0xAAAAAAAA) >> 1)).astype(np.uint32)
+    return k.astype(np.float64) / 2.0**32
 
 
-#: Points per curve that measure a shape's parameterization for param_lattice.
-CURVE_POINTS = 33
+def hammersley(count):
+    """`count` Hammersley points of the unit square, (k + 1/2) / c by the radical inverse
+    of k: parameters for shapes other than meshes. (A lattice of rows through their
+    sample_position was tried: it covers a rectangle and a disk to the edges, but a
+    closed sphere of 5 000 surfels lost 5.6e-4 of its hemispheres to it and 2e-4 or
+    less to these points.)"""
+    k = np.arange(count)
+    return (k + 0.5) / count, radical_inverse_2(k) + 0.5 / np.exp2(np.ceil(np.log2(max(count, 2))))
 
 
 def _usable(shapes):
@@ -291,9 +289,9 @@ def _usable(shapes):
 
 
 def sample_area(scene, count):
-    """Surfels over every shape in proportion to area, on a lattice of rows per shape
-    (quad or triangle of a mesh) that reaches its edges (``area`` mode). None where the
-    scene has no area."""
+    """Surfels over every shape in proportion to area (``area`` mode): on meshes a
+    lattice of rows per quad or triangle that reaches its edges, elsewhere Hammersley
+    points through the shape's sample_position. None where the scene has no area."""
     shapes = list(scene.shapes())
     instances = [s for s in shapes if _is_instance(s)]
     if instances:
@@ -304,14 +302,7 @@ def sample_area(scene, count):
         return None
     counts = allocate_counts(areas, count)
 
-    # Meshes on the host, from their triangles; other shapes through sample_position
-    # at lattice points, after one kernel that measures their parameterizations.
-    steps = mi.Float(np.linspace(0.0, 1.0, CURVE_POINTS))
-    half = dr.full(mi.Float, 0.5, CURVE_POINTS)
-    curves = {i: (s.sample_position(0.0, mi.Point2f(steps, half)).p,
-                  s.sample_position(0.0, mi.Point2f(half, steps)).p)
-              for i, s in enumerate(shapes) if not s.is_mesh()}
-    dr.eval(curves)
+    # Meshes on the host from their triangles; other shapes through sample_position.
     parts, area_parts, id_parts = [], [], []
     for i, shape in enumerate(shapes):
         if shape.is_mesh():
@@ -325,12 +316,12 @@ def sample_area(scene, count):
             si = shape.compute_surface_interaction(dr.zeros(mi.Ray3f, len(area)), pi)
             parts.append((si.p, si.n, si.uv))
         else:
-            u, v, fraction = param_lattice(*(c.numpy().T for c in curves[i]), counts[i], areas[i])
+            u, v = hammersley(counts[i])
             ps = shape.sample_position(0.0, mi.Point2f(u.astype(np.float32),
                                                        v.astype(np.float32)))
             # Broadcast fields a shape returns as constants (a rectangle's normal).
             parts.append(tuple(x + dr.zeros(type(x), len(u)) for x in (ps.p, ps.n, ps.uv)))
-            area = areas[i] * fraction
+            area = np.full(len(u), areas[i] / counts[i])
         area_parts.append(area)
         id_parts.append(np.full(len(area), dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0],
                                 np.uint32))

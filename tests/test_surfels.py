@@ -205,9 +205,9 @@ def triangle_mesh(vertices, faces):
     return mesh
 
 
-@pytest.mark.parametrize('shape', ['cube', 'triangle', 'long_rectangle', 'disk'])
-def test11_area_mode_discs_cover_surfaces_up_to_their_edges(variant_llvm_ad_rgb, shape):
-    # The gather draws every disc at COVER_SCALE times its radius. A lattice of cells
+@pytest.mark.parametrize('shape', ['cube', 'triangle', 'long_box'])
+def test11_area_mode_discs_cover_meshes_up_to_their_edges(variant_llvm_ad_rgb, shape):
+    # The gather draws every disc at COVER_SCALE times its radius. A mesh's lattice of cells
     # whose surfels lie half a cell inside the sides covers the whole surface with such
     # discs (a cell of aspect up to 2.4 lies within 1.5 r of its centre), so every point
     # of the surface must lie in the plane of some disc and within its reach: 0 points
@@ -220,8 +220,7 @@ def test11_area_mode_discs_cover_surfaces_up_to_their_edges(variant_llvm_ad_rgb,
     T = mi.ScalarTransform4f
     shapes = {'cube': {'type': 'cube', 'to_world': T().scale([1.0, 0.5, 2.0])},
               'triangle': triangle_mesh([[0, 0, 0], [2, 0, 0], [0.2, 1.8, 0]], [[0, 1, 2]]),
-              'long_rectangle': {'type': 'rectangle', 'to_world': T().scale([10.0, 1.0, 1.0])},
-              'disk': {'type': 'disk'}}
+              'long_box': {'type': 'cube', 'to_world': T().scale([10.0, 1.0, 0.2])}}
     scene = mi.load_dict({'type': 'scene', 'shape': shapes[shape]})
     cloud = mi_pcb.bake(scene, surfels=1500, light_samples=1)
     rng = np.random.default_rng(1)
