@@ -83,7 +83,8 @@ class CloudCache:
         the scene it was baked from (a file saved from it can then be checked)."""
         if not self.folder:
             cloud = bake()
-            cloud.scene_key = scene_key(scene, settings.surfel_mode == 'camera')
+            if cloud is not None:
+                cloud.scene_key = scene_key(scene, settings.surfel_mode == 'camera')
             return cloud, False
         key = cloud_key(scene, settings)
         path = self.path(key)
@@ -93,6 +94,8 @@ class CloudCache:
             cloud.timings = {'cache load': time.perf_counter() - start}
             return cloud, True
         cloud = bake()
+        if cloud is None:   # a scene without area has no cloud to keep
+            return None, False
         cloud.scene_key = scene_key(scene, settings.surfel_mode == 'camera')
         os.makedirs(self.folder, exist_ok=True)
         with atomic_path(path) as tmp:

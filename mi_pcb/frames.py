@@ -98,6 +98,9 @@ def run_frames(scene_file, defines, out_dir, orbit=0, sensors=False, spp=0, work
     os.makedirs(out_dir, exist_ok=True)
     start = time.perf_counter()
     cloud = integrator.clouds.get(scene)
+    if cloud is None:
+        raise ValueError(f"'{scene_file}': no shape has any area: there is no point cloud "
+                         "to share between frames")
     log(f'frames: {len(views)} views; cloud of {len(cloud)} surfels ready in '
         f'{time.perf_counter() - start:.2f} s' + (' (from the cache)'
                                                   if integrator.clouds.from_cache else ''))

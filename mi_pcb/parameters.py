@@ -9,6 +9,7 @@ Groups: ``bake`` (the point cloud: the same names in ``mi_pcb.bake`` and every p
 """
 
 import math
+import os
 from dataclasses import dataclass
 
 #: Bytes of local memory per lane and raster pixel in the gather: nearest depth (float),
@@ -17,6 +18,27 @@ RASTER_BYTES_PER_PIXEL = 12
 #: Local memory per lane that a GPU launch of a large image can hold: at res 32 the raster
 #: takes 12 KiB a lane; at 64 it would take 48 KiB, which no launch of a 512x512 image fits.
 MAX_RASTER_RES = 32
+
+#: Peak host memory of a bake per requested surfel: 600-640 bytes per placed surfel
+#: measured (llvm_ad_rgb, 2e5 and 1e6 surfels, peak RSS), twice as many surfels placed
+#: where every surface is two-sided (back twins).
+BAKE_BYTES_PER_SURFEL = 1300
+
+
+def host_memory_bytes():
+    """Physical memory of this host."""
+    return os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
+
+
+def max_surfels():
+    """the surfels whose bake fits this host's memory"""
+    return host_memory_bytes() // BAKE_BYTES_PER_SURFEL
+
+
+def _max_surfels_reason():
+    return (f'a bake takes {BAKE_BYTES_PER_SURFEL} bytes per surfel and this host has '
+            f'{host_memory_bytes() / 2**30:.1f} GiB of memory')
+
 
 TYPES = {'int': '|int|', 'float': '|float|', 'bool': '|bool|', 'string': '|string|'}
 
@@ -28,13 +50,16 @@ class Parameter:
     default: object
     doc: str             # one paragraph; the range is appended from low/high/choices
     groups: tuple        # 'bake', 'pcb', 'pcb_surfels'
-    low: object = None   # inclusive bounds (None: unbounded)
-    high: object = None
+    low: object = None   # inclusive bounds (None: unbounded; `high` may be a function
+    high: object = None  # of no arguments, with `high_reason` saying why)
+    high_reason: object = None
     low_open: bool = False
     choices: tuple = ()
     default_doc: str = ''  # the default in words, where it is not a literal
 
     def range_text(self):
+        if callable(self.high):
+            return f">= {self.low}, and at most {self.high.__doc__.strip().rstrip('.')}"
         if self.choices:
             return 'one of ' + ', '.join(f'``{c}``' for c in self.choices)
         if self.low is not None and self.high is not None:
@@ -68,7 +93,9 @@ class Parameter:
             fail(f'must be {self.range_text()}')
         if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
             fail(f'must be {self.range_text()}')
-        if self.high is not None and value > self.high:
+        if callable(self.high) and value > self.high():
+            fail(f'must be at most {self.high()}: {self.high_reason()}')
+        if not callable(self.high) and self.high is not None and value > self.high:
             fail(f'must be {self.range_text()}')
         return value
 
@@ -90,7 +117,8 @@ PARAMETERS = (
     # The point cloud (mi_pcb.bake and every plugin).
     _p('surfels', 'int', 200_000, 'Target surfel count. ``area`` mode places exactly this '
        'many (plus a back-facing twin per surfel of a two-sided material); ``camera`` mode '
-       'reaches it by a pilot pass.', ('bake',), low=1),
+       'reaches it by a pilot pass.', ('bake',), low=1, high=max_surfels,
+       high_reason=_max_surfels_reason),
     _p('surfel_mode', 'string', 'area', '``area``: stratified, area-proportional placement '
        'over every shape. ``camera``: rays from the sensor through a frustum enlarged by '
        '``frustum_scale`` and bundles of parallel lines, a surfel at every surface each '

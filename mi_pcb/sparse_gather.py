@@ -124,15 +124,16 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at):
     alone = active & ~ok
     first_alone = dr.block_reduce(dr.ReduceOp.Min, dr.select(alone, lane, NO_LANE), spp)
     own = dr.compress(first_alone != NO_LANE)          # the pixels that gather themselves
-    own_lane = dr.gather(mi.UInt32, first_alone, own)
-    r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True, False)
-    # Scattered into per-pixel arrays for the samples of those pixels.
+    # Their gathers, scattered into per-pixel arrays for the samples of those pixels.
     pixels = width * height
     own_light = dr.zeros(mi.Color3f, pixels)
     own_ao, own_cost = dr.zeros(mi.Float, pixels), dr.zeros(mi.Float, pixels)
-    dr.scatter(own_light, r.radiance, own)
-    dr.scatter(own_ao, 1.0 - r.occlusion, own)
-    dr.scatter(own_cost, mi.Float(r.cost), own)
+    if dr.width(own) > 0:
+        own_lane = dr.gather(mi.UInt32, first_alone, own)
+        r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True, False)
+        dr.scatter(own_light, r.radiance, own)
+        dr.scatter(own_ao, 1.0 - r.occlusion, own)
+        dr.scatter(own_cost, mi.Float(r.cost), own)
     dr.eval(own_light, own_ao, own_cost)
 
     # 3. Interpolated irradiance times the lane's own albedo, or the pixel's own gather.

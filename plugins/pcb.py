@@ -103,12 +103,13 @@ class PcbIntegrator(mi.SamplingIntegrator):
 
     def cloud_and_solution(self, scene):
         """(cloud, bounce solution) of `scene`. Both are None where no cloud is needed
-        (no indirect bounce asked for, or no shapes); the solution is None where no
-        surfel sends any light and no ``ao`` or ``cost`` output asks for the gather."""
-        if not self.needs_gather(scene):
+        (no indirect bounce asked for, or no shapes or no area to place surfels on); the
+        solution is None where no surfel sends any light and no ``ao`` or ``cost``
+        output asks for the gather."""
+        cloud = self.clouds.get(scene) if self.needs_gather(scene) else None
+        if cloud is None:
             self.solution, self.timings = (None, None), {}
             return self.solution
-        cloud = self.clouds.get(scene)
         if self.solution[0] is not cloud:
             watch = Stopwatch()
             with watch.stage('bounces', sync_device=True):

@@ -56,10 +56,10 @@ class PcbSurfelsIntegrator(mi.SamplingIntegrator):
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
         # Bake before tracing the camera kernel (render re-enters itself once); a scene
-        # without shapes has no cloud: only its environment shows.
+        # without shapes (or area) has no cloud: only its environment shows.
         self.cloud, self.timings = None, {}
-        if len(scene.shapes()) > 0:
-            cloud = self.clouds.get(scene)
+        cloud = self.clouds.get(scene) if len(scene.shapes()) > 0 else None
+        if cloud is not None:                  # None: no shape has any area
             self.timings = dict(cloud.timings)
             self.cloud = cloud.device()
         return super().render(scene, sensor, seed, spp, develop, evaluate)

@@ -193,3 +193,115 @@ def test10_stratified_light_samples_beat_independent_ones(variant_llvm_ad_rgb):
     ratio = cloud.radiance[on_plane] / (rho * le * form_factor)[:, None]
     assert ratio.mean() == pytest.approx(1.0, abs=0.005)
     assert np.sqrt(np.mean((ratio - 1) ** 2)) < 0.025
+
+
+def triangle_mesh(vertices, faces):
+    """A mesh shape of the given triangles."""
+    mesh = mi.Mesh('mesh', len(vertices), len(faces))
+    params = mi.traverse(mesh)
+    params['vertex_positions'] = np.ravel(np.asarray(vertices, np.float32))
+    params['faces'] = np.ravel(np.asarray(faces, np.uint32))
+    params.update()
+    return mesh
+
+
+@pytest.mark.parametrize('shape', ['cube', 'triangle', 'long_box'])
+def test11_area_mode_discs_cover_meshes_up_to_their_edges(variant_llvm_ad_rgb, shape):
+    # The gather draws every disc at COVER_SCALE times its radius. A mesh's lattice of cells
+    # whose surfels lie half a cell inside the sides covers the whole surface with such
+    # discs (a cell of aspect up to 2.4 lies within 1.5 r of its centre), so every point
+    # of the surface must lie in the plane of some disc and within its reach: 0 points
+    # uncovered of 20 000 uniform ones, up to the edges and corners (the old placement
+    # through the mesh's triangle sampling left 1e-3 of a cube's hemispheres uncovered).
+    # A lone triangle (no partner to form a quad) is covered once its sides span several
+    # cells (here ~30); with ~5 cells a side its corners stick out (2 of 20 000 points at
+    # 300 surfels, 1.03 times the reach), and angles far below 45 degrees leave slivers.
+    from mi_pcb.gather import COVER_SCALE
+    T = mi.ScalarTransform4f
+    shapes = {'cube': {'type': 'cube', 'to_world': T().scale([1.0, 0.5, 2.0])},
+              'triangle': triangle_mesh([[0, 0, 0], [2, 0, 0], [0.2, 1.8, 0]], [[0, 1, 2]]),
+              'long_box': {'type': 'cube', 'to_world': T().scale([10.0, 1.0, 0.2])}}
+    scene = mi.load_dict({'type': 'scene', 'shape': shapes[shape]})
+    cloud = mi_pcb.bake(scene, surfels=1500, light_samples=1)
+    rng = np.random.default_rng(1)
+    sample = mi.Point2f(rng.random(20000).astype(np.float32), rng.random(20000).astype(np.float32))
+    x = np.array(scene.shapes()[0].sample_position(0.0, sample).p).T
+    reach = COVER_SCALE * cloud.radii
+    covered = np.zeros(len(x), bool)
+    for p, n, r in zip(cloud.positions, cloud.normals, reach):
+        d = x - p
+        height = d @ n
+        covered |= (np.abs(height) < 1e-5) & (np.sum(d * d, axis=1) - height ** 2 <= r * r)
+    assert np.count_nonzero(~covered) == 0
+    assert cloud.areas.sum() == pytest.approx(float(scene.shapes()[0].surface_area()[0]),
+                                              rel=1e-5)
+
+
+def zero_area_mesh():
+    """Two triangles whose corners lie on one line (zero area)."""
+    return triangle_mesh([[0, 0, 0], [1, 1, 1], [2, 2, 2], [3, 3, 3]], [[0, 1, 2], [1, 2, 3]])
+
+
+def test12_zero_area_shapes_are_skipped_with_one_warning(variant_llvm_ad_rgb):
+    # A rectangle (area 4) beside a mesh of zero-area triangles: the mesh gets no
+    # surfels, the rectangle all of them, and the bake warns once, naming the count.
+    scene = mi.load_dict({'type': 'scene', 'flat': {'type': 'rectangle'},
+                          'line': zero_area_mesh()})
+    with pytest.warns(UserWarning, match='1 shape') as record:
+        cloud = mi_pcb.bake(scene, surfels=1000, light_samples=1)
+    assert len(record) == 1
+    assert len(cloud) == 1000
+    assert cloud.areas.sum() == pytest.approx(4.0, rel=1e-5)
+    assert np.all(np.abs(cloud.positions[:, 2]) < 1e-6)
+
+
+def test13_scene_of_zero_area_has_no_cloud_and_renders_direct_light(variant_llvm_ad_rgb):
+    # The only shape has no area: no cloud, and pcb renders what it sees directly, here
+    # the constant environment (radiance 0.5 exactly, wherever the camera looks).
+    scene = mi.load_dict({
+        'type': 'scene', 'line': zero_area_mesh(),
+        'env': {'type': 'constant', 'radiance': 0.5},
+        'sensor': {'type': 'perspective', 'film': {'type': 'hdrfilm', 'width': 8, 'height': 8}}})
+    with pytest.warns(UserWarning, match='zero or non-finite area'):
+        assert mi_pcb.bake(scene, surfels=1000) is None
+    with pytest.warns(UserWarning, match='zero or non-finite area'):
+        image = np.array(mi.render(scene, integrator=mi.load_dict(
+            {'type': 'pcb', 'surfels': 1000, 'cache': ''}), spp=1))
+    assert np.allclose(image, 0.5, rtol=1e-6)
+
+
+def test14_surfel_count_beyond_host_memory_is_refused_before_baking(variant_llvm_ad_rgb):
+    # The bound is the host's memory over the bake's measured peak bytes per surfel: the
+    # largest count that fits is accepted (settings only, nothing allocated), one more
+    # is refused at once, naming the parameter and the memory.
+    from mi_pcb.parameters import BAKE_BYTES_PER_SURFEL, host_memory_bytes, max_surfels
+    from mi_pcb.settings import BakeSettings
+    limit = max_surfels()
+    assert limit * BAKE_BYTES_PER_SURFEL <= host_memory_bytes() < (limit + 1) * BAKE_BYTES_PER_SURFEL
+    assert BakeSettings(surfels=limit).surfels == limit
+    with pytest.raises(ValueError, match=rf"'surfels' must be at most {limit}: .* GiB of memory"):
+        BakeSettings(surfels=limit + 1)
+    scene, _ = shapes_scene()
+    with pytest.raises(ValueError, match="'surfels' must be at most") as error:
+        mi_pcb.bake(scene, surfels=999_999_999_999)
+    assert '\n' not in str(error.value)
+
+
+def test15_one_integrator_renders_a_scene_without_area_after_one_with(variant_llvm_ad_rgb):
+    # The same pcb and pcb_surfels integrators render a lit room, then a scene whose only
+    # shape has no area: that one has no cloud and shows its constant environment (0.5).
+    room = mi.load_dict({
+        'type': 'scene', 'flat': {'type': 'rectangle'},
+        'env': {'type': 'constant', 'radiance': 0.5},
+        'sensor': {'type': 'perspective', 'film': {'type': 'hdrfilm', 'width': 8, 'height': 8},
+                   'to_world': mi.ScalarTransform4f().look_at([0, 0, 3], [0, 0, 0], [0, 1, 0])}})
+    empty = mi.load_dict({
+        'type': 'scene', 'line': zero_area_mesh(),
+        'env': {'type': 'constant', 'radiance': 0.5},
+        'sensor': {'type': 'perspective', 'film': {'type': 'hdrfilm', 'width': 8, 'height': 8}}})
+    for plugin in ('pcb', 'pcb_surfels'):
+        integrator = mi.load_dict({'type': plugin, 'surfels': 500, 'light_samples': 2})
+        assert np.array(mi.render(room, integrator=integrator, spp=1)).mean() > 0
+        with pytest.warns(UserWarning, match='zero or non-finite area'):
+            image = np.array(mi.render(empty, integrator=integrator, spp=1))
+        assert np.allclose(image, 0.5, rtol=1e-6)
