@@ -70,7 +70,7 @@ def bench_surfels(resolution, surfels, spp, repeats):
     scene = cornell_box(resolution)
     integrator = mi.load_dict({'type': 'pcb_surfels', 'surfels': surfels})
     first, warm = _timed_render(scene, integrator, spp, repeats)
-    cloud = integrator.clouds.cloud
+    cloud = integrator.cloud()
     bake = sum(cloud.timings.values())
     path = mi.load_dict({'type': 'path', 'max_depth': 2})
     path_first, path_warm = _timed_render(scene, path, spp, repeats)

@@ -113,8 +113,7 @@ def render_command(args):
     prepass = dict(getattr(integrator, 'timings', {}))
     watch.timings.update(prepass)
     watch.timings['render (incl. JIT compile)'] = total - sum(prepass.values())
-    cloud = getattr(integrator, 'clouds', None)
-    cloud = cloud.cloud if cloud is not None else None
+    cloud = integrator.cloud() if hasattr(integrator, 'cloud') else None
 
     with watch.stage('write'):
         with atomic_path(out) as tmp:
@@ -128,7 +127,10 @@ def render_command(args):
     print(f'mi-pcb: {args.scene} -> {out} (+ {preview}), variant {variant}, '
           f'{image.shape[1]}x{image.shape[0]}')
     if cloud is not None:
-        print(f'  point cloud: {len(cloud)} surfels, {cloud.octree.node_count} octree nodes')
+        source = {'file': 'loaded from its file', 'cache': 'loaded from the cache',
+                  'bake': 'baked'}[integrator.cloud_report()['source']]
+        print(f'  point cloud: {len(cloud)} surfels, {cloud.octree.node_count} octree nodes, '
+              f'{source}')
     print(watch.report())
     return 0
 

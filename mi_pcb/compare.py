@@ -173,9 +173,9 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
     os.makedirs(os.path.join(out, 'images'), exist_ok=True)
     # The ladder varies the scene's own pcb settings (surfel_mode, say, for instances).
     base = {'type': 'pcb', 'max_depth': max_depth}
-    own = getattr(scene.integrator(), 'bake_settings', None)
+    own = getattr(scene.integrator(), 'parameters', None)
     if own is not None:
-        base.update(surfel_mode=own.surfel_mode, frustum_scale=own.frustum_scale)
+        base.update(surfel_mode=own['surfel_mode'], frustum_scale=own['frustum_scale'])
     for run, setting in enumerate(pcb_ladder):
         props = dict(base, **parse_setting(setting))
         holder = {}

@@ -86,14 +86,11 @@ def pcb_properties(integrator, max_depth):
     """A load_dict of the scene's own pcb settings (defaults when it has another
     integrator), at `max_depth`. A stored ``point_cloud`` is left out: the rows bake."""
     props = {'type': 'pcb', 'max_depth': max_depth}
-    if getattr(integrator, 'bake_settings', None) is None:
+    own = getattr(integrator, 'parameters', None)
+    if own is None or type(integrator).__name__ != 'PcbIntegrator':
         return props
-    gather = integrator.gather_settings
-    props.update(integrator.bake_settings.to_dict(), max_solid_angle=gather.max_solid_angle,
-                 raster_res=gather.raster_res, radius_scale=gather.radius_scale,
-                 gather_samples=integrator.gather_samples,
-                 bounce_tolerance=integrator.bounce_tolerance,
-                 max_bounces=integrator.max_bounces, hide_emitters=integrator.hide_emitters)
+    props.update({k: v for k, v in own.items()
+                  if k not in ('max_depth', 'point_cloud', 'force_point_cloud', 'aovs')})
     return props
 
 

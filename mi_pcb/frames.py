@@ -46,7 +46,7 @@ def _load(scene_file, defines):
     import mitsuba as mi
     scene = mi.load_file(scene_file, **defines)
     integrator = scene.integrator()
-    if not hasattr(integrator, 'clouds'):
+    if not hasattr(integrator, 'cloud_for'):
         raise ValueError(f"'{scene_file}': frames needs a pcb or pcb_surfels integrator "
                          f"(the scene has {integrator.class_name()})")
     return scene, integrator
@@ -80,7 +80,7 @@ def _worker_frames(scene_file, defines, variant, cloud_bytes, views, spp, out_di
     from .point_cloud import PointCloud
     mi.set_variant(variant)
     scene, integrator = _load(scene_file, defines)
-    integrator.clouds.pin(scene, PointCloud.load(io.BytesIO(cloud_bytes)))
+    integrator.pin_cloud(scene, PointCloud.load(io.BytesIO(cloud_bytes)))
     return os.getpid(), _render_frames(scene, integrator, views, spp, out_dir)
 
 
@@ -97,14 +97,15 @@ def run_frames(scene_file, defines, out_dir, orbit=0, sensors=False, spp=0, work
         views = list(enumerate(orbit_matrices(matrix, scene.bbox().center(), orbit)))
     os.makedirs(out_dir, exist_ok=True)
     start = time.perf_counter()
-    cloud = integrator.clouds.get(scene)
+    cloud = integrator.cloud_for(scene)
     if cloud is None:
         raise ValueError(f"'{scene_file}': no shape has any area: there is no point cloud "
                          "to share between frames")
     log(f'frames: {len(views)} views; cloud of {len(cloud)} surfels ready in '
         f'{time.perf_counter() - start:.2f} s' + (' (from the cache)'
-                                                  if integrator.clouds.from_cache else ''))
-    integrator.clouds.pin(scene, cloud)
+                                                  if integrator.cloud_report()['source'] == 'cache'
+                                                  else ''))
+    integrator.pin_cloud(scene, cloud)
     if workers <= 0:
         written = _render_frames(scene, integrator, views, spp, out_dir)
         log(f'frames: rendered {len(written)} frames in this process')

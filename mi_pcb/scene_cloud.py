@@ -86,3 +86,35 @@ def warn_ignored_bake_settings(props, names):
     if props.get('point_cloud', '') and given:
         mi.Log(mi.LogLevel.Warn, f"mi_pcb: {', '.join(given)} ignored: the point cloud "
                f"'{props['point_cloud']}' keeps the settings it was baked with")
+
+
+
+# The public side of a plugin's point cloud (``pcb`` and ``pcb_surfels`` both take these
+# methods: a nanobind class takes no mixin), used by the CLI, benchmarks and tests
+# instead of the plugin's internals.
+
+def cloud(self):
+    """The :class:`~mi_pcb.PointCloud` of the last render, or None (none needed yet)."""
+    return self.clouds.cloud
+
+
+def cloud_for(self, scene):
+    """`scene`'s cloud now (baked, loaded from the cache or from ``point_cloud``)."""
+    return self.clouds.get(scene)
+
+
+def pin_cloud(self, scene, cloud):
+    """Renders `scene` with `cloud` whatever its camera does (see SceneCloud.pin)."""
+    self.clouds.pin(scene, cloud)
+
+
+def cloud_report(self):
+    """Where the last cloud came from ('file', 'cache', 'bake' or None) and which scene
+    changes made its bake ('scene' for a new scene; see SceneCloud)."""
+    c = self.clouds
+    source = None if c.cloud is None else 'file' if c.path else \
+        'cache' if c.from_cache else 'bake'
+    return {'source': source, 'changes': list(c.changes)}
+
+
+CLOUD_METHODS = (cloud, cloud_for, pin_cloud, cloud_report)

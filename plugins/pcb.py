@@ -11,7 +11,7 @@ from mi_pcb.cloud_cache import default_folder as default_cache_folder
 from mi_pcb.parameters import read as read_parameters
 from mi_pcb.parameters import to_string as parameters_string
 from mi_pcb.parameters import with_parameter_rows
-from mi_pcb.scene_cloud import SceneCloud, warn_ignored_bake_settings
+from mi_pcb.scene_cloud import CLOUD_METHODS, SceneCloud, warn_ignored_bake_settings
 from mi_pcb.sparse_gather import sparse_indirect
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
@@ -97,6 +97,10 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self._film_size = (1, 1)
 
     # -- pre-pass: bake, then the bounces inside the cloud -------------------------------
+    # The public side of the point cloud: cloud(), cloud_for(scene),
+    # pin_cloud(scene, cloud), cloud_report() (mi_pcb.scene_cloud).
+    cloud, cloud_for, pin_cloud, cloud_report = CLOUD_METHODS
+
     def surfel_bounces(self):
         """Gathers at the surfels that the camera gather needs: max_depth - 3 (or -1)."""
         return -1 if self.max_depth == -1 else max(0, self.max_depth - 3)
@@ -122,6 +126,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
             self.solution = (cloud, solution)
             self.timings = dict(cloud.timings, **watch.timings)
         return self.solution
+
+    def bounce_solution(self):
+        """The surfel bounces of the last render (a BounceSolution: radiance, sh_power,
+        bounces, tail), or None where no gather was needed."""
+        return self.solution[1]
 
     def needs_gather(self, scene):
         """Whether rendering `scene` can need the gather at all."""

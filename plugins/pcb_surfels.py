@@ -8,7 +8,7 @@ from mi_pcb.cloud_cache import default_folder as default_cache_folder
 from mi_pcb.parameters import read as read_parameters
 from mi_pcb.parameters import to_string as parameters_string
 from mi_pcb.parameters import with_parameter_rows
-from mi_pcb.scene_cloud import SceneCloud, warn_ignored_bake_settings
+from mi_pcb.scene_cloud import CLOUD_METHODS, SceneCloud, warn_ignored_bake_settings
 from mi_pcb.settings import BakeSettings
 
 
@@ -53,6 +53,10 @@ class PcbSurfelsIntegrator(mi.SamplingIntegrator):
         self.clouds = SceneCloud(self.settings, values['point_cloud'], values['cache'],
                                  values['force_point_cloud'])
         self.timings = {}
+
+    # The public side of the point cloud: cloud(), cloud_for(scene),
+    # pin_cloud(scene, cloud), cloud_report() (mi_pcb.scene_cloud).
+    cloud, cloud_for, pin_cloud, cloud_report = CLOUD_METHODS
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
         # Bake before tracing the camera kernel (render re-enters itself once); a scene
