@@ -96,10 +96,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self._pixel_count = 1
         self._film_size = (1, 1)
 
-    # -- pre-pass: bake, then the bounces inside the cloud -------------------------------
     # The public side of the point cloud: cloud(), cloud_for(scene),
     # pin_cloud(scene, cloud), cloud_report() (mi_pcb.scene_cloud).
     cloud, cloud_for, pin_cloud, cloud_report = CLOUD_METHODS
+
+    # -- pre-pass: bake, then the bounces inside the cloud -------------------------------
 
     def surfel_bounces(self):
         """Gathers at the surfels that the camera gather needs: max_depth - 3 (or -1)."""
