@@ -4,6 +4,7 @@
     python -m mi_pcb.bench surfels [-m VARIANT] [--res 2000] [--surfels 1000000] [--spp 1]
     python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 16]
                                    [--max-depth 3] [--ref-spp 8192]
+    python -m mi_pcb.bench accuracy [-m VARIANT] [--res 256] [--spp 64] [SCENE.xml ...]
     python -m mi_pcb.bench flicker [-m VARIANT] [--scene scenes/bleeding_room.xml] [--res 128]
                                    [--frames 8] [--spp 16] [--max-depth -1]
 
@@ -17,6 +18,9 @@ against a path reference made on the same device, and path's spp ladder (time, r
 up to the point where it reaches pcb's error; the kernels a warm render launches with
 its cloud in hand (``dr.kernel_history``), and the gather's throughput in raster samples
 per second (gathers x raster pixels over the warm render time: a lower bound).
+``accuracy``: every suite scene (or the scenes given) at default settings against its
+stored reference (``reference_renders/NAME_{depth3,full}_RES.exr``), at max_depth 3 and
+-1: relMSE, the worst channel mean's deviation, and the render time (bake included).
 ``flicker``: temporal stability of a static view rendered as a sequence of frames (a new
 seed each): pcb with one bake for all frames, path at about pcb's time per frame, and
 path + OIDN at about that time; per method the time per frame, the mean relMSE of a
@@ -25,13 +29,15 @@ the frames relative to the reference, var_k(x_k) / (ref^2 + 0.01), averaged over
 """
 
 import argparse
+import glob
+import os
 
 import mi_pcb
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .cli import select_variant
+from .cli import REFERENCE_DIR, SCENE_DIR, select_variant
 from .compare import load_scene
 from .gather import device_raster
 from .device_info import device_label
@@ -199,6 +205,29 @@ def bench_flicker(scene_file, resolution, frames, spp, max_depth, ref_spp):
         print(f'  {name:<16} {n:>5} {seconds * 1e3:>9.1f} {error:>10.3e} {flicker:>10.3e}')
 
 
+def bench_accuracy(scene_files, resolution, spp):
+    from .compare import reference_path
+    from .images import read_exr
+    print(f'pcb at default settings, {resolution}x{resolution}, {spp} spp, against the stored '
+          f'path references; {mi.variant()} on {device_label()}')
+    print(f"  {'scene':<14} {'max_depth':>9} {'relMSE':>10} {'worst mean':>11} {'seconds':>8}")
+    for scene_file in scene_files:
+        name = os.path.splitext(os.path.basename(scene_file))[0]
+        for max_depth in (3, -1):
+            ref_file = reference_path(REFERENCE_DIR, name, max_depth, resolution)
+            if not os.path.exists(ref_file):
+                print(f'  {name:<14} {max_depth:>9}  (no {os.path.basename(ref_file)})')
+                continue
+            ref = read_exr(ref_file)
+            scene = mi.load_file(scene_file, res=resolution, max_depth=max_depth)
+            seconds, image = timed(lambda: mi.render(scene, spp=spp))
+            image = np.array(image)
+            bias = image.mean(axis=(0, 1)) / ref.mean(axis=(0, 1)) - 1
+            worst = bias[np.argmax(np.abs(bias))]
+            print(f'  {name:<14} {max_depth:>9} {relmse(image, ref):>10.2e} '
+                  f'{100 * worst:>+10.2f}% {seconds:>8.2f}', flush=True)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog='python -m mi_pcb.bench',
                                      description=__doc__.split('\n\n')[0])
@@ -218,6 +247,10 @@ def main(argv=None):
     pcb.add_argument('--max-depth', type=int, default=3)
     pcb.add_argument('--ref-spp', type=int, default=8192)
     pcb.add_argument('--repeats', type=int, default=3)
+    accuracy = sub.add_parser('accuracy')
+    accuracy.add_argument('scenes', nargs='*')
+    accuracy.add_argument('--res', type=int, default=256)
+    accuracy.add_argument('--spp', type=int, default=64)
     flicker = sub.add_parser('flicker')
     flicker.add_argument('--scene', default='scenes/bleeding_room.xml')
     flicker.add_argument('--res', type=int, default=128)
@@ -225,7 +258,7 @@ def main(argv=None):
     flicker.add_argument('--spp', type=int, default=16)
     flicker.add_argument('--max-depth', type=int, default=-1)
     flicker.add_argument('--ref-spp', type=int, default=8192)
-    for p in (bake, surf, pcb, flicker):
+    for p in (bake, surf, pcb, accuracy, flicker):
         p.add_argument('-m', '--variant', choices=mi_pcb.SUPPORTED_VARIANTS)
     args = parser.parse_args(argv)
     select_variant(args.variant)
@@ -233,6 +266,9 @@ def main(argv=None):
         bench_bake([int(float(s)) for s in args.sizes.split(',')], args.repeats)
     elif args.command == 'surfels':
         bench_surfels(args.res, args.surfels, args.spp, args.repeats)
+    elif args.command == 'accuracy':
+        scenes = args.scenes or sorted(glob.glob(os.path.join(SCENE_DIR, '*.xml')))
+        bench_accuracy(scenes, args.res, args.spp)
     elif args.command == 'flicker':
         bench_flicker(args.scene, args.res, args.frames, args.spp, args.max_depth, args.ref_spp)
     else:
