@@ -17,7 +17,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .gather import gather, regather
+from .gather import gather, index_rotation, regather
 from .node_harmonics import NodeHarmonics
 
 #: Two successive decay-ratio estimates lambda this close, relative to 1 - lambda, allow
@@ -59,6 +59,9 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
     p = dr.gather(mi.Point3f, cloud.positions, idx)
     n = dr.gather(mi.Vector3f, cloud.normals, idx)
     albedo = dr.gather(mi.Color3f, cloud.albedo, idx)
+    # Each surfel's raster turned by its own angle: the raster's error in the surfels'
+    # light is then noise, not a pattern shared by neighbouring surfels.
+    rotation = index_rotation(idx)
     area = mi.Float(host_cloud.areas.astype(np.float32))
     L, P = direct, cloud.sh_power
     previous, ratio = None, None
@@ -69,11 +72,12 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
         # The first bounce walks the octree and records what each pixel sees; the
         # others re-integrate that with the new radiance.
         if elements is None:
-            g = gather(cloud, p, n, settings, radiance=L, sh_power=P, record=True)
+            g = gather(cloud, p, n, settings, radiance=L, sh_power=P, record=True,
+                       rotation=rotation)
             gathered, elements = g.radiance, g.elements
             dr.eval(gathered, elements)
         else:
-            gathered = regather(cloud, n, settings, elements, L, P)
+            gathered = regather(cloud, n, settings, elements, L, P, rotation=rotation)
         update = dr.zeros(mi.Color3f, cloud.surfel_count)
         dr.scatter(update, albedo * gathered * (1.0 / dr.pi), idx)
         L_new = direct + update

@@ -23,6 +23,12 @@ harmonics), a surfel's is its outgoing radiance; a pixel that sees nothing contr
 nothing (emitters are direct lighting). The sum over pixels of weight x radiance is
 returned, weights from a lobe (default: each pixel's exact cosine-weighted solid angle).
 
+The raster is turned about the normal by a per-lane angle (``rotation``, a number in
+[0, 1) per gather): a fixed raster gives neighbouring shading points of a surface the
+same pixel layout, so its discretisation error is the same smooth function of position
+everywhere and shows as stripes; random angles turn it into noise uncorrelated between
+gathers (as micro-rendering does).
+
 :func:`reference_gather` is the slow obvious version: every pixel's ray cast against
 every surfel disc, no octree, no clusters.
 """
@@ -155,27 +161,54 @@ def element_radiance(cloud, radiance, sh_power, element, towards, active):
     return dr.select(is_node, node_radiance, surfel_radiance)
 
 
+def raster_frame(n, rotation=None):
+    """The raster's frame: ``mi.Frame3f(n)`` turned about n by 2 pi `rotation` (per lane,
+    in [0, 1); None: not turned). Pixel weights are unchanged by the turn: the Nusselt
+    grid's pixels only move around the unit disc."""
+    frame = mi.Frame3f(n)
+    if rotation is None:
+        return frame
+    sin, cos = dr.sincos(2.0 * dr.pi * mi.Float(rotation))
+    return mi.Frame3f(cos * frame.s + sin * frame.t, cos * frame.t - sin * frame.s, frame.n)
+
+
+def point_rotation(p):
+    """A raster rotation in [0, 1) hashed from the bits of a point's coordinates: for
+    callers with no sampler at hand (lanes compacted or gathered from elsewhere); distinct
+    shading points get unrelated angles."""
+    bits = [dr.reinterpret_array(mi.UInt32, c) for c in (p.x, p.y, p.z)]
+    return mi.sample_tea_float32(mi.sample_tea_32(bits[0], bits[1])[0], bits[2])
+
+
+def index_rotation(index):
+    """A raster rotation in [0, 1) hashed from an element index (the surfel gathers)."""
+    return mi.sample_tea_float32(mi.UInt32(index), mi.UInt32(0x2545F491))
+
+
 def cosine_lobe(direction, cos_weight):
     """Default lobe: the pixel's cosine-weighted solid angle (sum over pixels: pi)."""
     return mi.Color3f(cos_weight)
 
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
-           active=True, record=False):
+           active=True, record=False, rotation=None):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
     radiance, mi.Color3f) and `sh_power` (27 floats per node) default to the cloud's.
-    `lobe(local_direction, cos_weight)` weights each pixel (local frame: z = n).
+    `lobe(local_direction, cos_weight)` weights each pixel (local frame:
+    ``mi.Frame3f(n)``, whatever the rotation). `rotation` (mi.Float in [0, 1) per lane,
+    or None) turns the raster about n by 2 pi rotation (:func:`raster_frame`).
     With `record`, the result keeps the element each pixel saw: visibility does not
-    depend on radiance, so :func:`regather` re-integrates new radiance without a walk.
+    depend on radiance, so :func:`regather` re-integrates new radiance without a walk
+    (give it the same rotation).
     """
     radiance = cloud.radiance if radiance is None else radiance
     sh_power = cloud.sh_power if sh_power is None else sh_power
     raster = device_raster(settings.raster_res)
     res = raster.res
     p, n = mi.Point3f(p), mi.Vector3f(n)
-    frame = mi.Frame3f(n)
+    frame = raster_frame(n, rotation)
     width = dr.width(p)
     active = mi.Bool(active)
     scale = settings.disc_scale
@@ -336,30 +369,34 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                     lobe, cost, active, record)
 
 
-def _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe, active):
-    """Pixel q's lobe-weighted radiance from `element`, and its cosine weight."""
+def _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q, element, lobe,
+                 active):
+    """Pixel q's lobe-weighted radiance from `element`, and its cosine weight (`frame`:
+    the raster's, :func:`raster_frame`; `lobe_frame`: the lobe's, ``mi.Frame3f(n)``)."""
     k = dr.gather(mi.UInt32, raster.pixels, q, active)
-    local = dr.gather(mi.Vector3f, raster.direction, k, active)
     w = dr.gather(mi.Float, raster.cos_weight, k, active)
+    d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
     seen = active & (element != NO_ELEMENT)
-    L = element_radiance(cloud, radiance, sh_power, element, -frame.to_world(local), seen)
-    return dr.select(seen, lobe(local, w) * L, 0.0), w
+    L = element_radiance(cloud, radiance, sh_power, element, -d, seen)
+    return dr.select(seen, lobe(lobe_frame.to_local(d), w) * L, 0.0), w
 
 
 def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
-             active=True):
-    """Re-integrates a recorded gather (``gather(..., record=True).elements``) for new
-    surfel radiance and node power: the same pixels see the same elements."""
+             active=True, rotation=None):
+    """Re-integrates a recorded gather (``gather(..., record=True).elements``, made with
+    this `rotation`) for new surfel radiance and node power: the same pixels see the same
+    elements."""
     raster = device_raster(settings.raster_res)
-    frame = mi.Frame3f(mi.Vector3f(n))
+    frame = raster_frame(mi.Vector3f(n), rotation)
+    lobe_frame = mi.Frame3f(frame.n)
     width = dr.width(frame.n)
     lane = dr.arange(mi.UInt32, width)
     count = raster.count
 
     def body(q, total):
         element = dr.gather(mi.UInt32, elements, lane * count + q, active)
-        light, _ = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
-                                active)
+        light, _ = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
+                                element, lobe, active)
         return q + 1, total + light
 
     q, total = dr.while_loop(state=(mi.UInt32(0), dr.zeros(mi.Color3f, width)),
@@ -382,6 +419,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
 
     lane = dr.arange(mi.UInt32, width)
     elements = dr.full(mi.UInt32, NO_ELEMENT, width * count) if record else None
+    lobe_frame = mi.Frame3f(frame.n)
 
     def body(q, total, covered, cost, depth, ids, rim):
         k = dr.gather(mi.UInt32, raster.pixels, q, active)
@@ -399,8 +437,8 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                             dr.select(element == BACK_FACE, NO_ELEMENT, element))
         if record:
             dr.scatter(elements, element, lane * count + q, active)
-        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
-                                active)
+        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
+                                element, lobe, active)
         total += light
         covered += dr.select(active & occluded, w, 0.0)
         cost += dr.select(disputed, visits, 0)
@@ -416,14 +454,15 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                         elements=elements)
 
 
-def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True):
+def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True,
+                     rotation=None):
     """Slow reference for :func:`gather`: every pixel's ray cast against every surfel disc
     (``disc_scale`` times its radius; a disc crossed from behind occludes and sends
-    nothing), no octree, no clusters."""
+    nothing), no octree, no clusters; the raster turned by `rotation` as in the gather."""
     radiance = cloud.radiance if radiance is None else radiance
     raster = device_raster(settings.raster_res)
     p, n = mi.Point3f(p), mi.Vector3f(n)
-    frame = mi.Frame3f(n)
+    frame, lobe_frame = raster_frame(n, rotation), mi.Frame3f(n)
     width = dr.width(p)
     tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
 
@@ -437,7 +476,7 @@ def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, act
         seen = some & (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0)
         w = dr.gather(mi.Float, raster.cos_weight, k)
         L = dr.gather(mi.Color3f, radiance, hit, seen)
-        total += dr.select(seen, lobe(local, w) * L, 0.0)
+        total += dr.select(seen, lobe(lobe_frame.to_local(d), w) * L, 0.0)
         covered += dr.select(some, w, 0.0)
         return q + 1, total, covered
 

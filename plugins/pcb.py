@@ -5,7 +5,7 @@ import mitsuba as mi
 from mitsuba.ad.integrators.common import mis_weight
 
 from mi_pcb.bounces import solve_bounces
-from mi_pcb.gather import GatherSettings, gather
+from mi_pcb.gather import GatherSettings, gather, point_rotation
 from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
 from mi_pcb.scene_cloud import SceneCloud
@@ -349,8 +349,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
             glossy = f_cos * (cos_weight / dr.maximum(local.z, 1e-6))
             return dr.select(diffuse_only, albedo * (cos_weight / dr.pi), glossy)
 
+        # The raster turned by an angle hashed from the shading point (the compacted lanes
+        # here have no sampler of their own): its error is noise, not stripes.
         return gather(device, si.p, normal, self.gather_settings, radiance=solution.radiance,
-                      sh_power=solution.sh_power, lobe=lobe, active=active)
+                      sh_power=solution.sh_power, lobe=lobe, active=active,
+                      rotation=point_rotation(si.p))
 
     def aov_names(self):
         return [c for name in self.aovs for c in AOV_CHANNELS[name]]

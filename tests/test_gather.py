@@ -8,7 +8,7 @@ import pytest
 import mi_pcb
 from mi_pcb.node_harmonics import NodeHarmonics
 from mi_pcb.octree import build_octree
-from mi_pcb.gather import GatherSettings, gather, reference_gather
+from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gather
 from mi_pcb.scenes import cornell_box
 
 
@@ -62,20 +62,26 @@ def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_c
 def test02_without_clusters_gather_equals_reference_for_uniform_light(variant_llvm_ad_rgb,
                                                                      cornell_cloud):
     # Every disc sends 1 (0 from behind): without clusters the gather sees the nearest
-    # disc the reference's exact ray cast sees, so both sum the same pixel weights. Only a
-    # tie of a front and a back disc at one distance (a solid's edge) may differ: at most
-    # one pixel (weight <= 4 / res^2 = 0.0625) in a few lanes.
+    # disc the reference's exact ray cast sees, so both sum the same pixel weights, for
+    # the same raster rotation per lane. Only a tie of a front and a back disc at one
+    # distance (a solid's edge) may differ, in a few lanes: a pixel (weight <= 4 / res^2
+    # = 0.0625) whose direction grazes the edge, or two where the edge line crosses
+    # two pixel directions of a turned raster within float error (seen once in 473 lanes).
     host, p, n = cornell_cloud
     cloud = host.device()
     ones = dr.full(mi.Color3f, 1.0, len(host))
     power = NodeHarmonics(host.octree, host.normals, host.radii).power(ones)
     settings = GatherSettings(max_solid_angle=0.0)
-    g = gather(cloud, p, n, settings, radiance=ones, sh_power=power).radiance.numpy()[0]
-    ref = reference_gather(cloud, p, n, settings, radiance=ones).radiance.numpy()[0]
+    rotation = index_rotation(dr.arange(mi.UInt32, dr.width(p)))
+    g = gather(cloud, p, n, settings, radiance=ones, sh_power=power,
+               rotation=rotation).radiance.numpy()[0]
+    ref = reference_gather(cloud, p, n, settings, radiance=ones,
+                           rotation=rotation).radiance.numpy()[0]
     diff = np.abs(g - ref)
     assert np.mean(diff <= 1e-5) >= 0.99
-    assert diff.max() <= 0.0625 + 1e-5
-    assert g.mean() == pytest.approx(ref.mean(), rel=1e-4)
+    assert diff.max() <= 2 * 0.0625 + 1e-5
+    # So the means agree within 1 % of the lanes x 0.125 over the mean (~2.27): 5.5e-4.
+    assert g.mean() == pytest.approx(ref.mean(), rel=0.01 * 0.125 / 2.27)
 
 
 @pytest.mark.parametrize('radius_scale', [1.0, 1.5])
@@ -123,3 +129,65 @@ def test05_settings_are_validated():
                          ({'radius_scale': 0.5}, 'radius_scale')):
         with pytest.raises(ValueError, match=f"'{name}'"):
             GatherSettings(**kwargs)
+
+
+def rectangle_irradiance(corners, p):
+    """Irradiance at p (normal +z) from a rectangle of radiance 1 with these corners:
+    Lambert's formula, 1/2 sum over edges of the edge's angle times the z component of
+    the unit normal of the plane through p and the edge."""
+    v = corners - p
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    total = 0.0
+    for a, b in zip(v, np.roll(v, -1, axis=0)):
+        c = np.cross(a, b)
+        total += np.arccos(np.clip(a @ b, -1.0, 1.0)) * c[2] / np.linalg.norm(c)
+    return abs(total) / 2
+
+
+def autocorrelation(e, lag):
+    e = e - e.mean()
+    return float((e[:-lag] * e[lag:]).sum() / (e * e).sum())
+
+
+def test06_raster_error_is_not_a_pattern_along_a_floor(variant_llvm_ad_rgb):
+    # A floor lit only by a wall of radiance 1 (x in [-1, 1], y = 1, z in [0, 1]): at
+    # N = 512 points along a line across the floor the wall's irradiance is Lambert's
+    # closed form. A raster fixed to the tangent frame gives every point the same pixel
+    # layout, so its error is one smooth function of position: neighbours share it
+    # (autocorrelation 0.91-0.98 at lags 1-4) and it is biased (+22 % here: the wall is a
+    # crescent along the raster's rim). Turned by an angle per point, the errors at
+    # distinct points are independent draws about the turned raster's mean error: their
+    # sample autocorrelation is 0 +- 1 / sqrt(N) = 0.044, plus the share of the mean
+    # error's slow variation along the line, var(b) / var(e) < (0.02 / 0.1)^2 = 0.04
+    # (b, e: rms of the mean error and of the error, relative to the irradiance).
+    # Bound: 4 / sqrt(N) + 0.07 = 0.25.
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene', 'floor': {'type': 'rectangle'},
+        'wall': {'type': 'rectangle', 'to_world': T().translate([0, 1, 0.5])
+                 @ T().rotate([1, 0, 0], 90) @ T().scale([1, 0.5, 1])},
+        'light': {'type': 'point', 'position': [0, 0, 3]}})
+    host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
+    wall = (host.normals[:, 1] < -0.5).astype(np.float32)
+    radiance = mi.Color3f(np.repeat(wall[None], 3, axis=0))
+    power = NodeHarmonics(host.octree, host.normals, host.radii).power(radiance)
+    count = 512
+    points = np.stack([np.linspace(-0.5, 0.5, count), np.full(count, 0.2), np.zeros(count)], 1)
+    corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, 1], [-1, 1, 1]], np.float64)
+    exact = np.array([rectangle_irradiance(corners, q) for q in points])
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, 1)
+
+    def error(rotation):
+        g = gather(host.device(), p, n, GatherSettings(), radiance=radiance, sh_power=power,
+                   rotation=rotation)
+        return g.radiance.numpy()[0] - exact
+
+    bound = 4 / np.sqrt(count) + 0.07
+    turned = error(index_rotation(dr.arange(mi.UInt32, count)))
+    assert max(autocorrelation(turned, lag) for lag in (1, 2, 3, 4)) < bound
+    # The fixed raster fails the same bound.
+    assert min(autocorrelation(error(None), lag) for lag in (1, 2, 3, 4)) > bound
+    # Mean: the turned raster keeps the radial quadrature's error of rings 0.25 wide in
+    # the unit disc on a crescent this thin (measured +3.2 %); 5 % bounds it.
+    assert turned.mean() == pytest.approx(0.0, abs=0.05 * exact.mean())

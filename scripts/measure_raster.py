@@ -1,0 +1,69 @@
+"""Raster aliasing and accuracy at 64x64.
+
+1. relMSE and channel means against the stored path references
+   (reference_renders/*_64.exr), default settings, 64 spp, max_depth 3 and -1.
+2. The raster's pattern: the indirect light (aov) of the default gather against a fine
+   one (raster_res 32, 4 gathers per pixel), max_depth 3, box filter, 4 spp. Its error
+   e = mean over RGB of (default - fine) / (fine + 0.05) is the 8x8 raster's error
+   alone (the direct light is not in it); rho(lag) = sum e(x) e(x + lag) / sum e^2 over
+   the overlapping pixels (mean removed), along x and y. Noise that is independent per
+   pixel gives rho ~ 0 (+-1/64); a pattern shared by neighbouring shading points, large rho.
+
+    MI_PCB_CACHE= .venv/bin/python scripts/measure_raster.py [scene ...]
+"""
+
+import os
+import sys
+import time
+
+import mi_pcb  # noqa: F401
+import mitsuba as mi
+import numpy as np
+
+from mi_pcb.images import read_exr
+from mi_pcb.metrics import relmse
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def autocorrelation(e, lags=(1, 2, 3, 4)):
+    e = e - e.mean()
+    out = {}
+    for axis, name in ((1, 'x'), (0, 'y')):
+        for lag in lags:
+            a = e[:, :-lag] if axis == 1 else e[:-lag, :]
+            b = e[:, lag:] if axis == 1 else e[lag:, :]
+            out[f'{name}{lag}'] = float((a * b).sum() / np.sqrt((a * a).sum() * (b * b).sum()))
+    return out
+
+
+def indirect(name, **props):
+    scene = mi.load_file(os.path.join(ROOT, 'scenes', f'{name}.xml'), res=64, rfilter='box')
+    integrator = mi.load_dict(dict({'type': 'pcb', 'max_depth': 3, 'aovs': 'indirect'},
+                                   **props))
+    return np.array(mi.render(scene, integrator=integrator, spp=4))[..., 3:6]
+
+
+def main(scenes):
+    mi.set_variant('llvm_ad_rgb')
+    for name in scenes:
+        for max_depth, tag in ((3, 'depth3'), (-1, 'full')):
+            ref = read_exr(os.path.join(ROOT, 'reference_renders', f'{name}_{tag}_64.exr'))
+            scene = mi.load_file(os.path.join(ROOT, 'scenes', f'{name}.xml'), res=64)
+            integrator = mi.load_dict({'type': 'pcb', 'max_depth': max_depth})
+            start = time.perf_counter()
+            image = np.array(mi.render(scene, integrator=integrator, spp=64))
+            seconds = time.perf_counter() - start
+            means = image.mean(axis=(0, 1)) / ref.mean(axis=(0, 1)) - 1
+            print(f'{name} {tag}: relMSE {relmse(image, ref):.5f} means '
+                  + ' '.join(f'{100 * m:+.2f}%' for m in means) + f' ({seconds:.1f} s)')
+        fine = indirect(name, raster_res=32, gather_samples=4)
+        coarse = indirect(name)
+        err = ((coarse - fine) / (fine + 0.05)).mean(axis=2)
+        rho = autocorrelation(err)
+        print(f'{name} raster error: rms {np.sqrt(np.mean(err ** 2)):.4f} mean '
+              f'{err.mean():+.4f}; rho ' + ' '.join(f'{k} {v:+.3f}' for k, v in rho.items()))
+
+
+if __name__ == '__main__':
+    main(sys.argv[1:] or ['cornell_box', 'bleeding_room'])
