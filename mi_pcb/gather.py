@@ -286,6 +286,15 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # back sends nothing, and clusters do not occlude by their back); a larger one is
         # opened so that its discs occlude what lies behind them, as they do in the ray cast.
         cull = take_n & (below | (facing_away & small))
+        # Clusters carry a bias (gather +1.5 % against reference_gather on the Cornell box at
+        # max_solid_angle 0.03, +0.65 % of it with uniform light, i.e. caps too large): the
+        # node harmonics sum clamped cosines A max(0, n.w) truncated to order 2, 1/4 + cos/2
+        # + 5/16 P2(cos) per unit area, 0.094 instead of 0 at grazing. A cluster straddling
+        # a corner or a solid's edge, one face seen at grazing or from behind, so takes ~9 %
+        # of that face's area and light. Accepting only nodes whose normal cone faces p
+        # wholly (their harmonics are then linear: twice the band-1 part is exact) removes
+        # it (-0.1 %) but doubles the gather's time (4320 -> 9009 loop iterations); the
+        # image means moved by 0.2 % only, so the bias is bounded by a test instead.
         accept = take_n & ~cull & small
         leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
         open_leaf = take_n & ~cull & ~accept & leaf

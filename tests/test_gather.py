@@ -53,6 +53,13 @@ def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_c
             # mean of ~5000 swapped pixels with 4 light samples. 0.5 % bounds it.
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
                 ref_radiance.mean(axis=1), rel=5e-3)
+        if max_solid_angle == 0.03:
+            # The default clusters' bias (see the comment at `accept` in gather.py): their
+            # order-2 harmonics give a corner or edge cluster's grazing or back-facing face
+            # ~9 % of its area: +1.3..+1.5 % measured on two bakes (-0.1 % with those
+            # clusters opened); 2 % bounds that plus the tie swaps' 0.5 % (below).
+            assert g.radiance.numpy().mean(axis=1) == pytest.approx(
+                ref_radiance.mean(axis=1), rel=0.02)
     # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0;
     # at 0 only the tie swaps above remain (a fifth of the pixels, ~10 % apart: ~2 %).
     assert errors[0.1] < 0.12 and errors[0.03] < 0.09 and errors[0.0] < 0.03
