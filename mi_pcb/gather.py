@@ -60,6 +60,10 @@ BACK_FACE = 0xFFFFFFFE
 COVER_SCALE = 1.5
 
 
+#: Most mirror reflections a gather pixel follows (see :func:`_follow_mirrors`).
+MAX_MIRROR_BOUNCES = 4
+
+
 @dataclass(frozen=True)
 class GatherSettings:
     """Gather parameters (documented with the ``pcb`` plugin)."""
@@ -185,13 +189,24 @@ def index_rotation(index):
     return mi.sample_tea_float32(mi.UInt32(index), mi.UInt32(0x2545F491))
 
 
+def _nodes_holding(cloud, flags):
+    """Per node (mi.Bool): whether its subtree holds a surfel with `flags` (mi.Bool per
+    surfel); a node's surfels are the range [start, start + count)."""
+    before = dr.prefix_sum(mi.UInt32(flags))    # exclusive: flagged surfels before i
+    last = cloud.start + cloud.count - 1
+    total = dr.gather(mi.UInt32, before, last) + mi.UInt32(dr.gather(mi.Bool, flags, last))
+    holds = total > dr.gather(mi.UInt32, before, cloud.start)
+    dr.eval(holds)
+    return holds
+
+
 def cosine_lobe(direction, cos_weight):
     """Default lobe: the pixel's cosine-weighted solid angle (sum over pixels: pi)."""
     return mi.Color3f(cos_weight)
 
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
-           active=True, record=False, rotation=None):
+           active=True, record=False, rotation=None, mirror_tint=None):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
@@ -202,7 +217,13 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     With `record`, the result keeps the element each pixel saw: visibility does not
     depend on radiance, so :func:`regather` re-integrates new radiance without a walk
     (give it the same rotation).
+    `mirror_tint` (mi.Color3f per surfel, or None): the delta reflectance of mirror
+    surfels (0 elsewhere); a pixel that sees a mirror surfel follows its reflection
+    (:func:`_follow_mirrors`). Not with `record` (regather keeps no tints).
     """
+    if record and mirror_tint is not None:
+        raise ValueError('mi_pcb: gather records no mirror reflections (record and '
+                         'mirror_tint together)')
     radiance = cloud.radiance if radiance is None else radiance
     sh_power = cloud.sh_power if sh_power is None else sh_power
     raster = device_raster(settings.raster_res)
@@ -214,6 +235,10 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     scale = settings.disc_scale
     node_count = dr.opaque(mi.UInt32, cloud.node_count)
     max_solid_angle = dr.opaque(mi.Float, settings.max_solid_angle)
+    # Nodes holding mirror surfels are never one cluster: their pixels must meet the
+    # mirror surfels themselves to follow them.
+    holds_mirror = None if mirror_tint is None else \
+        _nodes_holding(cloud, dr.max(mi.Color3f(mirror_tint)) > 0)
 
     # Per pixel: nearest solid (core) depth and element, nearest rim depth.
     depth = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
@@ -296,6 +321,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # it (-0.1 %) but doubles the gather's time (4320 -> 9009 loop iterations); the
         # image means moved by 0.2 % only, so the bias is bounded by a test instead.
         accept = take_n & ~cull & small
+        if holds_mirror is not None:
+            accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
         leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
         open_leaf = take_n & ~cull & ~accept & leaf
         first = dr.gather(mi.UInt32, cloud.start, node, open_leaf)
@@ -375,19 +402,22 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     cost = values[names.index('cost')]
     depth, ids, rim = values[-3:]
     return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim,
-                    lobe, cost, active, record)
+                    lobe, cost, active, record, mirror_tint)
 
 
 def _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q, element, lobe,
-                 active):
+                 active, arrival=None, tint=1.0):
     """Pixel q's lobe-weighted radiance from `element`, and its cosine weight (`frame`:
-    the raster's, :func:`raster_frame`; `lobe_frame`: the lobe's, ``mi.Frame3f(n)``)."""
+    the raster's, :func:`raster_frame`; `lobe_frame`: the lobe's, ``mi.Frame3f(n)``).
+    `arrival`: the direction the light travels from the element (default: back along the
+    pixel's), `tint` the mirrors' reflectance on the way."""
     k = dr.gather(mi.UInt32, raster.pixels, q, active)
     w = dr.gather(mi.Float, raster.cos_weight, k, active)
     d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
     seen = active & (element != NO_ELEMENT)
-    L = element_radiance(cloud, radiance, sh_power, element, -d, seen)
-    return dr.select(seen, lobe(lobe_frame.to_local(d), w) * L, 0.0), w
+    L = element_radiance(cloud, radiance, sh_power, element, -d if arrival is None else arrival,
+                         seen)
+    return dr.select(seen, lobe(lobe_frame.to_local(d), w) * tint * L, 0.0), w
 
 
 def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
@@ -414,8 +444,44 @@ def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
     return total
 
 
+def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active):
+    """Follows the pixels that see a mirror surfel (albedo 0: they sent nothing, so the
+    light a mirror reflects onto a surface was missing): reflect about the surfel's
+    normal at the hit o + t d and cast the reflected ray exactly through the octree
+    (discs above the mirror's plane), up to MAX_MIRROR_BOUNCES times.
+    Returns (element, direction of the last ray, product of the mirrors' tints, visits)."""
+    width = dr.width(t)
+
+    def is_mirror(e, going):
+        surfel = going & (e < NODE_FLAG)
+        tint = dr.gather(mi.Color3f, mirror_tint, e, surfel)
+        return surfel & (dr.max(tint) > 0)
+
+    def body(bounce, o, d, t, element, tint, visits):
+        n_m = dr.gather(mi.Vector3f, cloud.normals, element)
+        tint *= dr.gather(mi.Color3f, mirror_tint, element)
+        o = mi.Point3f(o + t * d)
+        d = mi.Vector3f(d - 2.0 * dr.dot(d, n_m) * n_m)
+        key, hit, v = raycast_octree(cloud, o, d, tmin, dr.inf, settings.disc_scale, True,
+                                     plane=n_m)
+        some = hit != NO_HIT
+        facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0
+        element = dr.select(some & facing, hit, NO_ELEMENT)
+        return bounce + 1, o, d, key, element, tint, visits + v
+
+    state = (mi.UInt32(0), mi.Point3f(o), mi.Vector3f(d), mi.Float(t), mi.UInt32(element),
+             dr.full(mi.Color3f, 1.0, width), dr.zeros(mi.UInt32, width))
+    bounce, o, d, t, element, tint, visits = dr.while_loop(
+        state=state,
+        cond=lambda bounce, o, d, t, element, tint, visits:
+            is_mirror(element, active & (bounce < MAX_MIRROR_BOUNCES)),
+        body=body, labels=('bounce', 'o', 'd', 't', 'element', 'tint', 'visits'),
+        label='mi_pcb.gather_mirrors')
+    return element, d, tint, visits
+
+
 def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim, lobe,
-             cost, active, record):
+             cost, active, record, mirror_tint=None):
     """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
     covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
     silhouette): its ray is then cast exactly through the octree."""
@@ -436,8 +502,8 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         disputed = active & ((element == NO_ELEMENT)
                              | (rim.read(k, active) < margin * depth.read(k, active)))
         d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
-        _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
-                                        disputed, plane=frame.n)
+        t_cast, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
+                                             disputed, plane=frame.n)
         # A disc crossed from behind occludes but sends nothing this way.
         facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
                         d) < 0
@@ -446,8 +512,15 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                             dr.select(element == BACK_FACE, NO_ELEMENT, element))
         if record:
             dr.scatter(elements, element, lane * count + q, active)
+        arrival, tint = None, 1.0
+        if mirror_tint is not None:
+            t = dr.select(disputed, t_cast, depth.read(k, active))
+            element, last, tint, mirror_visits = _follow_mirrors(
+                cloud, mirror_tint, p, d, t, element, settings, tmin, active)
+            arrival = -last
+            cost += mirror_visits
         light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
-                                element, lobe, active)
+                                element, lobe, active, arrival, tint)
         total += light
         covered += dr.select(active & occluded, w, 0.0)
         cost += dr.select(disputed, visits, 0)

@@ -57,7 +57,7 @@ def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_c
             # The default clusters' bias (see the comment at `accept` in gather.py): their
             # order-2 harmonics give a corner or edge cluster's grazing or back-facing face
             # ~9 % of its area: +1.3..+1.5 % measured on two bakes (-0.1 % with those
-            # clusters opened); 2 % bounds that plus the tie swaps' 0.5 % (below).
+            # clusters opened); 2 % bounds that plus the tie swaps' 0.5 % (above).
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
                 ref_radiance.mean(axis=1), rel=0.02)
     # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0;
@@ -198,3 +198,48 @@ def test06_raster_error_is_not_a_pattern_along_a_floor(variant_llvm_ad_rgb):
     # Mean: the turned raster keeps the radial quadrature's error of rings 0.25 wide in
     # the unit disc on a crescent this thin (measured +3.2 %); 5 % bounds it.
     assert turned.mean() == pytest.approx(0.0, abs=0.05 * exact.mean())
+
+
+def test07_pixels_that_see_a_mirror_follow_it(variant_llvm_ad_rgb):
+    # The floor and wall of test06 and a mirror (conductor: albedo-0 surfels) in the plane
+    # x = 1 facing -x. At points across the floor the wall and its mirror image (x -> 2 - x)
+    # send light; the mirror's reflected rays cross x = 1 at y in [0.2, 1], z in [0, 1],
+    # inside the mirror, so the exact irradiance is Lambert's formula for both
+    # rectangles. Tolerance: the turned 8x8 raster's mean error on such crescents at the
+    # horizon, +3.2 % for the wall alone (test06): 5 %.
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene', 'floor': {'type': 'rectangle'},
+        'wall': {'type': 'rectangle', 'to_world': T().translate([0, 1, 0.5])
+                 @ T().rotate([1, 0, 0], 90) @ T().scale([1, 0.5, 1])},
+        'mirror': {'type': 'rectangle', 'bsdf': {'type': 'conductor'},
+                   'to_world': T().translate([1, 0, 0.5]) @ T().rotate([0, 1, 0], -90)
+                   @ T().scale([0.5, 1, 1])},
+        'light': {'type': 'point', 'position': [0, 0, 3]}})
+    host = mi_pcb.bake(scene, surfels=30000, light_samples=1)
+    wall = (host.normals[:, 1] < -0.5).astype(np.float32)
+    mirror = (host.normals[:, 0] < -0.5).astype(np.float32)
+    assert mirror.sum() > 0 and np.all(host.albedo[mirror > 0] == 0)
+    radiance = mi.Color3f(np.repeat(wall[None], 3, axis=0))
+    tint = mi.Color3f(np.repeat(mirror[None], 3, axis=0))
+    power = NodeHarmonics(host.octree, host.normals, host.radii).power(radiance)
+    count = 256
+    points = np.stack([np.linspace(-0.5, 0.5, count), np.full(count, 0.2), np.zeros(count)], 1)
+    corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, 1], [-1, 1, 1]], np.float64)
+    image = corners * [-1, 1, 1] + [2, 0, 0]
+    direct = np.array([rectangle_irradiance(corners, q) for q in points])
+    mirrored = np.array([rectangle_irradiance(image, q) for q in points])
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, 1)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+
+    def gathered(mirror_tint):
+        return gather(host.device(), p, n, GatherSettings(), radiance=radiance, sh_power=power,
+                      rotation=rotation, mirror_tint=mirror_tint).radiance.numpy()[0]
+
+    assert gathered(tint).mean() == pytest.approx((direct + mirrored).mean(), rel=0.05)
+    # Without the tints the mirror is black: the wall's light alone.
+    assert gathered(None).mean() == pytest.approx(direct.mean(), rel=0.05)
+    # The image sends 12 % of the wall's light: beyond the 5 %, so the first assertion fails
+    # without the reflection (gathered +1.9 % with it, the image's share -6 %).
+    assert mirrored.mean() > 0.1 * direct.mean()
