@@ -8,7 +8,7 @@ import pytest
 import mi_pcb
 from mi_pcb.node_harmonics import NodeHarmonics
 from mi_pcb.octree import build_octree
-from mi_pcb.gather import GatherSettings, gather, reference_gather
+from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gather
 from mi_pcb.scenes import cornell_box
 
 
@@ -53,6 +53,13 @@ def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_c
             # mean of ~5000 swapped pixels with 4 light samples. 0.5 % bounds it.
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
                 ref_radiance.mean(axis=1), rel=5e-3)
+        if max_solid_angle == 0.03:
+            # The default clusters' bias (see the comment at `accept` in gather.py): their
+            # order-2 harmonics give a corner or edge cluster's grazing or back-facing face
+            # ~9 % of its area: +1.3..+1.5 % measured on two bakes (-0.1 % with those
+            # clusters opened); 2 % bounds that plus the tie swaps' 0.5 % (above).
+            assert g.radiance.numpy().mean(axis=1) == pytest.approx(
+                ref_radiance.mean(axis=1), rel=0.02)
     # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0;
     # at 0 only the tie swaps above remain (a fifth of the pixels, ~10 % apart: ~2 %).
     assert errors[0.1] < 0.12 and errors[0.03] < 0.09 and errors[0.0] < 0.03
@@ -62,20 +69,26 @@ def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_c
 def test02_without_clusters_gather_equals_reference_for_uniform_light(variant_llvm_ad_rgb,
                                                                      cornell_cloud):
     # Every disc sends 1 (0 from behind): without clusters the gather sees the nearest
-    # disc the reference's exact ray cast sees, so both sum the same pixel weights. Only a
-    # tie of a front and a back disc at one distance (a solid's edge) may differ: at most
-    # one pixel (weight <= 4 / res^2 = 0.0625) in a few lanes.
+    # disc the reference's exact ray cast sees, so both sum the same pixel weights, for
+    # the same raster rotation per lane. Only a tie of a front and a back disc at one
+    # distance (a solid's edge) may differ, in a few lanes: a pixel (weight <= 4 / res^2
+    # = 0.0625) whose direction grazes the edge, or two where the edge line crosses
+    # two pixel directions of a turned raster within float error (seen once in 473 lanes).
     host, p, n = cornell_cloud
     cloud = host.device()
     ones = dr.full(mi.Color3f, 1.0, len(host))
     power = NodeHarmonics(host.octree, host.normals, host.radii).power(ones)
     settings = GatherSettings(max_solid_angle=0.0)
-    g = gather(cloud, p, n, settings, radiance=ones, sh_power=power).radiance.numpy()[0]
-    ref = reference_gather(cloud, p, n, settings, radiance=ones).radiance.numpy()[0]
+    rotation = index_rotation(dr.arange(mi.UInt32, dr.width(p)))
+    g = gather(cloud, p, n, settings, radiance=ones, sh_power=power,
+               rotation=rotation).radiance.numpy()[0]
+    ref = reference_gather(cloud, p, n, settings, radiance=ones,
+                           rotation=rotation).radiance.numpy()[0]
     diff = np.abs(g - ref)
     assert np.mean(diff <= 1e-5) >= 0.99
-    assert diff.max() <= 0.0625 + 1e-5
-    assert g.mean() == pytest.approx(ref.mean(), rel=1e-4)
+    assert diff.max() <= 2 * 0.0625 + 1e-5
+    # So the means agree within 1 % of the lanes x 0.125 over the mean (~2.27): 5.5e-4.
+    assert g.mean() == pytest.approx(ref.mean(), rel=0.01 * 0.125 / 2.27)
 
 
 @pytest.mark.parametrize('radius_scale', [1.0, 1.5])
@@ -123,3 +136,110 @@ def test05_settings_are_validated():
                          ({'radius_scale': 0.5}, 'radius_scale')):
         with pytest.raises(ValueError, match=f"'{name}'"):
             GatherSettings(**kwargs)
+
+
+def rectangle_irradiance(corners, p):
+    """Irradiance at p (normal +z) from a rectangle of radiance 1 with these corners:
+    Lambert's formula, 1/2 sum over edges of the edge's angle times the z component of
+    the unit normal of the plane through p and the edge."""
+    v = corners - p
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    total = 0.0
+    for a, b in zip(v, np.roll(v, -1, axis=0)):
+        c = np.cross(a, b)
+        total += np.arccos(np.clip(a @ b, -1.0, 1.0)) * c[2] / np.linalg.norm(c)
+    return abs(total) / 2
+
+
+def autocorrelation(e, lag):
+    e = e - e.mean()
+    return float((e[:-lag] * e[lag:]).sum() / (e * e).sum())
+
+
+def test06_raster_error_is_not_a_pattern_along_a_floor(variant_llvm_ad_rgb):
+    # A floor lit only by a wall of radiance 1 (x in [-1, 1], y = 1, z in [0, 1]): at
+    # N = 512 points along a line across the floor the wall's irradiance is Lambert's
+    # closed form. A raster fixed to the tangent frame gives every point the same pixel
+    # layout, so its error is one smooth function of position: neighbours share it
+    # (autocorrelation 0.91-0.98 at lags 1-4) and it is biased (+22 % here: the wall is a
+    # crescent along the raster's rim). Turned by an angle per point, the errors at
+    # distinct points are independent draws about the turned raster's mean error: their
+    # sample autocorrelation is 0 +- 1 / sqrt(N) = 0.044, plus the share of the mean
+    # error's slow variation along the line, var(b) / var(e) < (0.02 / 0.1)^2 = 0.04
+    # (b, e: rms of the mean error and of the error, relative to the irradiance).
+    # Bound: 4 / sqrt(N) + 0.07 = 0.25.
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene', 'floor': {'type': 'rectangle'},
+        'wall': {'type': 'rectangle', 'to_world': T().translate([0, 1, 0.5])
+                 @ T().rotate([1, 0, 0], 90) @ T().scale([1, 0.5, 1])},
+        'light': {'type': 'point', 'position': [0, 0, 3]}})
+    host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
+    wall = (host.normals[:, 1] < -0.5).astype(np.float32)
+    radiance = mi.Color3f(np.repeat(wall[None], 3, axis=0))
+    power = NodeHarmonics(host.octree, host.normals, host.radii).power(radiance)
+    count = 512
+    points = np.stack([np.linspace(-0.5, 0.5, count), np.full(count, 0.2), np.zeros(count)], 1)
+    corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, 1], [-1, 1, 1]], np.float64)
+    exact = np.array([rectangle_irradiance(corners, q) for q in points])
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, 1)
+
+    def error(rotation):
+        g = gather(host.device(), p, n, GatherSettings(), radiance=radiance, sh_power=power,
+                   rotation=rotation)
+        return g.radiance.numpy()[0] - exact
+
+    bound = 4 / np.sqrt(count) + 0.07
+    turned = error(index_rotation(dr.arange(mi.UInt32, count)))
+    assert max(autocorrelation(turned, lag) for lag in (1, 2, 3, 4)) < bound
+    # The fixed raster fails the same bound.
+    assert min(autocorrelation(error(None), lag) for lag in (1, 2, 3, 4)) > bound
+    # Mean: the turned raster keeps the radial quadrature's error of rings 0.25 wide in
+    # the unit disc on a crescent this thin (measured +3.2 %); 5 % bounds it.
+    assert turned.mean() == pytest.approx(0.0, abs=0.05 * exact.mean())
+
+
+def test07_pixels_that_see_a_mirror_follow_it(variant_llvm_ad_rgb):
+    # The floor and wall of test06 and a mirror (conductor: albedo-0 surfels) in the plane
+    # x = 1 facing -x. At points across the floor the wall and its mirror image (x -> 2 - x)
+    # send light; the mirror's reflected rays cross x = 1 at y in [0.2, 1], z in [0, 1],
+    # inside the mirror, so the exact irradiance is Lambert's formula for both
+    # rectangles. Tolerance: the turned 8x8 raster's mean error on such crescents at the
+    # horizon, +3.2 % for the wall alone (test06): 5 %.
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene', 'floor': {'type': 'rectangle'},
+        'wall': {'type': 'rectangle', 'to_world': T().translate([0, 1, 0.5])
+                 @ T().rotate([1, 0, 0], 90) @ T().scale([1, 0.5, 1])},
+        'mirror': {'type': 'rectangle', 'bsdf': {'type': 'conductor'},
+                   'to_world': T().translate([1, 0, 0.5]) @ T().rotate([0, 1, 0], -90)
+                   @ T().scale([0.5, 1, 1])},
+        'light': {'type': 'point', 'position': [0, 0, 3]}})
+    host = mi_pcb.bake(scene, surfels=30000, light_samples=1)
+    wall = (host.normals[:, 1] < -0.5).astype(np.float32)
+    mirror = (host.normals[:, 0] < -0.5).astype(np.float32)
+    assert mirror.sum() > 0 and np.all(host.albedo[mirror > 0] == 0)
+    radiance = mi.Color3f(np.repeat(wall[None], 3, axis=0))
+    tint = mi.Color3f(np.repeat(mirror[None], 3, axis=0))
+    power = NodeHarmonics(host.octree, host.normals, host.radii).power(radiance)
+    count = 256
+    points = np.stack([np.linspace(-0.5, 0.5, count), np.full(count, 0.2), np.zeros(count)], 1)
+    corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, 1], [-1, 1, 1]], np.float64)
+    image = corners * [-1, 1, 1] + [2, 0, 0]
+    direct = np.array([rectangle_irradiance(corners, q) for q in points])
+    mirrored = np.array([rectangle_irradiance(image, q) for q in points])
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, 1)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+
+    def gathered(mirror_tint):
+        return gather(host.device(), p, n, GatherSettings(), radiance=radiance, sh_power=power,
+                      rotation=rotation, mirror_tint=mirror_tint).radiance.numpy()[0]
+
+    assert gathered(tint).mean() == pytest.approx((direct + mirrored).mean(), rel=0.05)
+    # Without the tints the mirror is black: the wall's light alone.
+    assert gathered(None).mean() == pytest.approx(direct.mean(), rel=0.05)
+    # The image sends 12 % of the wall's light: beyond the 5 %, so the first assertion fails
+    # without the reflection (gathered +1.9 % with it, the image's share -6 %).
+    assert mirrored.mean() > 0.1 * direct.mean()
