@@ -46,18 +46,22 @@ def _package_version():
 def scene_key(scene, camera=False):
     """Hex key of `scene`'s content as ``mi.traverse`` exposes it (with its sensors when
     `camera`): equal for two loads of the same files, different after any edit."""
-    digest = hashlib.blake2b(digest_size=20)
     params = mi.traverse(scene)
+    entries = []
     for key in params.keys():
         node = params.properties[key][2]
         if isinstance(node, (mi.Sensor, mi.Film)) and not camera:
             continue
-        # Unnamed objects are called object_<address>: a name that differs per process.
-        digest.update(f'{_OBJECT_ID.sub("object", key)} {node.class_name()}'.encode())
+        entry = hashlib.blake2b(digest_size=20)
         for leaf in _leaves(params[key]):
             data = np.asarray(leaf.numpy()) if dr.is_array_v(leaf) else np.asarray(leaf)
-            digest.update(data.dtype.str.encode() + np.ascontiguousarray(data).tobytes())
-    return digest.hexdigest()
+            entry.update(data.dtype.str.encode() + np.ascontiguousarray(data).tobytes())
+        # Unnamed objects are called object_<address>, a name that differs per process,
+        # and Mitsuba's loader (merging meshes in parallel) traverses them in no fixed
+        # order: the entries are sorted by name and content.
+        entries.append(f'{_OBJECT_ID.sub("object", key)} {node.class_name()} '
+                       f'{entry.hexdigest()}')
+    return hashlib.blake2b('\n'.join(sorted(entries)).encode(), digest_size=20).hexdigest()
 
 
 def cloud_key(scene, settings):

@@ -288,11 +288,21 @@ def _usable(shapes):
     return [s for s, k in zip(shapes, ok) if k], areas[ok]
 
 
+def in_stable_order(shapes):
+    """`shapes` sorted by id, type and bounds: Mitsuba's loader merges meshes in parallel
+    and lists them in no fixed order, and the surfels (their Hammersley points, their
+    order, hence the bake's float sums) must not depend on it."""
+    def key(shape):
+        box = shape.bbox()
+        return (shape.id(), shape.class_name(), tuple(box.min), tuple(box.max))
+    return sorted(shapes, key=key)
+
+
 def sample_area(scene, count):
     """Surfels over every shape in proportion to area (``area`` mode): on meshes a
     lattice of rows per quad or triangle that reaches its edges, elsewhere Hammersley
     points through the shape's sample_position. None where the scene has no area."""
-    shapes = list(scene.shapes())
+    shapes = in_stable_order(scene.shapes())
     instances = [s for s in shapes if _is_instance(s)]
     if instances:
         raise ValueError(f"mi_pcb: surfel_mode='area' cannot sample instances (the scene "

@@ -140,24 +140,29 @@ def test07_scenes_with_nothing_to_gather(variant_llvm_ad_rgb):
     assert integrator.clouds.cloud is None
 
 
-def test08_pass_split_renders_the_same_image(variant_llvm_ad_rgb):
+@pytest.mark.parametrize('gather_spacing', [1, 4])
+def test08_pass_split_renders_the_same_image(variant_llvm_ad_rgb, gather_spacing):
     # Mitsuba splits a render into passes (`samples_per_pass`, or by itself past 2^32
     # samples); each pass's wavefront holds spp_pass samples per pixel, and pcb must
-    # share a pixel's gather among the samples of that pixel, not of its neighbours.
+    # share a pixel's gather among the samples of that pixel (and find its grid pixels
+    # in sparse mode) in the wavefront actually traced, not the total spp's.
     d = mi.cornell_box()
     d['sensor']['film'].update(width=24, height=24, rfilter={'type': 'box'})
     scene = mi.load_dict(d)
     images = []
     for samples_per_pass in (None, 2):
-        props = {'type': 'pcb', 'surfels': 4000, 'aovs': 'indirect', 'max_depth': 3}
+        props = {'type': 'pcb', 'surfels': 4000, 'aovs': 'indirect', 'max_depth': 3,
+                 'gather_spacing': gather_spacing}
         if samples_per_pass:
             props['samples_per_pass'] = samples_per_pass
         images.append(np.array(mi.render(scene, integrator=mi.load_dict(props), spp=8))[..., 3:6])
-    for indirect in images:
-        # Two horizontal neighbours share a value only by taking one pixel's gather.
-        lit = indirect[:, 1:].sum(-1) > 0
-        same = np.all(indirect[:, 1:] == indirect[:, :-1], axis=-1) & lit
-        assert same.mean() < 0.02
+    if gather_spacing == 1:
+        for indirect in images:
+            # Two horizontal neighbours share a value only by taking one pixel's gather
+            # (the wrong pixel's, when the pass's spp is taken for the total's).
+            lit = indirect[:, 1:].sum(-1) > 0
+            same = np.all(indirect[:, 1:] == indirect[:, :-1], axis=-1) & lit
+            assert same.mean() < 0.02
     # Both are unbiased estimates of each pixel's indirect light (one gather point per
     # pixel against four): their image means agree within 4 standard errors of the
     # per-pixel difference.
