@@ -46,6 +46,7 @@ def bake(scene, settings=None, **params):
         radii = np.sqrt(_host(s.area) / np.pi)
         albedo, emission, radiance = _host(light.albedo), _host(light.emission), \
             _host(light.radiance)
+        mirror = _host(light.mirror)
     del s, light
     octree = build_octree(positions, normals, radii, radiance, settings.leaf_size,
                           stopwatch=watch, harmonics=False)
@@ -59,7 +60,7 @@ def bake(scene, settings=None, **params):
         octree.sh_area = sh_area.numpy().reshape(-1, SH_COEFFS)
         octree.sh_power = sh_power.numpy().reshape(-1, 3, SH_COEFFS)
     cloud = PointCloud(positions[o], normals[o], radii[o], albedo[o], emission[o],
-                       radiance[o], octree, settings=settings.to_dict())
+                       radiance[o], octree, settings=settings.to_dict(), mirror=mirror[o])
     with watch.stage('upload', sync_device=True):
         cloud.device(harmonics=(sh_area, sh_power))
     cloud.timings = dict(watch.timings)

@@ -33,6 +33,7 @@ class SurfelLighting:
     albedo: object     # mi.Color3f
     emission: object   # mi.Color3f: emitted radiance along the normal (area emitters)
     radiance: object   # mi.Color3f: reflected direct light, leaving along the normal
+    mirror: object     # mi.Color3f: reflectance of a mirror surfel (0 elsewhere)
 
 
 def surfel_interaction(s):
@@ -197,6 +198,13 @@ def surfel_lighting(scene, s, light_samples, seed=0):
 
     emitter = si.emitter(scene)
     emission = emitter.eval(si)  # zero where the surfel's shape emits nothing
-    dr.eval(albedo, radiance, emission)
+    # A mirror (delta reflection, no smooth lobe, no transmission) reflects but sends no
+    # light of its own: its reflectance at normal incidence lets the camera gather follow
+    # it (gather's mirror_tint).
+    mirror_like = ~smooth & mi.has_flag(bsdf.flags(), mi.BSDFFlags.DeltaReflection) & \
+        ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Transmission)
+    bs, tint = bsdf.sample(ctx, si, 0.5, mi.Point2f(0.5), mirror_like)
+    mirror = dr.select(mirror_like & (bs.pdf > 0), tint, 0.0)
+    dr.eval(albedo, radiance, emission, mirror)
     return SurfelLighting(albedo=mi.Color3f(albedo), emission=mi.Color3f(emission),
-                          radiance=mi.Color3f(radiance))
+                          radiance=mi.Color3f(radiance), mirror=mi.Color3f(mirror))

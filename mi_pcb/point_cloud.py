@@ -15,9 +15,10 @@ from .cloud_check import check_cloud_arrays
 from .octree import Octree
 
 #: Surfel arrays, each (N, 3) float32 except radii (N,).
-SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance')
+SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance', 'mirror')
 
-FILE_VERSION = 1
+#: 2: surfels hold their mirror reflectance.
+FILE_VERSION = 2
 
 
 @dataclass
@@ -33,6 +34,7 @@ class DeviceCloud:
     albedo: object       # mi.Color3f
     emission: object     # mi.Color3f
     radiance: object     # mi.Color3f
+    mirror: object       # mi.Color3f: reflectance of mirror surfels (0 elsewhere)
     bbox_min: object     # mi.Point3f
     bbox_max: object     # mi.Point3f
     skip: object         # mi.UInt32
@@ -49,16 +51,19 @@ class DeviceCloud:
 
 
 class PointCloud:
-    """Surfels (positions, normals, radii, albedo, emission, radiance) and their octree."""
+    """Surfels (positions, normals, radii, albedo, emission, radiance, mirror
+    reflectance) and their octree."""
 
     def __init__(self, positions, normals, radii, albedo, emission, radiance, octree,
-                 settings=None, timings=None):
+                 settings=None, timings=None, mirror=None):
         self.positions = np.asarray(positions, np.float32)
         self.normals = np.asarray(normals, np.float32)
         self.radii = np.asarray(radii, np.float32)
         self.albedo = np.asarray(albedo, np.float32)
         self.emission = np.asarray(emission, np.float32)
         self.radiance = np.asarray(radiance, np.float32)
+        self.mirror = np.zeros_like(self.radiance) if mirror is None else \
+            np.asarray(mirror, np.float32)
         self.octree = octree
         self.settings = dict(settings or {})
         self.timings = dict(timings or {})
@@ -67,6 +72,11 @@ class PointCloud:
 
     def __len__(self):
         return len(self.radii)
+
+    @property
+    def has_mirrors(self):
+        """Whether any surfel is a mirror (the camera gather then follows them)."""
+        return bool(np.any(self.mirror > 0))
 
     @property
     def areas(self):
@@ -96,6 +106,7 @@ class PointCloud:
             positions=mi.Point3f(self.positions.T), normals=mi.Vector3f(self.normals.T),
             radii=mi.Float(self.radii), albedo=mi.Color3f(self.albedo.T),
             emission=mi.Color3f(self.emission.T), radiance=mi.Color3f(self.radiance.T),
+            mirror=mi.Color3f(self.mirror.T),
             bbox_min=mi.Point3f(t.bbox_min.T), bbox_max=mi.Point3f(t.bbox_max.T),
             skip=mi.UInt32(t.skip.astype(np.uint32)), start=mi.UInt32(t.start.astype(np.uint32)),
             count=mi.UInt32(t.count.astype(np.uint32)), is_leaf=mi.Bool(t.is_leaf),
@@ -139,8 +150,9 @@ class PointCloud:
                              f"{meta.get('version')}, expected {FILE_VERSION}")
         check_cloud_arrays(path, arrays)
         octree = Octree(**{name: arrays['octree_' + name] for name in Octree.ARRAYS})
-        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS), octree=octree,
-                    settings=meta.get('settings'), timings=meta.get('timings'))
+        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:-1]), octree=octree,
+                    settings=meta.get('settings'), timings=meta.get('timings'),
+                    mirror=arrays['mirror'])
         cloud.scene_key = meta.get('scene_key')
         return cloud
 

@@ -277,8 +277,20 @@ def hammersley(count):
     return (k + 0.5) / count, radical_inverse_2(k) + 0.5 / np.exp2(np.ceil(np.log2(max(count, 2))))
 
 
+def see_through_flags(flags):
+    """Whether BSDF flags are those of a surface light passes (glass, a thin dielectric,
+    a null BSDF): no smooth lobe, a transmitting or null one. Such surfaces get no
+    surfels: black discs there stopped every gather ray (the floor under a glass slab
+    gathered nothing through it), while light mostly passes; their direct light reaches
+    the surfels behind them through direct_light's delta and null paths."""
+    return (not mi.has_flag(flags, mi.BSDFFlags.Smooth)) and (
+        mi.has_flag(flags, mi.BSDFFlags.Transmission) or mi.has_flag(flags, mi.BSDFFlags.Null))
+
+
 def _usable(shapes):
-    """The shapes with a finite, positive area, and one warning naming the others."""
+    """The shapes with a finite, positive area that light does not simply pass, and one
+    warning naming those of zero or non-finite area."""
+    shapes = [s for s in shapes if not see_through_flags(s.bsdf().flags())]
     areas = np.array([float(s.surface_area()[0]) for s in shapes])
     ok = np.isfinite(areas) & (areas > 0)
     if not ok.all():
@@ -458,6 +470,9 @@ def _crossings(scene, ray, bundle, keep):
         si = scene.ray_intersect(ray)
         hit = si.is_valid()
         kept, area = keep(si.p, si.n, bundle)
+        flags = si.bsdf().flags()
+        kept &= mi.has_flag(flags, mi.BSDFFlags.Smooth) | ~(   # see see_through_flags
+            mi.has_flag(flags, mi.BSDFFlags.Transmission) | mi.has_flag(flags, mi.BSDFFlags.Null))
         part = [si.p, si.n, si.uv, area, dr.reinterpret_array(mi.UInt32, si.shape)]
         dr.eval(part, hit, kept)   # one kernel for the layer, then its gathers
         idx = dr.compress(hit & kept)

@@ -95,6 +95,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self.timings = {}
         self._pixel_count = 1
         self._film_size = (1, 1)
+        self._mirror_tint = None
 
     # The public side of the point cloud: cloud(), cloud_for(scene),
     # pin_cloud(scene, cloud), cloud_report() (mi_pcb.scene_cloud).
@@ -126,6 +127,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
                 solution = None
             self.solution = (cloud, solution)
             self.timings = dict(cloud.timings, **watch.timings)
+            # The camera gather follows mirror surfels where the cloud has any.
+            self._mirror_tint = cloud.device().mirror if cloud.has_mirrors else None
         return self.solution
 
     def bounce_solution(self):
@@ -323,7 +326,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # here have no sampler of their own): its error is noise, not stripes.
         return gather(device, si.p, normal, self.gather_settings, radiance=solution.radiance,
                       sh_power=solution.sh_power, lobe=lobe, active=active,
-                      rotation=point_rotation(si.p))
+                      rotation=point_rotation(si.p), mirror_tint=self._mirror_tint)
 
     def aov_names(self):
         return [c for name in self.aovs for c in AOV_CHANNELS[name]]

@@ -110,10 +110,14 @@ def test02_pane_that_transmits_all_light_changes_nothing(variant_llvm_ad_rgb, pa
     exact = FLOOR_ALBEDO * LIGHT_RADIANCE * rectangle_form_factor(
         p, -LIGHT_HALF, LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF, LIGHT_HEIGHT)
     assert_unbiased(radiance, exact, light_quadrature(p[::16])[1], 16)
-    # The pane's own surfels neither reflect nor send light.
+    # A null pane gets no surfels (light passes it: see surfels.see_through_flags); the
+    # mask's surfels (its BSDF has a diffuse lobe) neither reflect nor send light.
     on_pane = np.abs(cloud.positions[:, 2] - 0.5) < 1e-4
-    assert on_pane.sum() > 0
-    assert np.all(cloud.albedo[on_pane] == 0) and np.all(cloud.radiance[on_pane] == 0)
+    if pane['type'] == 'null':
+        assert on_pane.sum() == 0
+    else:
+        assert on_pane.sum() > 0
+        assert np.all(cloud.albedo[on_pane] == 0) and np.all(cloud.radiance[on_pane] == 0)
 
 
 def thin_dielectric_transmittance(cos, eta=1.5):

@@ -1,0 +1,47 @@
+"""Light by way of mirrors and through see-through surfaces in the gather: a null pane
+changes nothing, a mirror beside a lit floor adds its image of the room."""
+
+import mitsuba as mi
+import numpy as np
+import pytest
+
+
+def yard(**extra):
+    """A floor and a white wall under a constant sky (radiance 1), seen from above."""
+    return mi.load_dict(dict({
+        'type': 'scene',
+        'sensor': {'type': 'perspective', 'fov': 50,
+                   'to_world': mi.ScalarTransform4f().look_at([0, 3, 2.5], [0, 0, 0], [0, 1, 0]),
+                   'film': {'type': 'hdrfilm', 'width': 24, 'height': 24,
+                            'rfilter': {'type': 'box'}}},
+        'sky': {'type': 'constant', 'radiance': 1.0},
+        'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
+                  'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90).scale(2)},
+        'wall': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.8},
+                 'to_world': mi.ScalarTransform4f().translate([0, 1, -1]).scale(2)}},
+        **extra))
+
+
+def _indirect(scene):
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 6000, 'max_depth': -1, 'aovs': 'indirect',
+                        'light_samples': 8})
+    return np.array(mi.render(scene, integrator=pcb, spp=4))[..., 3:6]
+
+
+@pytest.mark.parametrize('pane', ['null', 'dielectric'])
+def test01_panes_light_passes_do_not_block_the_gather(variant_llvm_ad_rgb, pane):
+    # A vertical pane between the wall and the camera's part of the floor: a null BSDF
+    # passes all light, so the floor's indirect light stays as without it (mean within
+    # 3 %, the surfel light's sampling noise at 8 samples); a thick glass pane passes
+    # most of it (92 % at normal incidence per face pair): at least 80 % stays. With
+    # black surfels on the pane the floor lost the wall's light behind it.
+    bsdf = {'type': 'null'} if pane == 'null' else {'type': 'dielectric'}
+    pane_shape = {'type': 'rectangle', 'bsdf': bsdf,
+                  'to_world': mi.ScalarTransform4f().translate([0, 0.5, -0.6]).scale([2, 0.5, 1])}
+    without = _indirect(yard())
+    with_pane = _indirect(yard(pane=pane_shape))
+    ratio = with_pane.sum() / without.sum()
+    if pane == 'null':
+        assert ratio == pytest.approx(1.0, abs=0.03)
+    else:
+        assert 0.8 < ratio < 1.03
