@@ -11,6 +11,7 @@ adds the geometric tail of the remaining updates in closed form:
 sum_{m>0} lambda^m Delta_b = Delta_b lambda / (1 - lambda), per RGB channel.
 """
 
+import warnings
 from dataclasses import dataclass, field
 
 import drjit as dr
@@ -104,6 +105,9 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
             ratio = new_ratio
             solution.ratio = ratio.tolist()
             if stable:
+                if np.any(ratio >= MAX_RATIO):
+                    # Light that does not decay: no finite solution (albedo 1, closed).
+                    _warn_no_convergence(host_cloud, b, ratio)
                 factor = mi.Color3f(*(ratio / (1.0 - ratio)).astype(np.float32).tolist())
                 L = L + delta * factor
                 P = harmonics.power(L)
@@ -112,4 +116,20 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
                                           ratio=ratio.tolist(), tail=True)
                 break
         previous = delta
+    else:
+        if bounces < 0:
+            _warn_no_convergence(host_cloud, limit, ratio)
     return solution
+
+
+def _warn_no_convergence(host_cloud, limit, ratio):
+    """max_depth -1 did not converge (ended at max_bounces, or a decay ratio of 1): say
+    why (an albedo of 1 in a closed scene has no finite solution; the result stays
+    finite: the bounces computed, or their tail at the largest ratio, MAX_RATIO)."""
+    largest = float(host_cloud.albedo.max())
+    decay = '' if ratio is None else f', decay ratio {float(np.max(ratio)):.4f} per bounce'
+    warnings.warn(f'mi_pcb: the surfel bounces did not converge after {limit} bounces '
+                  f'(largest albedo {largest:.4f}{decay}); the light stays finite but is '
+                  'not the solution' + (': an albedo of 1 in a closed scene has none'
+                                        if largest >= MAX_RATIO else '; raise max_bounces'),
+                  stacklevel=4)
