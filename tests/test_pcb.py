@@ -121,12 +121,12 @@ def test07_scenes_with_nothing_to_gather(variant_llvm_ad_rgb):
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
     image = np.array(mi.render(open_scene(), integrator=integrator, spp=4))
     assert np.allclose(image, 1.0, atol=1e-6) and integrator.clouds.cloud is None
-    # A glass sphere: its surfels send no light, so the gather is left out; the camera
-    # rays follow the glass to the environment (no absorption: radiance 1).
+    # A glass sphere: light passes glass, so it gets no surfels, no cloud and no gather;
+    # the camera rays follow the glass to the environment (no absorption: radiance 1).
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
     glass = {'type': 'sphere', 'bsdf': {'type': 'dielectric'}}
     image = np.array(mi.render(open_scene(ball=glass), integrator=integrator, spp=16))
-    assert integrator.clouds.cloud is not None and integrator.solution[1] is None
+    assert integrator.cloud() is None and integrator.bounce_solution() is None
     assert image.mean() == pytest.approx(1.0, rel=0.01) and np.all(np.isfinite(image))
     # A black sphere: as path renders it (a black disc on the sky), within pixel noise.
     black = {'type': 'sphere', 'bsdf': {'type': 'diffuse', 'reflectance': 0.0}}
