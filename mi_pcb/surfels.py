@@ -315,10 +315,13 @@ def sample_area(scene, count):
     lattice of rows per quad or triangle that reaches its edges, elsewhere Hammersley
     points through the shape's sample_position. None where the scene has no area."""
     shapes = in_stable_order(scene.shapes())
+    # Mitsuba gives instances no area or sampling: they are skipped, with one warning.
     instances = [s for s in shapes if _is_instance(s)]
     if instances:
-        raise ValueError(f"mi_pcb: surfel_mode='area' cannot sample instances (the scene "
-                         f"has {len(instances)}); use surfel_mode='camera'")
+        warnings.warn(f"mi_pcb: surfel_mode='area' cannot sample instances: {len(instances)} "
+                      "get no surfels (surfel_mode='camera' places surfels on them)",
+                      stacklevel=3)
+        shapes = [s for s in shapes if not _is_instance(s)]
     shapes, areas = _usable(shapes)
     if not shapes:
         return None

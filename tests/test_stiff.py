@@ -18,3 +18,20 @@ def test01_albedo_one_is_reported_and_finite(variant_llvm_ad_rgb):
     with pytest.warns(UserWarning, match=r'did not converge .*largest albedo 1\.0000'):
         image = np.array(mi.render(scene, integrator=pcb, spp=1))
     assert np.all(np.isfinite(image)) and image.min() > 0
+
+
+def test02_instances_in_area_mode_are_skipped_with_one_warning(variant_llvm_ad_rgb):
+    # Mitsuba gives instances no area sampling: area mode skips them (one warning) and
+    # bakes the rest; a floor of area 4 takes every surfel.
+    scene = mi.load_dict({
+        'type': 'scene',
+        'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse'}},   # area 4, one-sided
+        'group': {'type': 'shapegroup', 'ball': {'type': 'sphere', 'radius': 0.2}},
+        'copy': {'type': 'instance', 'shapegroup': {'type': 'ref', 'id': 'group'},
+                 'to_world': mi.ScalarTransform4f().translate([0, 0, 0.5])},
+        'light': {'type': 'point', 'position': [0, 0, 2], 'intensity': 1.0}})
+    import mi_pcb
+    with pytest.warns(UserWarning, match='cannot sample instances: 1 get no surfels') as record:
+        cloud = mi_pcb.bake(scene, surfels=500, light_samples=1)
+    assert len(record) == 1
+    assert cloud.areas.sum() == pytest.approx(4.0, rel=1e-5)
