@@ -214,19 +214,20 @@ def furnace_tolerance(rho):
 
 
 #: Causes measured or documented for the cases that fail today (printed beside a FAIL).
-OFFSET_CAUSE = ("issue 11 item 3: the direct light (Mitsuba's emitter sampling, shadow rays "
-                "between two points of the shell), not the gather, which sees out 0: at "
-                "x = 1e5 pcb at max_depth 2 gives 1.092 and path 1.091 (answer 1.9), the "
-                "surfels' direct light is 0.173 (answer 0.9; 0.785 at x = 1e4). float32 "
-                "positions there are ulp(x) apart: 1e-3 at 1e4, 8e-3 at 1e5, 6e-2 at 1e6")
+OFFSET_CAUSE = ("Mitsuba's own limit (issue 11 item 3), not the gather, which sees out 0: "
+                "at x = 1e5 Mitsuba's path gives 1.09 for the answer 10, and at max_depth 2 "
+                "pcb gives 1.092 and path 1.091 (answer 1.9): the direct light (Mitsuba's "
+                "emitter sampling and shadow rays between two points of the shell) is wrong "
+                "there for both. float32 positions there are ulp(x) apart: 1e-3 at 1e4, "
+                "8e-3 at 1e5, 6e-2 at 1e6")
 ALBEDO_1_CAUSE = 'issue 11 item 4: no warning that the bounce series does not converge'
 SPHERE_CAUSE = ("not located: the camera gathers see out 0, so no gap; the loss is about "
-                "2.6e-5 per bounce at both rho 0.99 and 0.999, which only 1 / (1 - rho) >= "
-                "1000 lifts above the noise")
-CUBE_CAUSE = ("the gather sees out of the closed cube ('sees out', about the leak): single "
-              "raster pixels (weight ~0.02 each) whose exact ray cast finds no disc, mostly "
-              "at shading points near the cube's edges; 1.1e-3 at 5000 surfels and 1.6e-3 "
-              "at 20 000, so more surfels do not close it")
+                "2.6e-5 to 4.5e-5 per bounce, which only 1 / (1 - rho) >= 1000 lifts above "
+                "the noise")
+CUBE_CAUSE = ("the bounce tail at rho 0.999: the tail is delta * lambda / (1 - lambda), so an "
+              "error e in the estimated decay ratio lambda moves the result by about "
+              "e / (1 - lambda)^2 = 1e6 e of the last update; the cube's edge leak (fixed "
+              "by the edge-covering mesh lattice: 98.5 at rho 0.99) no longer dominates")
 
 
 def furnace_case(name, build, rho, tolerance=None, kind='furnace', known='', **extra):
@@ -252,8 +253,8 @@ def cases():
     out.append(furnace_case(
         'furnace_sphere_rho0.9_camera_mode', lambda: furnace(0.9), 0.9,
         integrator=dict(FURNACE_PCB, surfel_mode='camera'),
-        known='camera mode places surfels only inside the enlarged view frustum '
-              '(frustum_scale 1.5 of a 90 degree view): the rest of the shell is missing'))
+        known='camera mode places surfels where camera rays and line bundles cross '
+              'surfaces; a fail would mean part of the shell got none'))
     for scale in (1e-4, 1e-2, 1e2, 1e5):
         out.append(furnace_case(f'furnace_scale_{scale:g}', lambda s=scale: furnace(0.9, scale=s),
                                 0.9))
@@ -269,10 +270,10 @@ def cases():
         Case('light_radiance_1e6', lambda: room(light_radiance=1e6), **room_case),
         Case('light_size_1e-4', lambda: room(light_size=1e-4), **room_case),
         Case('sliver_floor', lambda: room(floor=sliver_floor()), **room_case,
-             known="area mode's Hammersley points cluster on a fan of slivers: 868 of the "
-                   "floor's 1682 surfels (10 000 in all) lie in its last eighth in x, about "
-                   "210 in each other eighth; at max_depth 3 the indirect light of the "
-                   "image's bottom quarter (floor) drops from 0.0087 to 0.0038"),
+             known="a fan of 4096 slivers (no two form a quad) gets the mesh lattice's rows "
+                   "per triangle, about 0.4 surfels each: slivers far below the lattice's "
+                   "cell leave uncovered strips along their edges (the placement's open "
+                   "case; see mi_pcb/surfels.py mesh_lattice)"),
         Case('zero_area_mesh_in_room', lambda: room(degenerate=zero_area_mesh(_white_bsdf())),
              **room_case),
         Case('zero_area_rectangle_in_room', lambda: room(flat={
@@ -286,8 +287,8 @@ def cases():
             copy={'type': 'instance', 'shapegroup': {'type': 'ref', 'id': 'group'},
                   'to_world': mi.ScalarTransform4f().translate([0.0, 0.5, 0.0])
                   @ mi.ScalarTransform4f().scale(0.2)}), **room_case,
-             known='issue 11 item 4: shapes without area sampling must be skipped with a '
-                   'warning or get surfels; area mode refuses the scene'),
+             known='area mode skips the instance with a warning: its light is missing '
+                   '(surfel_mode camera samples instances)'),
     ]
     out += [
         Case('zero_area_mesh_only', lambda: open_scene(
@@ -327,9 +328,13 @@ def panel():
             @ mi.ScalarTransform4f().rotate([0, 1, 0], 45) @ mi.ScalarTransform4f().scale(0.5)}
 
 
-SUITE_CAUSES = {'mirror_glass': 'docs/RESULTS.md, known limitation: light through glass '
-                                'is missing from the point cloud (delta surfaces occlude but '
-                                'do not bleed)'}
+SUITE_CAUSES = {'mirror_glass': 'light focused by glass and mirrors onto diffuse surfaces '
+                                '(caustics) reaches surfels only through their cosine rays '
+                                '(light_samples of them): noisy and low at 32x32, 16 spp; '
+                                'at 256x256, 64 spp see docs/RESULTS.md',
+                'thin_blind': 'at 32x32 the blind\'s slats are under a pixel wide, so the '
+                              'image mean weighs a few slat pixels heavily; at 64x64 its '
+                              'channel means are within 0.2 % of path (docs/RESULTS.md)'}
 
 
 def suite_cases(res=32):
