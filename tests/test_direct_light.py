@@ -14,21 +14,26 @@ import mi_pcb
 FLOOR_ALBEDO, LIGHT_RADIANCE, LIGHT_HALF, LIGHT_HEIGHT = 0.5, 2.0, 0.5, 1.0
 
 
+def floor_and_light(floor_albedo=FLOOR_ALBEDO):
+    """The dict of a floor under a square area light facing it."""
+    T = mi.ScalarTransform4f
+    return {'type': 'scene',
+            'floor': {'type': 'rectangle',
+                      'bsdf': {'type': 'diffuse', 'reflectance': floor_albedo}},
+            'light': {'type': 'rectangle',
+                      'to_world': T().translate([0, 0, LIGHT_HEIGHT]).scale(LIGHT_HALF)
+                      .rotate([1, 0, 0], 180),
+                      'emitter': {'type': 'area', 'radiance': LIGHT_RADIANCE}}}
+
+
 def rig(pane_bsdf=None, pane_height=0.5):
     """The floor and the light, with a 1.6 x 1.6 pane of `pane_bsdf` between them."""
-    T = mi.ScalarTransform4f
-    scene = {
-        'type': 'scene',
-        'floor': {'type': 'rectangle',
-                  'bsdf': {'type': 'diffuse', 'reflectance': FLOOR_ALBEDO}},
-        'light': {'type': 'rectangle',
-                  'to_world': T().translate([0, 0, LIGHT_HEIGHT]).scale(LIGHT_HALF)
-                  .rotate([1, 0, 0], 180),
-                  'emitter': {'type': 'area', 'radiance': LIGHT_RADIANCE}}}
+    scene = floor_and_light()
     if pane_bsdf is not None:
         # Every line from the light to the floor crosses z = 0.5 within |x|, |y| < 0.75.
         scene['pane'] = {'type': 'rectangle', 'bsdf': pane_bsdf,
-                         'to_world': T().translate([0, 0, pane_height]).scale(0.8)}
+                         'to_world': mi.ScalarTransform4f().translate([0, 0, pane_height])
+                         .scale(0.8)}
     return mi.load_dict(scene)
 
 
@@ -178,16 +183,9 @@ def glass_slab(floor_albedo, patch=None):
     `patch` (x, y, half-side): a black square just above the floor carrying an
     irradiance meter (the reference sees only light that reaches the floor)."""
     T = mi.ScalarTransform4f
-    scene = {
-        'type': 'scene',
-        'floor': {'type': 'rectangle',
-                  'bsdf': {'type': 'diffuse', 'reflectance': floor_albedo}},
-        'light': {'type': 'rectangle',
-                  'to_world': T().translate([0, 0, LIGHT_HEIGHT]).scale(LIGHT_HALF)
-                  .rotate([1, 0, 0], 180),
-                  'emitter': {'type': 'area', 'radiance': LIGHT_RADIANCE}},
-        'slab': {'type': 'cube', 'to_world': T().translate([0, 0, 0.5]).scale([0.6, 0.6, 0.05]),
-                 'bsdf': {'type': 'dielectric', 'int_ior': 1.5}}}
+    scene = floor_and_light(floor_albedo)
+    scene['slab'] = {'type': 'cube', 'to_world': T().translate([0, 0, 0.5]).scale([0.6, 0.6, 0.05]),
+                     'bsdf': {'type': 'dielectric', 'int_ior': 1.5}}
     if patch is not None:
         x, y, half = patch
         scene['patch'] = {
