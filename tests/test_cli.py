@@ -17,13 +17,13 @@ from mi_pcb.images import read_exr
 
 from mi_pcb.scenes import cornell_box
 
-from conftest import SCENES
+from paths import SCENES
 
 
-def test01_render_writes_exr_png_and_timings(variant_llvm_ad_rgb, tmp_path):
+def test01_render_writes_exr_png_and_timings(variants_ad_rgb, tmp_path):
     out = tmp_path / 'box.exr'
     cmd = [sys.executable, '-m', 'mi_pcb.cli', 'render', os.path.join(SCENES, 'cornell_box.xml'),
-           '-o', str(out), '-m', 'llvm_ad_rgb', '-D', 'res=32', '-D', 'surfels=8000',
+           '-o', str(out), '-m', variants_ad_rgb, '-D', 'res=32', '-D', 'surfels=8000',
            '--spp', '16']
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
@@ -63,9 +63,9 @@ def _one_line_error(capsys, argv):
     return err
 
 
-def test03_output_that_is_the_scene_is_refused(variant_llvm_ad_rgb, victim, capsys):
+def test03_output_that_is_the_scene_is_refused(variants_ad_rgb, victim, capsys):
     scene, original = victim
-    err = _one_line_error(capsys, ['render', str(scene), '-o', str(scene), '-m', 'llvm_ad_rgb'])
+    err = _one_line_error(capsys, ['render', str(scene), '-o', str(scene), '-m', variants_ad_rgb])
     assert "-o" in err and 'victim.xml' in err
     assert scene.read_bytes() == original
     err = _one_line_error(capsys, ['render', str(scene), '-o', str(scene.parent / 'out.exr'),
@@ -74,7 +74,7 @@ def test03_output_that_is_the_scene_is_refused(variant_llvm_ad_rgb, victim, caps
     assert sorted(os.listdir(scene.parent)) == ['victim.xml']
 
 
-def test04_unknown_output_extensions_are_refused_before_work(variant_llvm_ad_rgb, victim,
+def test04_unknown_output_extensions_are_refused_before_work(variants_ad_rgb, victim,
                                                              capsys):
     scene, original = victim
     for name in ('out.txt', 'noext', 'out.png'):
@@ -86,7 +86,7 @@ def test04_unknown_output_extensions_are_refused_before_work(variant_llvm_ad_rgb
     assert sorted(os.listdir(scene.parent)) == ['victim.xml'] and scene.read_bytes() == original
 
 
-def test05_meshes_textures_and_includes_are_inputs(variant_llvm_ad_rgb, tmp_path, capsys):
+def test05_meshes_textures_and_includes_are_inputs(variants_ad_rgb, tmp_path, capsys):
     # Every file a scene reads through an include, a mesh or a texture is refused.
     scenes = tmp_path / 'scenes'
     shutil.copytree(SCENES, scenes)
@@ -105,7 +105,7 @@ def test05_meshes_textures_and_includes_are_inputs(variant_llvm_ad_rgb, tmp_path
         assert path.read_bytes() == original
 
 
-def test06_failed_render_keeps_the_old_output(variant_llvm_ad_rgb, victim, capsys):
+def test06_failed_render_keeps_the_old_output(variants_ad_rgb, victim, capsys):
     scene, _ = victim
     out = scene.parent / 'out.exr'
     out.write_bytes(b'an earlier render')
@@ -117,7 +117,7 @@ def test06_failed_render_keeps_the_old_output(variant_llvm_ad_rgb, victim, capsy
     assert sorted(os.listdir(scene.parent)) == ['out.exr', 'victim.xml']
 
 
-def test07_missing_point_cloud_names_the_parameter_and_file(variant_llvm_ad_rgb, victim,
+def test07_missing_point_cloud_names_the_parameter_and_file(variants_ad_rgb, victim,
                                                             capsys):
     scene, original = victim
     text = original.decode().replace(
@@ -130,14 +130,14 @@ def test07_missing_point_cloud_names_the_parameter_and_file(variant_llvm_ad_rgb,
     assert "'point_cloud'" in err and 'missing.npz' in err and str(scene.parent) in err
 
 
-def test08_compare_checks_its_whole_command_before_rendering(variant_llvm_ad_rgb, tmp_path,
+def test08_compare_checks_its_whole_command_before_rendering(variants_ad_rgb, tmp_path,
                                                              capsys):
     out = tmp_path / 'run'
     (out / 'images').mkdir(parents=True)
     (out / 'compare.csv').write_text('the earlier run\n')
     (out / 'images' / 'cornell_box_pcb_00.exr').write_bytes(b'earlier image')
     scene = os.path.join(SCENES, 'cornell_box.xml')
-    base = ['compare', scene, '-o', str(out), '-m', 'llvm_ad_rgb', '--res', '8']
+    base = ['compare', scene, '-o', str(out), '-m', variants_ad_rgb, '--res', '8']
     for extra, word in ((['--pcb-ladder', 'surfels=1000;surfels=abc'], 'surfels'),
                         (['--pcb-ladder', 'surfels=1000;raster_res=1'], 'raster_res'),
                         (['--pcb-ladder', 'surfels=1000;surfels'], 'key=value'),

@@ -14,7 +14,7 @@ from mi_pcb.cloud_cache import cloud_key
 from mi_pcb.images import read_exr, write_exr
 from mi_pcb.settings import BakeSettings
 
-from conftest import SCENES
+from paths import SCENES
 
 SCENE = '''<scene version="3.0.0">
     <integrator type="pcb"><integer name="surfels" value="3000"/>
@@ -37,9 +37,8 @@ SCENE = '''<scene version="3.0.0">
 
 
 @pytest.fixture
-def scene_folder(tmp_path):
+def scene_folder(variants_ad_rgb, tmp_path):
     """A scene of a PLY mesh and a textured floor, written into its own folder."""
-    mi.set_variant('llvm_ad_rgb')
     folder = tmp_path / 'scene'
     folder.mkdir()
     (folder / 'scene.xml').write_text(SCENE.replace('REFLECTANCE', '0.7, 0.2, 0.1'))
@@ -50,27 +49,27 @@ def scene_folder(tmp_path):
     return folder
 
 
-def _render(folder, cache, out):
+def _render(folder, cache, out, variant):
     env = dict(os.environ, MI_PCB_CACHE=str(cache))
     run = subprocess.run([sys.executable, '-m', 'mi_pcb.cli', 'render', str(folder / 'scene.xml'),
-                          '-o', str(out), '-m', 'llvm_ad_rgb'], capture_output=True, text=True,
+                          '-o', str(out), '-m', variant], capture_output=True, text=True,
                          timeout=300, env=env)
     assert run.returncode == 0, run.stderr
     return run.stdout, read_exr(str(out))
 
 
-def test01_second_process_loads_the_cloud(scene_folder, tmp_path):
+def test01_second_process_loads_the_cloud(variants_ad_rgb, scene_folder, tmp_path):
     cache = tmp_path / 'cache'
-    first, image = _render(scene_folder, cache, tmp_path / 'a.exr')
+    first, image = _render(scene_folder, cache, tmp_path / 'a.exr', variants_ad_rgb)
     assert 'sampling' in first and 'cache load' not in first
     assert len(os.listdir(cache)) == 1 and not [f for f in os.listdir(cache) if 'partial' in f]
-    second, again = _render(scene_folder, cache, tmp_path / 'b.exr')
+    second, again = _render(scene_folder, cache, tmp_path / 'b.exr', variants_ad_rgb)
     assert 'cache load' in second and 'sampling' not in second
     assert np.array_equal(image, again)
 
 
 @pytest.mark.parametrize('edit', ['scene file', 'mesh', 'texture', 'settings'])
-def test02_any_change_is_a_miss(variant_llvm_ad_rgb, scene_folder, edit):
+def test02_any_change_is_a_miss(variants_ad_rgb, scene_folder, edit):
     xml = str(scene_folder / 'scene.xml')
     settings = BakeSettings(surfels=3000)
     key = cloud_key(mi.load_file(xml), settings)
@@ -90,7 +89,7 @@ def test02_any_change_is_a_miss(variant_llvm_ad_rgb, scene_folder, edit):
     assert cloud_key(mi.load_file(xml), settings) != key
 
 
-def test03_suite_scene_keys_are_stable(variant_llvm_ad_rgb):
+def test03_suite_scene_keys_are_stable(variants_ad_rgb):
     # Unnamed objects get per-process names (object_<address>); the key must not see them.
     xml = os.path.join(SCENES, 'env_map.xml')
     settings = BakeSettings()

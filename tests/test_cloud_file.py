@@ -12,11 +12,11 @@ import pytest
 from mi_pcb.cli import error_line
 from mi_pcb.point_cloud import PointCloud
 
-from conftest import SCENES
+from paths import SCENES
 
 
 @pytest.fixture
-def saved_cloud(variant_llvm_ad_rgb, tmp_path):
+def saved_cloud(variants_ad_rgb, tmp_path):
     """A cloud of the Cornell box baked by pcb (with its scene key), saved to a file."""
     scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=8)
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 1000, 'light_samples': 2, 'max_depth': 3})

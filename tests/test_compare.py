@@ -13,7 +13,7 @@ from mi_pcb.compare import CSV_COLUMNS, run_compare
 from mi_pcb.images import read_exr
 from mi_pcb.metrics import mae, psnr, relmse, smape
 
-from conftest import SCENES
+from paths import SCENES
 
 
 def test01_metrics_by_hand():
@@ -27,10 +27,10 @@ def test01_metrics_by_hand():
     assert psnr(ref, ref) == float('inf')
 
 
-def test02_compare_end_to_end(variant_llvm_ad_rgb, tmp_path):
+def test02_compare_end_to_end(variants_ad_rgb, tmp_path):
     out = tmp_path / 'cmp'
     cmd = [sys.executable, '-m', 'mi_pcb.cli', 'compare', os.path.join(SCENES, 'cornell_box.xml'),
-           '-m', 'llvm_ad_rgb', '-o', str(out), '--res', '16', '--references', str(tmp_path),
+           '-m', variants_ad_rgb, '-o', str(out), '--res', '16', '--references', str(tmp_path),
            '--pcb-ladder', 'surfels=2000;surfels=4000,raster_res=6', '--path-spp', '1,4',
            '--pcb-spp', '4', '--ref-spp', '64']
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
@@ -73,7 +73,7 @@ def test02_compare_end_to_end(variant_llvm_ad_rgb, tmp_path):
     assert (out / 'summary.md').read_text() == summary
 
 
-def test03_compare_goes_on_without_oidn(variant_llvm_ad_rgb, tmp_path, monkeypatch):
+def test03_compare_goes_on_without_oidn(variants_ad_rgb, tmp_path, monkeypatch):
     monkeypatch.setattr(denoise, 'available', lambda: False)
     lines = []
     rows = run_compare([os.path.join(SCENES, 'cornell_box.xml')], str(tmp_path), str(tmp_path),
@@ -84,7 +84,7 @@ def test03_compare_goes_on_without_oidn(variant_llvm_ad_rgb, tmp_path, monkeypat
 
 
 @pytest.mark.skipif(not denoise.available(), reason='pyoidn is not installed')
-def test04_denoiser_guides(variant_llvm_ad_rgb):
+def test04_denoiser_guides(variants_ad_rgb):
     # OIDN with albedo and normal guides removes most of path's noise at 4 spp on the
     # converged Cornell box (measured at 64x64: relMSE 0.079 -> 0.024; at 48x48 it did
     # not help); guides that did not match the image (wrong channels, another filter)

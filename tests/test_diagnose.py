@@ -12,7 +12,7 @@ from mi_pcb import diagnose
 from mi_pcb.images import write_exr
 from mi_pcb.metrics import relmse
 
-from conftest import SCENES
+from paths import SCENES
 
 CORNELL = os.path.join(SCENES, 'cornell_box.xml')
 
@@ -27,7 +27,7 @@ def path_reference(tmp_path, res, max_depth, spp):
     return path
 
 
-def test01_camera_pass_is_pcb_without_its_gathered_light(variant_llvm_ad_rgb):
+def test01_camera_pass_is_pcb_without_its_gathered_light(variants_ad_rgb):
     # On the Cornell box every camera ray's first hit is diffuse (delta throughput 1),
     # so pcb's image minus its camera pass must be its `indirect` AOV. Both come from
     # float32 sums of terms up to the light's radiance (18.4): rounding ~1e-6.
@@ -42,7 +42,7 @@ def test01_camera_pass_is_pcb_without_its_gathered_light(variant_llvm_ad_rgb):
     assert np.abs(full[..., :3] - camera - indirect).max() < 1e-4
 
 
-def test02_rows_split_the_error(variant_llvm_ad_rgb, tmp_path):
+def test02_rows_split_the_error(variants_ad_rgb, tmp_path):
     # The direct row swaps the camera pass C for C_N, the indirect row pcb's indirect
     # light P - C for R - C_N: their two errors add up to the default's, pixel by pixel
     # (float64 sums of float32 images: rounding ~1e-6).
@@ -69,7 +69,7 @@ def test02_rows_split_the_error(variant_llvm_ad_rgb, tmp_path):
     assert by_source['transport']['relmse_before'] == by_source['cloud']['relmse_after']
 
 
-def test03_direct_row_removes_the_direct_noise(variant_llvm_ad_rgb, tmp_path):
+def test03_direct_row_removes_the_direct_noise(variants_ad_rgb, tmp_path):
     # At max_depth 2 pcb is its camera pass, an unbiased estimator of variance V/s per
     # pixel at s spp. Swapping it for the pass at N spp lowers relMSE in expectation
     # by mean(V (1/s - 1/N) / (R^2 + 0.01)). Brute force: V/s from K independent
@@ -99,12 +99,12 @@ def test03_direct_row_removes_the_direct_noise(variant_llvm_ad_rgb, tmp_path):
     assert rows[0]['relmse_after'] < 0.05 * rows[0]['relmse_before']
 
 
-def test04_command_writes_the_csv(variant_llvm_ad_rgb, tmp_path, capsys):
+def test04_command_writes_the_csv(variants_ad_rgb, tmp_path, capsys):
     ref = path_reference(tmp_path, 8, 2, 64)
     parser = argparse.ArgumentParser()
     diagnose.add_parser(parser.add_subparsers(dest='command'))
     out = tmp_path / 'budget' / 'cornell.csv'
-    args = parser.parse_args(['diagnose', CORNELL, '-m', 'llvm_ad_rgb', '--res', '8',
+    args = parser.parse_args(['diagnose', CORNELL, '-m', variants_ad_rgb, '--res', '8',
                               '--spp', '2', '--max-depth', '2', '--reference', ref,
                               '--direct-spp', '64', '-o', str(out)])
     assert diagnose.command(args) == 0

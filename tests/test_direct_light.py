@@ -84,7 +84,7 @@ def assert_unbiased(estimate, exact, relvar, samples):
     assert np.sqrt(np.mean((ratio - 1) ** 2)) < np.sqrt(np.mean(relvar) / samples)
 
 
-def test01_analytic_floor_under_a_square_light(variant_llvm_ad_rgb):
+def test01_analytic_floor_under_a_square_light(variants_ad_rgb):
     # The rig without a pane against the closed-form form factor.
     cloud = mi_pcb.bake(rig(), surfels=8000, light_samples=16)
     p, radiance = floor_radiance(cloud)
@@ -101,7 +101,7 @@ def test01_analytic_floor_under_a_square_light(variant_llvm_ad_rgb):
                                   {'type': 'mask', 'opacity': 0.0,
                                    'bsdf': {'type': 'diffuse', 'reflectance': 0.9}}],
                          ids=['null', 'mask0'])
-def test02_pane_that_transmits_all_light_changes_nothing(variant_llvm_ad_rgb, pane):
+def test02_pane_that_transmits_all_light_changes_nothing(variants_ad_rgb, pane):
     # A null BSDF or a mask of opacity 0 passes all light: the floor's light is the
     # closed form of test01 (same bounds). Before the fix shadow rays stopped at the pane
     # (floor black) and the mask's surfels took albedo 0.9 from its see-through lobe.
@@ -124,7 +124,7 @@ def thin_dielectric_transmittance(cos, eta=1.5):
     return (1 - fresnel) / (1 + fresnel)
 
 
-def test03_thindielectric_pane_passes_its_transmittance(variant_llvm_ad_rgb):
+def test03_thindielectric_pane_passes_its_transmittance(variants_ad_rgb):
     # thindielectric (eta 1.5) transmits about 0.92 at normal incidence. Reference: the
     # brute-force quadrature over the light (its midpoint error is below 1e-4, test01).
     cloud = mi_pcb.bake(rig({'type': 'thindielectric'}), surfels=8000, light_samples=16)
@@ -135,7 +135,7 @@ def test03_thindielectric_pane_passes_its_transmittance(variant_llvm_ad_rgb):
     assert_unbiased(radiance, exact, relvar, 16)
 
 
-def test04_vertical_mirror_adds_the_lights_image(variant_llvm_ad_rgb):
+def test04_vertical_mirror_adds_the_lights_image(variants_ad_rgb):
     # A floor [0, 2] x [-1, 1] beside a vertical mirror (x = 0, facing +x, 3 wide, 2
     # high) under the square light centred at x = 1: the mirror adds the light's image
     # centred at x = -1, both in closed form (test01's form factor); at the mirror's foot
@@ -195,7 +195,7 @@ def glass_slab(floor_albedo, patch=None):
     return mi.load_dict(scene)
 
 
-def test05_glass_slab_over_a_floor_against_path(variant_llvm_ad_rgb):
+def test05_glass_slab_over_a_floor_against_path(variants_ad_rgb):
     # The light reaches the floor under the slab only through two refractions: emitter
     # sampling finds none of it. Reference: path (max_depth -1) through an irradiance
     # meter on a patch of the floor (the mean irradiance over the patch), 8 renders of

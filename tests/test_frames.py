@@ -11,7 +11,7 @@ from mi_pcb.frames import orbit_matrices, run_frames
 from mi_pcb.images import read_exr
 from mi_pcb.metrics import relmse
 
-from conftest import SCENES
+from paths import SCENES
 
 
 def test01_orbit_keeps_the_target_and_distance():
@@ -29,12 +29,12 @@ def test01_orbit_keeps_the_target_and_distance():
     assert np.allclose(views[1][:3, 3], [4, 0, 0], atol=1e-12)       # 90 degrees about +y
 
 
-def test02_ray_workers_render_the_frames_of_one_process(variant_llvm_ad_rgb, tmp_path):
+def test02_ray_workers_render_the_frames_of_one_process(variants_ad_rgb, tmp_path):
     pytest.importorskip('ray')
     scene = os.path.join(SCENES, 'cornell_box.xml')
     out = tmp_path / 'ray'
     run = subprocess.run([sys.executable, '-m', 'mi_pcb.cli', 'frames', scene, '--orbit', '3',
-                          '--workers', '2', '-m', 'llvm_ad_rgb', '-D', 'res=32', '-D', 'spp=4',
+                          '--workers', '2', '-m', variants_ad_rgb, '-D', 'res=32', '-D', 'spp=4',
                           '-o', str(out)], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     assert 'on 2 Ray workers' in run.stdout

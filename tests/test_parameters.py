@@ -10,7 +10,7 @@ import pytest
 from mi_pcb import BakeSettings
 from mi_pcb.parameters import PARAMETERS, parameters
 
-from conftest import ROOT
+from paths import ROOT
 
 sys.path.insert(0, os.path.join(ROOT, 'scripts'))
 from make_parameter_docs import generated  # noqa: E402
@@ -24,7 +24,7 @@ def test01_readme_tables_are_generated_from_the_table():
 
 
 @pytest.mark.parametrize('plugin', ['pcb', 'pcb_surfels'])
-def test02_docstring_and_to_string_list_every_parameter(variant_llvm_ad_rgb, plugin):
+def test02_docstring_and_to_string_list_every_parameter(variants_ad_rgb, plugin):
     integrator = mi.load_dict({'type': plugin})
     doc, text = type(integrator).__doc__, str(integrator)
     for p in parameters(plugin):
@@ -49,7 +49,7 @@ def test03_every_default_passes_its_own_check():
     ({'max_depth': 0}, '-1 or at least 1'),
     ({'surfel_mode': 'x'}, 'one of'),
 ])
-def test04_bad_values_are_refused_naming_the_parameter(variant_llvm_ad_rgb, props, message):
+def test04_bad_values_are_refused_naming_the_parameter(variants_ad_rgb, props, message):
     name = next(iter(props))
     with pytest.raises(RuntimeError) as error:
         mi.load_dict(dict({'type': 'pcb'}, **props))

@@ -11,7 +11,7 @@ from mi_pcb.images import read_exr
 from mi_pcb.metrics import relmse
 from mi_pcb.scenes import cornell_box
 
-from conftest import REFERENCES, SCENES
+from paths import REFERENCES, SCENES
 
 
 def furnace(rho):
@@ -26,7 +26,7 @@ def furnace(rho):
 
 
 @pytest.mark.parametrize('rho, tolerance', [(0.5, 0.01), (0.9, 0.02), (0.99, 0.05)])
-def test01_furnace_converged(variant_llvm_ad_rgb, rho, tolerance):
+def test01_furnace_converged(variants_ad_rgb, rho, tolerance):
     # Radiance Le / (1 - rho) everywhere; energy lost between discs is multiplied by
     # 1 / (1 - rho) here, and the bounces need the closed-form tail to finish.
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 5000, 'light_samples': 4})
@@ -39,7 +39,7 @@ def test01_furnace_converged(variant_llvm_ad_rgb, rho, tolerance):
 
 
 @pytest.mark.parametrize('max_depth', [1, 2, 3, 5])
-def test02_furnace_at_fixed_depth_matches_path(variant_llvm_ad_rgb, max_depth):
+def test02_furnace_at_fixed_depth_matches_path(variants_ad_rgb, max_depth):
     # Le * sum(rho^k for k < max_depth), as path gives.
     rho = 0.9
     expected = sum(rho ** k for k in range(max_depth))
@@ -55,7 +55,7 @@ def test02_furnace_at_fixed_depth_matches_path(variant_llvm_ad_rgb, max_depth):
 @pytest.mark.slow
 @pytest.mark.parametrize('scene_name', ['cornell_box', 'bleeding_room'])
 @pytest.mark.parametrize('max_depth, tag', [(3, 'depth3'), (-1, 'full')])
-def test03_matches_path_references(variant_llvm_ad_rgb, scene_name, max_depth, tag):
+def test03_matches_path_references(variants_ad_rgb, scene_name, max_depth, tag):
     # References: path, 16384 spp, 64x64 (scripts/make_references.py). Tolerances:
     # relMSE <= 0.005 and every channel's mean within 3 %, at the default settings
     # (64 spp clean the direct light; one of them gathers).
@@ -68,7 +68,7 @@ def test03_matches_path_references(variant_llvm_ad_rgb, scene_name, max_depth, t
     assert image.mean(axis=(0, 1)) == pytest.approx(ref.mean(axis=(0, 1)), rel=0.03)
 
 
-def test04_aovs_split_the_image(variant_llvm_ad_rgb):
+def test04_aovs_split_the_image(variants_ad_rgb):
     scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=24)
     integrator = mi.load_dict({'type': 'pcb', 'max_depth': 3, 'surfels': 8000,
                                'hide_emitters': True, 'aovs': 'direct,indirect,ao,cost'})
@@ -82,7 +82,7 @@ def test04_aovs_split_the_image(variant_llvm_ad_rgb):
     assert cost.min() > 0 and np.all(indirect >= 0)
 
 
-def test05_gather_samples_only_change_noise(variant_llvm_ad_rgb):
+def test05_gather_samples_only_change_noise(variants_ad_rgb):
     scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=48)
     means = []
     for gather_samples in (1, 8):
@@ -93,7 +93,7 @@ def test05_gather_samples_only_change_noise(variant_llvm_ad_rgb):
     assert means[0] == pytest.approx(means[1], rel=0.03)
 
 
-def test06_parameters_are_validated(variant_llvm_ad_rgb):
+def test06_parameters_are_validated(variants_ad_rgb):
     for props, name in (({'max_depth': 0}, 'max_depth'), ({'raster_res': 1}, 'raster_res'),
                         ({'max_solid_angle': -0.1}, 'max_solid_angle'),
                         ({'gather_samples': 0}, 'gather_samples'),
@@ -116,7 +116,7 @@ def open_scene(**shapes):
         'sky': {'type': 'constant', 'radiance': 1.0}}, **shapes))
 
 
-def test07_scenes_with_nothing_to_gather(variant_llvm_ad_rgb):
+def test07_scenes_with_nothing_to_gather(variants_ad_rgb):
     # No shapes: the environment alone, exactly, and no point cloud is baked.
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
     image = np.array(mi.render(open_scene(), integrator=integrator, spp=4))
@@ -140,7 +140,7 @@ def test07_scenes_with_nothing_to_gather(variant_llvm_ad_rgb):
     assert integrator.clouds.cloud is None
 
 
-def test08_pass_split_renders_the_same_image(variant_llvm_ad_rgb):
+def test08_pass_split_renders_the_same_image(variants_ad_rgb):
     # Mitsuba splits a render into passes (`samples_per_pass`, or by itself past 2^32
     # samples); each pass's wavefront holds spp_pass samples per pixel, and pcb must
     # share a pixel's gather among the samples of that pixel, not of its neighbours.
@@ -169,7 +169,7 @@ def test08_pass_split_renders_the_same_image(variant_llvm_ad_rgb):
     {'type': 'blendbsdf', 'weight': 0.5, 'bsdf_0': {'type': 'conductor'},
      'bsdf_1': {'type': 'diffuse', 'reflectance': 0.8}},
     {'type': 'plastic', 'diffuse_reflectance': 0.85}])
-def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variant_llvm_ad_rgb, bsdf):
+def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variants_ad_rgb, bsdf):
     # A furnace whose BSDF mixes a delta lobe (a perfect mirror blended with a diffuse
     # lobe; plastic's coat) with a diffuse one: the delta lobe reflects the cloud's
     # light too. Without it pcb gives 4.69 for path's 8.41 (blend) and 6.95 for 7.36
@@ -190,7 +190,7 @@ def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variant_llvm_ad_r
 
 @pytest.mark.parametrize('spp, gather_samples, gather_spacing, extra_kernels',
                          [(4, 4, 1, 0), (4, 1, 1, 2), (4, 1, 4, 5)])
-def test10_kernel_launches(variant_llvm_ad_rgb, spp, gather_samples, gather_spacing,
+def test10_kernel_launches(variants_ad_rgb, spp, gather_samples, gather_spacing,
                            extra_kernels):
     # With its cloud in hand, a render compiles what path's does (one kernel for the
     # samples, one to develop the film) and, when a pixel's samples share fewer gathers,
@@ -221,7 +221,7 @@ def test10_kernel_launches(variant_llvm_ad_rgb, spp, gather_samples, gather_spac
     ('white.reflectance.value', ['material']),
     ('vertex_positions', ['geometry']),
     ('light.to_world', ['geometry'])])
-def test11_scene_edits_reach_the_next_render(variant_llvm_ad_rgb, key, groups):
+def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
     # An edit through mi.traverse reaches the next render through a new cloud: light
     # radiance x4 scales the whole image x4 (light is linear in it; same seed, same
     # samples); every white reflectance x0.5 at least halves the light bounced off the
@@ -254,7 +254,7 @@ def test11_scene_edits_reach_the_next_render(variant_llvm_ad_rgb, key, groups):
     assert pcb.clouds.cloud is cloud
 
 
-def test12_sparse_gathers_interpolate_exactly_on_planes(variant_llvm_ad_rgb, monkeypatch):
+def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeypatch):
     # A stand-in gather whose light is linear in the position: under an orthographic
     # camera looking down, positions on a plane are linear in the pixel, so bilinear
     # interpolation between grid points of one plane is exact; near the box's edges the

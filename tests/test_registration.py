@@ -8,7 +8,7 @@ from mi_pcb.llvm import MIN_LLVM_VERSION, llvm_version
 from mi_pcb.registry import loaded_libllvm
 
 
-def test01_plugins_follow_variant_changes():
+def test01_plugins_follow_variant_changes(variants_ad_rgb):
     mi.set_variant('scalar_rgb')
     try:
         with pytest.raises(RuntimeError, match="'scalar_rgb' is not supported.*llvm_ad_rgb, "
@@ -17,7 +17,7 @@ def test01_plugins_follow_variant_changes():
         with pytest.raises(RuntimeError, match='not supported'):
             mi_pcb.bake(None)
     finally:
-        mi.set_variant('llvm_ad_rgb')
+        mi.set_variant(variants_ad_rgb)
     integrator = mi.load_dict({'type': 'pcb_surfels'})
     assert type(integrator).__name__ == 'PcbSurfelsIntegrator'
     assert isinstance(integrator, mi.SamplingIntegrator)
@@ -32,6 +32,7 @@ def test02_libllvm_version_from_file_name():
 
 
 def test03_loaded_libllvm_is_recent_enough(variant_llvm_ad_rgb):
+    # About the LLVM backend itself: llvm_ad_rgb only.
     import drjit as dr
     # Running any LLVM kernel loads the library; it must be one Dr.Jit runs correctly.
     assert dr.minimum(mi.Float([1, 5]), 2.0).numpy().tolist() == [1, 2]

@@ -1,4 +1,4 @@
-"""The scene suite: every scene renders with pcb and path, and has its references."""
+"""The scene suite: every scene matches its stored path reference, and has its references."""
 
 import json
 import os
@@ -10,25 +10,80 @@ import pytest
 
 from mi_pcb.images import read_exr
 
-from conftest import REFERENCES, SCENES
+from paths import REFERENCES, SCENES
 
 SUITE = ('cornell_box', 'bleeding_room', 'glossy', 'mirror_glass', 'env_constant', 'env_map',
          'many_lights', 'large_scene', 'thin_blind')
 
 
+# pcb's systematic error, as the error budget measured it (docs/RESULTS.md, "Error
+# budget": every suite scene at its defaults, 64x64, max_depth -1): the relMSE left once
+# the camera pass's noise is removed (its `direct` column, an upper bound of the squared
+# bias: the gathers' own noise is still in it) is at most 3.23e-3 outside mirror_glass
+# (many_lights), and the worst channel's mean bias at most 1.0 % (cornell_box).
+# mirror_glass misses the light through its glass (a known limitation: delta surfaces
+# occlude but do not bleed), 2.12e-2 and -11.8 % there. Averaging 64x64 down to 32x32
+# does not raise a squared bias (Jensen; up to the weights' change with the averaged
+# reference), so these bound it here. Measured here (seeds 0, 1): 1.1e-4 (env_constant)
+# to 1.5e-3 (thin_blind), mirror_glass 1.8e-2; channel biases up to 0.7 % (cornell_box),
+# mirror_glass -9.9 %. One bounce less (max_depth 4) gives 9.3e-3 and -10.8 % in
+# cornell_box, 8.2e-2 in thin_blind: the test fails there.
+BIAS_RELMSE = 3.3e-3
+MEAN_BIAS = 0.01
+KNOWN_LIMITS = {'mirror_glass': (2.2e-2, 0.12)}
+
+
+def box_average(image, res):
+    """`image` (n x n, float64) averaged over blocks of (n / res)^2 pixels."""
+    k = image.shape[0] // res
+    return np.asarray(image, np.float64).reshape(res, k, res, k, 3).mean(axis=(1, 3))
+
+
+def bias_and_noise(first, second, ref):
+    """The squared bias part of relMSE against `ref`, and its standard error, from two
+    independent renders: E[(a - r)(b - r)] is the squared bias, their noise cancels."""
+    per_pixel = ((first - ref) * (second - ref) / (ref ** 2 + 0.01)).mean(axis=-1).ravel()
+    return per_pixel.mean(), per_pixel.std() / np.sqrt(per_pixel.size)
+
+
+def mean_bias_and_noise(first, second, ref):
+    """Each channel's relative bias of the two renders' mean image, and its standard
+    error (from their difference: the noise of each pixel's mean)."""
+    ref_mean = ref.mean(axis=(0, 1))
+    bias = (first + second).mean(axis=(0, 1)) / (2 * ref_mean) - 1
+    noise = (first - second).reshape(-1, 3).std(axis=0) / 2 / np.sqrt(first[..., 0].size)
+    return bias, noise / ref_mean
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize('name', SUITE)
-def test01_scene_renders_with_pcb_and_path(variant_llvm_ad_rgb, name):
-    scene = mi.load_file(os.path.join(SCENES, f'{name}.xml'), res=16, surfels=2000)
-    ref_mean = read_exr(os.path.join(REFERENCES, f'{name}_full_256.exr')).mean()
-    pcb = np.array(mi.render(scene, spp=4))          # the scene's own pcb integrator
-    path = np.array(mi.render(scene, integrator=mi.load_dict({'type': 'path'}), spp=16))
-    for image in (pcb, path):
-        assert image.shape == (16, 16, 3)
-        assert np.all(np.isfinite(image)) and image.min() >= 0
-    # Coarse checks at 16x16: the same light as the 32768 spp reference, roughly.
-    assert path.mean() == pytest.approx(ref_mean, rel=0.25)
-    assert pcb.mean() == pytest.approx(ref_mean, rel=0.35)
+@pytest.mark.parametrize('name', [n for n in SUITE if n != 'large_scene'])
+def test01_scene_matches_its_reference(variants_ad_rgb, name):
+    # The scene at its defaults (pcb, 30 000 surfels, converged light) against the stored
+    # path reference, at the reference's own 256x256 and pixel filter so that both
+    # estimate the same pixels: 1 spp, twice (seeds 0 and 1: the same cloud, independent
+    # camera samples), every image box-averaged 8x8 to 32x32 (64 samples a pixel). Bias
+    # bounds above; the noise allowance is 4 standard errors of the estimates. Path's
+    # renders check the reference itself: their bias is 0 (the reference's own noise
+    # adds its variance, 4 / 32 768 of path's at 4 spp: at most 4e-6, in many_lights).
+    # large_scene is left out: its camera-mode bake of a million triangles alone takes
+    # 40 s on the 2-core CPU.
+    res = 32
+    ref = box_average(read_exr(os.path.join(REFERENCES, f'{name}_full_256.exr')), res)
+    scene = mi.load_file(os.path.join(SCENES, f'{name}.xml'), res=256)
+    relmse_bound, mean_bound = KNOWN_LIMITS.get(name, (BIAS_RELMSE, MEAN_BIAS))
+    path = mi.load_dict({'type': 'path'})
+    for integrator, spp, bound in ((scene.integrator(), 1, relmse_bound), (path, 4, 0.0)):
+        first, second = (box_average(mi.render(scene, integrator=integrator, spp=spp,
+                                                seed=seed), res) for seed in (0, 1))
+        assert np.all(np.isfinite(first)) and first.min() >= 0
+        bias, noise = bias_and_noise(first, second, ref)
+        assert bias <= bound + 4 * noise, (type(integrator).__name__, bias, noise)
+        if integrator is path:
+            assert bias >= -4 * noise
+        else:
+            channel_bias, channel_noise = mean_bias_and_noise(first, second, ref)
+            assert np.all(np.abs(channel_bias) <= mean_bound + 4 * channel_noise), \
+                (channel_bias, channel_noise)
 
 
 @pytest.mark.parametrize('name', SUITE)
@@ -64,6 +119,6 @@ def test04_large_scene_has_a_million_triangles():
     assert instances == 50 and triangles >= 1_000_000
 
 
-def test05_many_lights_has_64_emitters(variant_llvm_ad_rgb):
+def test05_many_lights_has_64_emitters(variants_ad_rgb):
     scene = mi.load_file(os.path.join(SCENES, 'many_lights.xml'), res=8)
     assert len(scene.emitters()) >= 64

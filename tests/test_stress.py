@@ -15,7 +15,7 @@ def by_name(name):
     return case
 
 
-def test01_sphere_furnace_through_the_report(variant_llvm_ad_rgb):
+def test01_sphere_furnace_through_the_report(variants_ad_rgb):
     # Radiance 1 / (1 - 0.5) = 2 exactly; 1 %: the report's noise budget (surfel direct
     # light of 5000 surfels x 4 light samples), float round-off being 1e-5 of that.
     row = stress.run_case(by_name('furnace_sphere_rho0.5'))
@@ -25,13 +25,13 @@ def test01_sphere_furnace_through_the_report(variant_llvm_ad_rgb):
     assert 0.01 <= row.tolerance < 0.02
 
 
-def test02_environment_only_is_exact(variant_llvm_ad_rgb):
+def test02_environment_only_is_exact(variants_ad_rgb):
     # No shapes under a constant sky of radiance 1: every pixel sees it, 1 up to round-off.
     row = stress.run_case(by_name('environment_only'))
     assert row.verdict == 'pass' and np.allclose(row.pcb, 1.0, rtol=1e-6)
 
 
-def test03_a_crash_is_a_fail_row(variant_llvm_ad_rgb):
+def test03_a_crash_is_a_fail_row(variants_ad_rgb):
     def broken_scene():
         raise IndexError('list index out of range\nsecond line')
     row = stress.run_case(stress.Case('broken', broken_scene, 1.0, 0.01, 'furnace'))
@@ -39,7 +39,7 @@ def test03_a_crash_is_a_fail_row(variant_llvm_ad_rgb):
     assert row.note == 'crash: IndexError: list index out of range'
 
 
-def test04_an_error_inside_render_names_its_cause(variant_llvm_ad_rgb):
+def test04_an_error_inside_render_names_its_cause(variants_ad_rgb):
     # Mitsuba wraps it as "drjit.custom(...) ... (see above)"; the row keeps the cause.
     class Failing(mi.SamplingIntegrator):
         def sample(self, scene, sampler, ray, medium=None, active=True):
@@ -51,7 +51,7 @@ def test04_an_error_inside_render_names_its_cause(variant_llvm_ad_rgb):
     assert row.note == 'crash: ZeroDivisionError: from inside the render'
 
 
-def test05_nan_is_a_fail(variant_llvm_ad_rgb):
+def test05_nan_is_a_fail(variants_ad_rgb):
     # A diffuse surface of albedo NaN: the image holds NaN, and the row must say so.
     nan_plane = {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': math.nan},
                  'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90)
@@ -72,12 +72,12 @@ def test06_report_is_written_atomically(tmp_path):
     assert os.listdir(tmp_path) == ['STABILITY.md']  # no temporary file left behind
 
 
-def test07_command_line_writes_the_report(variant_llvm_ad_rgb, tmp_path, capsys):
+def test07_command_line_writes_the_report(variants_ad_rgb, tmp_path, capsys):
     # No shapes, no emitters: black, exactly 0 (nothing can send light).
     out = tmp_path / 'report.md'
-    assert stress.main(['-m', 'llvm_ad_rgb', '--only', 'no_sh*', '-o', str(out)]) == 0
+    assert stress.main(['-m', variants_ad_rgb, '--only', 'no_sh*', '-o', str(out)]) == 0
     assert '[1/1] no_shapes ...' in capsys.readouterr().out
     text = out.read_text()
     assert '| no_shapes | 0 | 0 | 0 | 0 % | 0 % | pass |' in text and '1 of 1 cases pass' in text
     with pytest.raises(SystemExit, match='no case matches nothing_like_this'):
-        stress.main(['-m', 'llvm_ad_rgb', '--only', 'nothing_like_this', '-o', str(out)])
+        stress.main(['-m', variants_ad_rgb, '--only', 'nothing_like_this', '-o', str(out)])

@@ -1,6 +1,7 @@
 """Surfel placement (areas) and direct light (analytic cases)."""
 
 import math
+import os
 
 import mitsuba as mi
 import numpy as np
@@ -8,6 +9,7 @@ import pytest
 
 import mi_pcb
 
+from paths import SCENES
 
 
 def shapes_scene():
@@ -23,7 +25,7 @@ def shapes_scene():
     return mi.load_dict(d), area
 
 
-def test01_area_mode_areas_sum_to_surface_area(variant_llvm_ad_rgb):
+def test01_area_mode_areas_sum_to_surface_area(variants_ad_rgb):
     scene, area = shapes_scene()
     cloud = mi_pcb.bake(scene, surfels=20000, light_samples=1)
     assert len(cloud) == pytest.approx(20000, abs=5)
@@ -33,7 +35,7 @@ def test01_area_mode_areas_sum_to_surface_area(variant_llvm_ad_rgb):
     assert cloud.areas[on_sphere].sum() == pytest.approx(math.pi, rel=0.01)
 
 
-def test02_two_sided_material_gets_back_twins(variant_llvm_ad_rgb):
+def test02_two_sided_material_gets_back_twins(variants_ad_rgb):
     scene = mi.load_dict({'type': 'scene', 'rect': {
         'type': 'rectangle', 'bsdf': {'type': 'twosided', 'bsdf': {'type': 'diffuse'}}}})
     cloud = mi_pcb.bake(scene, surfels=1000, light_samples=1)
@@ -42,7 +44,7 @@ def test02_two_sided_material_gets_back_twins(variant_llvm_ad_rgb):
     assert np.sum(cloud.normals[:, 2] < -0.99) == 1000
 
 
-def test03_camera_mode_footprints_sum_to_area(variant_llvm_ad_rgb):
+def test03_camera_mode_footprints_sum_to_area(variants_ad_rgb):
     # Two 2x2 squares, one behind the other, both well inside the frustum: camera
     # rays continue through surfaces, so both get their whole area.
     T = mi.ScalarTransform4f
@@ -61,7 +63,7 @@ def test03_camera_mode_footprints_sum_to_area(variant_llvm_ad_rgb):
     assert len(cloud) == pytest.approx(60000, rel=0.1)
 
 
-def test04_point_light_over_diffuse_plane(variant_llvm_ad_rgb):
+def test04_point_light_over_diffuse_plane(variants_ad_rgb):
     # L = rho / pi * I cos(theta) / d^2 with cos(theta) = h / d.
     rho, intensity, h = 0.6, 5.0, 0.7
     scene = mi.load_dict({
@@ -76,7 +78,7 @@ def test04_point_light_over_diffuse_plane(variant_llvm_ad_rgb):
     assert np.all(cloud.emission == 0)
 
 
-def test05_small_disk_light_over_diffuse_plane(variant_llvm_ad_rgb):
+def test05_small_disk_light_over_diffuse_plane(variants_ad_rgb):
     # Form factor from a point at offset r below a parallel disk of radius a at height h:
     # F = (1 - (h^2 + r^2 - a^2) / sqrt((h^2 + r^2 + a^2)^2 - 4 a^2 r^2)) / 2,
     # E = pi Le F, and the surfel reflects rho E / pi = rho Le F.
@@ -102,7 +104,7 @@ def test05_small_disk_light_over_diffuse_plane(variant_llvm_ad_rgb):
     assert np.allclose(cloud.normals[light], [0, 0, -1], atol=1e-5)
 
 
-def test06_delta_and_black_surfaces_occlude_but_do_not_bleed(variant_llvm_ad_rgb):
+def test06_delta_and_black_surfaces_occlude_but_do_not_bleed(variants_ad_rgb):
     scene = mi.load_dict({
         'type': 'scene',
         'mirror': {'type': 'rectangle', 'bsdf': {'type': 'conductor'}},
@@ -114,7 +116,7 @@ def test06_delta_and_black_surfaces_occlude_but_do_not_bleed(variant_llvm_ad_rgb
     assert np.all(cloud.albedo == 0) and np.all(cloud.radiance == 0)
 
 
-def test07_settings_are_validated(variant_llvm_ad_rgb):
+def test07_settings_are_validated(variants_ad_rgb):
     scene, _ = shapes_scene()
     for bad, name in (({'surfels': 0}, 'surfels'), ({'surfel_mode': 'grid'}, 'surfel_mode'),
                       ({'leaf_size': 0}, 'leaf_size'), ({'light_samples': 0}, 'light_samples'),
@@ -135,7 +137,7 @@ def closed_cube(rho):
                  'emitter': {'type': 'area', 'radiance': 1.0}}})
 
 
-def test08_camera_mode_covers_surfaces_outside_the_frustum(variant_llvm_ad_rgb):
+def test08_camera_mode_covers_surfaces_outside_the_frustum(variants_ad_rgb):
     # The frustum sees a fifth of the cube; the line bundles must cover the rest. A
     # face of side 4 takes the points of a lattice of spacing h = sqrt(96 / 6000): its
     # count is off by at most a row along each edge, 2 h / 4 (8 %); the whole cube's
@@ -156,12 +158,10 @@ def test08_camera_mode_covers_surfaces_outside_the_frustum(variant_llvm_ad_rgb):
     assert image.mean() == pytest.approx(10.0, rel=0.04)
 
 
-def test09_camera_mode_indirect_light_matches_area_mode(variant_llvm_ad_rgb):
+def test09_camera_mode_indirect_light_matches_area_mode(variants_ad_rgb):
     # Cornell box: the tall box's top lies at eye height, seen edge-on by the camera.
     # Both modes gather with the same kernel from clouds of one density, so their
     # indirect light may differ by the clouds' discretisation only: 3 % (issue 8).
-    import os
-    from conftest import SCENES
     scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=32)
     indirect = {}
     for mode in ('area', 'camera'):
@@ -172,7 +172,7 @@ def test09_camera_mode_indirect_light_matches_area_mode(variant_llvm_ad_rgb):
     assert ratio == pytest.approx(np.ones(3), abs=0.03)
 
 
-def test10_stratified_light_samples_beat_independent_ones(variant_llvm_ad_rgb):
+def test10_stratified_light_samples_beat_independent_ones(variants_ad_rgb):
     # test05's disk light at 16 samples. One independent sample has a relative standard
     # deviation of 0.17 here (16 independent samples: RMS 0.044, measured); a
     # Hammersley set shifted per surfel converges at least as N^-3/4 on this smooth
@@ -206,7 +206,7 @@ def triangle_mesh(vertices, faces):
 
 
 @pytest.mark.parametrize('shape', ['cube', 'triangle', 'long_box'])
-def test11_area_mode_discs_cover_meshes_up_to_their_edges(variant_llvm_ad_rgb, shape):
+def test11_area_mode_discs_cover_meshes_up_to_their_edges(variants_ad_rgb, shape):
     # The gather draws every disc at COVER_SCALE times its radius. A mesh's lattice of cells
     # whose surfels lie half a cell inside the sides covers the whole surface with such
     # discs (a cell of aspect up to 2.4 lies within 1.5 r of its centre), so every point
@@ -242,7 +242,7 @@ def zero_area_mesh():
     return triangle_mesh([[0, 0, 0], [1, 1, 1], [2, 2, 2], [3, 3, 3]], [[0, 1, 2], [1, 2, 3]])
 
 
-def test12_zero_area_shapes_are_skipped_with_one_warning(variant_llvm_ad_rgb):
+def test12_zero_area_shapes_are_skipped_with_one_warning(variants_ad_rgb):
     # A rectangle (area 4) beside a mesh of zero-area triangles: the mesh gets no
     # surfels, the rectangle all of them, and the bake warns once, naming the count.
     scene = mi.load_dict({'type': 'scene', 'flat': {'type': 'rectangle'},
@@ -255,7 +255,7 @@ def test12_zero_area_shapes_are_skipped_with_one_warning(variant_llvm_ad_rgb):
     assert np.all(np.abs(cloud.positions[:, 2]) < 1e-6)
 
 
-def test13_scene_of_zero_area_has_no_cloud_and_renders_direct_light(variant_llvm_ad_rgb):
+def test13_scene_of_zero_area_has_no_cloud_and_renders_direct_light(variants_ad_rgb):
     # The only shape has no area: no cloud, and pcb renders what it sees directly, here
     # the constant environment (radiance 0.5 exactly, wherever the camera looks).
     scene = mi.load_dict({
@@ -270,7 +270,7 @@ def test13_scene_of_zero_area_has_no_cloud_and_renders_direct_light(variant_llvm
     assert np.allclose(image, 0.5, rtol=1e-6)
 
 
-def test14_surfel_count_beyond_host_memory_is_refused_before_baking(variant_llvm_ad_rgb):
+def test14_surfel_count_beyond_host_memory_is_refused_before_baking(variants_ad_rgb):
     # The bound is the host's memory over the bake's measured peak bytes per surfel: the
     # largest count that fits is accepted (settings only, nothing allocated), one more
     # is refused at once, naming the parameter and the memory.
@@ -287,7 +287,7 @@ def test14_surfel_count_beyond_host_memory_is_refused_before_baking(variant_llvm
     assert '\n' not in str(error.value)
 
 
-def test15_one_integrator_renders_a_scene_without_area_after_one_with(variant_llvm_ad_rgb):
+def test15_one_integrator_renders_a_scene_without_area_after_one_with(variants_ad_rgb):
     # The same pcb and pcb_surfels integrators render a lit room, then a scene whose only
     # shape has no area: that one has no cloud and shows its constant environment (0.5).
     room = mi.load_dict({
