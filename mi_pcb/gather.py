@@ -23,6 +23,12 @@ harmonics), a surfel's is its outgoing radiance; a pixel that sees nothing contr
 nothing (emitters are direct lighting). The sum over pixels of weight x radiance is
 returned, weights from a lobe (default: each pixel's exact cosine-weighted solid angle).
 
+The raster is turned about the normal by a per-lane angle (``rotation``, a number in
+[0, 1) per gather): a fixed raster gives neighbouring shading points of a surface the
+same pixel layout, so its discretisation error is the same smooth function of position
+everywhere and shows as stripes; random angles turn it into noise uncorrelated between
+gathers (as micro-rendering does).
+
 :func:`reference_gather` is the slow obvious version: every pixel's ray cast against
 every surfel disc, no octree, no clusters.
 """
@@ -52,6 +58,10 @@ BACK_FACE = 0xFFFFFFFE
 #: scale at which the area mode's layouts were checked to close (sphere furnace:
 #: 1e-4 of the hemisphere lost at 2 000 surfels).
 COVER_SCALE = 1.5
+
+
+#: Most mirror reflections a gather pixel follows (see :func:`_follow_mirrors`).
+MAX_MIRROR_BOUNCES = 4
 
 
 @dataclass(frozen=True)
@@ -155,32 +165,80 @@ def element_radiance(cloud, radiance, sh_power, element, towards, active):
     return dr.select(is_node, node_radiance, surfel_radiance)
 
 
+def raster_frame(n, rotation=None):
+    """The raster's frame: ``mi.Frame3f(n)`` turned about n by 2 pi `rotation` (per lane,
+    in [0, 1); None: not turned). Pixel weights are unchanged by the turn: the Nusselt
+    grid's pixels only move around the unit disc."""
+    frame = mi.Frame3f(n)
+    if rotation is None:
+        return frame
+    sin, cos = dr.sincos(2.0 * dr.pi * mi.Float(rotation))
+    return mi.Frame3f(cos * frame.s + sin * frame.t, cos * frame.t - sin * frame.s, frame.n)
+
+
+def point_rotation(p):
+    """A raster rotation in [0, 1) hashed from the bits of a point's coordinates: for
+    callers with no sampler at hand (lanes compacted or gathered from elsewhere); distinct
+    shading points get unrelated angles."""
+    bits = [dr.reinterpret_array(mi.UInt32, c) for c in (p.x, p.y, p.z)]
+    return mi.sample_tea_float32(mi.sample_tea_32(bits[0], bits[1])[0], bits[2])
+
+
+def index_rotation(index):
+    """A raster rotation in [0, 1) hashed from an element index (the surfel gathers)."""
+    return mi.sample_tea_float32(mi.UInt32(index), mi.UInt32(0x2545F491))
+
+
+def _nodes_holding(cloud, flags):
+    """Per node (mi.Bool): whether its subtree holds a surfel with `flags` (mi.Bool per
+    surfel); a node's surfels are the range [start, start + count)."""
+    before = dr.prefix_sum(mi.UInt32(flags))    # exclusive: flagged surfels before i
+    last = cloud.start + cloud.count - 1
+    total = dr.gather(mi.UInt32, before, last) + mi.UInt32(dr.gather(mi.Bool, flags, last))
+    holds = total > dr.gather(mi.UInt32, before, cloud.start)
+    dr.eval(holds)
+    return holds
+
+
 def cosine_lobe(direction, cos_weight):
     """Default lobe: the pixel's cosine-weighted solid angle (sum over pixels: pi)."""
     return mi.Color3f(cos_weight)
 
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
-           active=True, record=False):
+           active=True, record=False, rotation=None, mirror_tint=None):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
     radiance, mi.Color3f) and `sh_power` (27 floats per node) default to the cloud's.
-    `lobe(local_direction, cos_weight)` weights each pixel (local frame: z = n).
+    `lobe(local_direction, cos_weight)` weights each pixel (local frame:
+    ``mi.Frame3f(n)``, whatever the rotation). `rotation` (mi.Float in [0, 1) per lane,
+    or None) turns the raster about n by 2 pi rotation (:func:`raster_frame`).
     With `record`, the result keeps the element each pixel saw: visibility does not
-    depend on radiance, so :func:`regather` re-integrates new radiance without a walk.
+    depend on radiance, so :func:`regather` re-integrates new radiance without a walk
+    (give it the same rotation).
+    `mirror_tint` (mi.Color3f per surfel, or None): the delta reflectance of mirror
+    surfels (0 elsewhere); a pixel that sees a mirror surfel follows its reflection
+    (:func:`_follow_mirrors`). Not with `record` (regather keeps no tints).
     """
+    if record and mirror_tint is not None:
+        raise ValueError('mi_pcb: gather records no mirror reflections (record and '
+                         'mirror_tint together)')
     radiance = cloud.radiance if radiance is None else radiance
     sh_power = cloud.sh_power if sh_power is None else sh_power
     raster = device_raster(settings.raster_res)
     res = raster.res
     p, n = mi.Point3f(p), mi.Vector3f(n)
-    frame = mi.Frame3f(n)
+    frame = raster_frame(n, rotation)
     width = dr.width(p)
     active = mi.Bool(active)
     scale = settings.disc_scale
     node_count = dr.opaque(mi.UInt32, cloud.node_count)
     max_solid_angle = dr.opaque(mi.Float, settings.max_solid_angle)
+    # Nodes holding mirror surfels are never one cluster: their pixels must meet the
+    # mirror surfels themselves to follow them.
+    holds_mirror = None if mirror_tint is None else \
+        _nodes_holding(cloud, dr.max(mi.Color3f(mirror_tint)) > 0)
 
     # Per pixel: nearest solid (core) depth and element, nearest rim depth.
     depth = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
@@ -253,7 +311,18 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # back sends nothing, and clusters do not occlude by their back); a larger one is
         # opened so that its discs occlude what lies behind them, as they do in the ray cast.
         cull = take_n & (below | (facing_away & small))
+        # Clusters carry a bias (gather +1.5 % against reference_gather on the Cornell box at
+        # max_solid_angle 0.03, +0.65 % of it with uniform light, i.e. caps too large): the
+        # node harmonics sum clamped cosines A max(0, n.w) truncated to order 2, 1/4 + cos/2
+        # + 5/16 P2(cos) per unit area, 0.094 instead of 0 at grazing. A cluster straddling
+        # a corner or a solid's edge, one face seen at grazing or from behind, so takes ~9 %
+        # of that face's area and light. Accepting only nodes whose normal cone faces p
+        # wholly (their harmonics are then linear: twice the band-1 part is exact) removes
+        # it (-0.1 %) but doubles the gather's time (4320 -> 9009 loop iterations); the
+        # image means moved by 0.2 % only, so the bias is bounded by a test instead.
         accept = take_n & ~cull & small
+        if holds_mirror is not None:
+            accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
         leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
         open_leaf = take_n & ~cull & ~accept & leaf
         first = dr.gather(mi.UInt32, cloud.start, node, open_leaf)
@@ -333,33 +402,40 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     cost = values[names.index('cost')]
     depth, ids, rim = values[-3:]
     return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim,
-                    lobe, cost, active, record)
+                    lobe, cost, active, record, mirror_tint)
 
 
-def _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe, active):
-    """Pixel q's lobe-weighted radiance from `element`, and its cosine weight."""
+def _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q, element, lobe,
+                 active, arrival=None, tint=1.0):
+    """Pixel q's lobe-weighted radiance from `element`, and its cosine weight (`frame`:
+    the raster's, :func:`raster_frame`; `lobe_frame`: the lobe's, ``mi.Frame3f(n)``).
+    `arrival`: the direction the light travels from the element (default: back along the
+    pixel's), `tint` the mirrors' reflectance on the way."""
     k = dr.gather(mi.UInt32, raster.pixels, q, active)
-    local = dr.gather(mi.Vector3f, raster.direction, k, active)
     w = dr.gather(mi.Float, raster.cos_weight, k, active)
+    d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
     seen = active & (element != NO_ELEMENT)
-    L = element_radiance(cloud, radiance, sh_power, element, -frame.to_world(local), seen)
-    return dr.select(seen, lobe(local, w) * L, 0.0), w
+    L = element_radiance(cloud, radiance, sh_power, element, -d if arrival is None else arrival,
+                         seen)
+    return dr.select(seen, lobe(lobe_frame.to_local(d), w) * tint * L, 0.0), w
 
 
 def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
-             active=True):
-    """Re-integrates a recorded gather (``gather(..., record=True).elements``) for new
-    surfel radiance and node power: the same pixels see the same elements."""
+             active=True, rotation=None):
+    """Re-integrates a recorded gather (``gather(..., record=True).elements``, made with
+    this `rotation`) for new surfel radiance and node power: the same pixels see the same
+    elements."""
     raster = device_raster(settings.raster_res)
-    frame = mi.Frame3f(mi.Vector3f(n))
+    frame = raster_frame(mi.Vector3f(n), rotation)
+    lobe_frame = mi.Frame3f(frame.n)
     width = dr.width(frame.n)
     lane = dr.arange(mi.UInt32, width)
     count = raster.count
 
     def body(q, total):
         element = dr.gather(mi.UInt32, elements, lane * count + q, active)
-        light, _ = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
-                                active)
+        light, _ = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
+                                element, lobe, active)
         return q + 1, total + light
 
     q, total = dr.while_loop(state=(mi.UInt32(0), dr.zeros(mi.Color3f, width)),
@@ -368,8 +444,44 @@ def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
     return total
 
 
+def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active):
+    """Follows the pixels that see a mirror surfel (albedo 0: they sent nothing, so the
+    light a mirror reflects onto a surface was missing): reflect about the surfel's
+    normal at the hit o + t d and cast the reflected ray exactly through the octree
+    (discs above the mirror's plane), up to MAX_MIRROR_BOUNCES times.
+    Returns (element, direction of the last ray, product of the mirrors' tints, visits)."""
+    width = dr.width(t)
+
+    def is_mirror(e, going):
+        surfel = going & (e < NODE_FLAG)
+        tint = dr.gather(mi.Color3f, mirror_tint, e, surfel)
+        return surfel & (dr.max(tint) > 0)
+
+    def body(bounce, o, d, t, element, tint, visits):
+        n_m = dr.gather(mi.Vector3f, cloud.normals, element)
+        tint *= dr.gather(mi.Color3f, mirror_tint, element)
+        o = mi.Point3f(o + t * d)
+        d = mi.Vector3f(d - 2.0 * dr.dot(d, n_m) * n_m)
+        key, hit, v = raycast_octree(cloud, o, d, tmin, dr.inf, settings.disc_scale, True,
+                                     plane=n_m)
+        some = hit != NO_HIT
+        facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0
+        element = dr.select(some & facing, hit, NO_ELEMENT)
+        return bounce + 1, o, d, key, element, tint, visits + v
+
+    state = (mi.UInt32(0), mi.Point3f(o), mi.Vector3f(d), mi.Float(t), mi.UInt32(element),
+             dr.full(mi.Color3f, 1.0, width), dr.zeros(mi.UInt32, width))
+    bounce, o, d, t, element, tint, visits = dr.while_loop(
+        state=state,
+        cond=lambda bounce, o, d, t, element, tint, visits:
+            is_mirror(element, active & (bounce < MAX_MIRROR_BOUNCES)),
+        body=body, labels=('bounce', 'o', 'd', 't', 'element', 'tint', 'visits'),
+        label='mi_pcb.gather_mirrors')
+    return element, d, tint, visits
+
+
 def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim, lobe,
-             cost, active, record):
+             cost, active, record, mirror_tint=None):
     """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
     covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
     silhouette): its ray is then cast exactly through the octree."""
@@ -382,6 +494,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
 
     lane = dr.arange(mi.UInt32, width)
     elements = dr.full(mi.UInt32, NO_ELEMENT, width * count) if record else None
+    lobe_frame = mi.Frame3f(frame.n)
 
     def body(q, total, covered, cost, depth, ids, rim):
         k = dr.gather(mi.UInt32, raster.pixels, q, active)
@@ -389,8 +502,8 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         disputed = active & ((element == NO_ELEMENT)
                              | (rim.read(k, active) < margin * depth.read(k, active)))
         d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
-        _, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
-                                        disputed, plane=frame.n)
+        t_cast, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
+                                             disputed, plane=frame.n)
         # A disc crossed from behind occludes but sends nothing this way.
         facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
                         d) < 0
@@ -399,8 +512,15 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                             dr.select(element == BACK_FACE, NO_ELEMENT, element))
         if record:
             dr.scatter(elements, element, lane * count + q, active)
-        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, q, element, lobe,
-                                active)
+        arrival, tint = None, 1.0
+        if mirror_tint is not None:
+            t = dr.select(disputed, t_cast, depth.read(k, active))
+            element, last, tint, mirror_visits = _follow_mirrors(
+                cloud, mirror_tint, p, d, t, element, settings, tmin, active)
+            arrival = -last
+            cost += mirror_visits
+        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
+                                element, lobe, active, arrival, tint)
         total += light
         covered += dr.select(active & occluded, w, 0.0)
         cost += dr.select(disputed, visits, 0)
@@ -416,14 +536,15 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                         elements=elements)
 
 
-def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True):
+def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True,
+                     rotation=None):
     """Slow reference for :func:`gather`: every pixel's ray cast against every surfel disc
     (``disc_scale`` times its radius; a disc crossed from behind occludes and sends
-    nothing), no octree, no clusters."""
+    nothing), no octree, no clusters; the raster turned by `rotation` as in the gather."""
     radiance = cloud.radiance if radiance is None else radiance
     raster = device_raster(settings.raster_res)
     p, n = mi.Point3f(p), mi.Vector3f(n)
-    frame = mi.Frame3f(n)
+    frame, lobe_frame = raster_frame(n, rotation), mi.Frame3f(n)
     width = dr.width(p)
     tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
 
@@ -437,7 +558,7 @@ def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, act
         seen = some & (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0)
         w = dr.gather(mi.Float, raster.cos_weight, k)
         L = dr.gather(mi.Color3f, radiance, hit, seen)
-        total += dr.select(seen, lobe(local, w) * L, 0.0)
+        total += dr.select(seen, lobe(lobe_frame.to_local(d), w) * L, 0.0)
         covered += dr.select(some, w, 0.0)
         return q + 1, total, covered
 

@@ -5,13 +5,13 @@ import mitsuba as mi
 from mitsuba.ad.integrators.common import mis_weight
 
 from mi_pcb.bounces import solve_bounces
-from mi_pcb.gather import GatherSettings, gather
+from mi_pcb.gather import GatherSettings, gather, point_rotation
 from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
 from mi_pcb.parameters import read as read_parameters
 from mi_pcb.parameters import to_string as parameters_string
 from mi_pcb.parameters import with_parameter_rows
-from mi_pcb.scene_cloud import SceneCloud, warn_ignored_bake_settings
+from mi_pcb.scene_cloud import CLOUD_METHODS, SceneCloud, warn_ignored_bake_settings
 from mi_pcb.sparse_gather import sparse_indirect
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
@@ -96,7 +96,12 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self._pixel_count = 1
         self._film_size = (1, 1)
 
+    # The public side of the point cloud: cloud(), cloud_for(scene),
+    # pin_cloud(scene, cloud), cloud_report() (mi_pcb.scene_cloud).
+    cloud, cloud_for, pin_cloud, cloud_report = CLOUD_METHODS
+
     # -- pre-pass: bake, then the bounces inside the cloud -------------------------------
+
     def surfel_bounces(self):
         """Gathers at the surfels that the camera gather needs: max_depth - 3 (or -1)."""
         return -1 if self.max_depth == -1 else max(0, self.max_depth - 3)
@@ -122,6 +127,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
             self.solution = (cloud, solution)
             self.timings = dict(cloud.timings, **watch.timings)
         return self.solution
+
+    def bounce_solution(self):
+        """The surfel bounces of the last render (a BounceSolution: radiance, sh_power,
+        bounces, tail), or None where no gather was needed."""
+        return self.solution[1]
 
     def needs_gather(self, scene):
         """Whether rendering `scene` can need the gather at all."""
@@ -309,8 +319,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
             glossy = f_cos * (cos_weight / dr.maximum(local.z, 1e-6))
             return dr.select(diffuse_only, albedo * (cos_weight / dr.pi), glossy)
 
+        # The raster turned by an angle hashed from the shading point (the compacted lanes
+        # here have no sampler of their own): its error is noise, not stripes.
         return gather(device, si.p, normal, self.gather_settings, radiance=solution.radiance,
-                      sh_power=solution.sh_power, lobe=lobe, active=active)
+                      sh_power=solution.sh_power, lobe=lobe, active=active,
+                      rotation=point_rotation(si.p))
 
     def aov_names(self):
         return [c for name in self.aovs for c in AOV_CHANNELS[name]]
