@@ -22,7 +22,7 @@ def saved_cloud(variants_ad_rgb, tmp_path):
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 1000, 'light_samples': 2, 'max_depth': 3})
     mi.render(scene, integrator=pcb, spp=1)
     path = tmp_path / 'box.npz'
-    pcb.clouds.cloud.save(str(path))
+    pcb.cloud().save(str(path))
     return path
 
 

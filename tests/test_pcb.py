@@ -34,7 +34,7 @@ def test01_furnace_converged(variants_ad_rgb, rho, tolerance):
     assert np.all(np.isfinite(image))
     assert image.mean() == pytest.approx(1.0 / (1.0 - rho), rel=tolerance)
     assert image.min() > 0
-    solution = integrator.solution[1]
+    solution = integrator.bounce_solution()
     assert solution.tail and solution.bounces < 20
 
 
@@ -120,13 +120,13 @@ def test07_scenes_with_nothing_to_gather(variants_ad_rgb):
     # No shapes: the environment alone, exactly, and no point cloud is baked.
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
     image = np.array(mi.render(open_scene(), integrator=integrator, spp=4))
-    assert np.allclose(image, 1.0, atol=1e-6) and integrator.clouds.cloud is None
+    assert np.allclose(image, 1.0, atol=1e-6) and integrator.cloud() is None
     # A glass sphere: its surfels send no light, so the gather is left out; the camera
     # rays follow the glass to the environment (no absorption: radiance 1).
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
     glass = {'type': 'sphere', 'bsdf': {'type': 'dielectric'}}
     image = np.array(mi.render(open_scene(ball=glass), integrator=integrator, spp=16))
-    assert integrator.clouds.cloud is not None and integrator.solution[1] is None
+    assert integrator.cloud() is not None and integrator.bounce_solution() is None
     assert image.mean() == pytest.approx(1.0, rel=0.01) and np.all(np.isfinite(image))
     # A black sphere: as path renders it (a black disc on the sky), within pixel noise.
     black = {'type': 'sphere', 'bsdf': {'type': 'diffuse', 'reflectance': 0.0}}
@@ -137,7 +137,7 @@ def test07_scenes_with_nothing_to_gather(variants_ad_rgb):
     # max_depth 2 (direct light only): no bake.
     integrator = mi.load_dict({'type': 'pcb', 'max_depth': 2})
     mi.render(scene, integrator=integrator, spp=4)
-    assert integrator.clouds.cloud is None
+    assert integrator.cloud() is None
 
 
 @pytest.mark.parametrize('gather_spacing', [1, 4])
@@ -235,7 +235,7 @@ def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 3000, 'max_depth': 3, 'aovs': 'indirect',
                         'light_samples': 4})
     before = np.array(mi.render(scene, integrator=pcb, spp=4, seed=0))
-    first_cloud = pcb.clouds.cloud
+    first_cloud = pcb.cloud()
     params = mi.traverse(scene)
     key = next(k for k in params.keys() if k.endswith(key))
     if key.endswith('to_world'):
@@ -244,7 +244,7 @@ def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
         params[key] = params[key] * {'light': 4.0, 'material': 0.5, 'geometry': 0.8}[groups[0]]
     params.update()
     after = np.array(mi.render(scene, integrator=pcb, spp=4, seed=0))
-    assert pcb.clouds.cloud is not first_cloud and pcb.clouds.changes == groups
+    assert pcb.cloud() is not first_cloud and pcb.cloud_report()['changes'] == groups
     indirect_ratio = after[..., 3:6].sum() / before[..., 3:6].sum()
     if groups == ['light']:
         assert indirect_ratio == pytest.approx(4.0, rel=1e-3)
@@ -254,9 +254,9 @@ def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
     else:
         assert abs(indirect_ratio - 1.0) > 0.01
     # No edit: the cloud is kept.
-    cloud = pcb.clouds.cloud
+    cloud = pcb.cloud()
     mi.render(scene, integrator=pcb, spp=4, seed=0)
-    assert pcb.clouds.cloud is cloud
+    assert pcb.cloud() is cloud
 
 
 def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeypatch):
