@@ -24,9 +24,9 @@ SUITE = ('cornell_box', 'bleeding_room', 'glossy', 'mirror_glass', 'env_constant
 # mirror_glass misses the light through its glass (a known limitation: delta surfaces
 # occlude but do not bleed), 2.12e-2 and -11.8 % there. Averaging 64x64 down to 32x32
 # does not raise a squared bias (Jensen; up to the weights' change with the averaged
-# reference), so these bound it here. Measured here (seeds 0, 1): 1.1e-4 (env_constant)
-# to 1.5e-3 (thin_blind), mirror_glass 1.8e-2; channel biases up to 0.7 % (cornell_box),
-# mirror_glass -9.9 %. One bounce less (max_depth 4) gives 9.3e-3 and -10.8 % in
+# reference), so these bound it here. Measured here (seeds 0, 1; 2, 3 alike): up to
+# 1.5e-3 (thin_blind; many_lights -6e-4 +- 1.2e-3, its noise), mirror_glass 1.8e-2;
+# channel biases up to 0.7 % (cornell_box), mirror_glass -9.9 %. One bounce less (max_depth 4) gives 9.3e-3 and -10.8 % in
 # cornell_box, 8.2e-2 in thin_blind: the test fails there.
 BIAS_RELMSE = 3.3e-3
 MEAN_BIAS = 0.01
@@ -56,7 +56,7 @@ def mean_bias_and_noise(first, second, ref):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('name', [n for n in SUITE if n != 'large_scene'])
+@pytest.mark.parametrize('name', SUITE)
 def test01_scene_matches_its_reference(variants_ad_rgb, name):
     # The scene at its defaults (pcb, 30 000 surfels, converged light) against the stored
     # path reference, at the reference's own 256x256 and pixel filter so that both
@@ -65,8 +65,7 @@ def test01_scene_matches_its_reference(variants_ad_rgb, name):
     # bounds above; the noise allowance is 4 standard errors of the estimates. Path's
     # renders check the reference itself: their bias is 0 (the reference's own noise
     # adds its variance, 4 / 32 768 of path's at 4 spp: at most 4e-6, in many_lights).
-    # large_scene is left out: its camera-mode bake of a million triangles alone takes
-    # 40 s on the 2-core CPU.
+    # large_scene, missing from the budget (too slow there), takes the same bounds.
     res = 32
     ref = box_average(read_exr(os.path.join(REFERENCES, f'{name}_full_256.exr')), res)
     scene = mi.load_file(os.path.join(SCENES, f'{name}.xml'), res=256)
