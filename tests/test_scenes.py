@@ -26,8 +26,9 @@ SUITE = ('cornell_box', 'bleeding_room', 'glossy', 'mirror_glass', 'env_constant
 # does not raise a squared bias (Jensen; up to the weights' change with the averaged
 # reference), so these bound it here. Measured here (seeds 0, 1; 2, 3 alike): up to
 # 1.5e-3 (thin_blind; many_lights -6e-4 +- 1.2e-3, its noise), mirror_glass 1.8e-2;
-# channel biases up to 0.7 % (cornell_box), mirror_glass -9.9 %. One bounce less (max_depth 4) gives 9.3e-3 and -10.8 % in
-# cornell_box, 8.2e-2 in thin_blind: the test fails there.
+# channel biases up to 0.7 % (cornell_box), mirror_glass -9.9 %. Stopping at two
+# indirect bounces (max_depth 4) gives 9.3e-3 and -10.8 % in cornell_box, 8.2e-2 in
+# thin_blind: the test fails there.
 BIAS_RELMSE = 3.3e-3
 MEAN_BIAS = 0.01
 KNOWN_LIMITS = {'mirror_glass': (2.2e-2, 0.12)}
