@@ -14,8 +14,7 @@ import pytest
 from mi_pcb.atomic_write import atomic_path
 from mi_pcb.cli import main
 from mi_pcb.images import read_exr
-
-from mi_pcb.scenes import cornell_box
+from mi_pcb.metrics import relmse
 
 from paths import SCENES
 
@@ -34,10 +33,11 @@ def test01_render_writes_exr_png_and_timings(variants_ad_rgb, tmp_path):
     assert image.shape == (32, 32, 3) and np.all(np.isfinite(image))
     assert (tmp_path / 'box.png').stat().st_size > 0
     assert sorted(os.listdir(tmp_path)) == ['box.exr', 'box.png']  # no temporary left
-    # The default scene's integrator is pcb, converged: as path at max_depth -1.
-    ref = np.array(mi.render(cornell_box(32), integrator=mi.load_dict(
-        {'type': 'path', 'max_depth': -1}), spp=256))
-    assert image.mean(axis=(0, 1)) == pytest.approx(ref.mean(axis=(0, 1)), rel=0.1)
+    # The command renders what mi.render renders of the scene with those defines (its
+    # own pcb integrator, seed 0), up to the order of parallel float additions on LLVM
+    # threads (relMSE 1e-9 to 5e-7 between runs, test_frames): 1e-5.
+    scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=32, surfels=8000)
+    assert relmse(image, np.array(mi.render(scene, spp=16))) < 1e-5
 
 
 def test02_bad_define_is_reported(tmp_path):
