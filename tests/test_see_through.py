@@ -29,7 +29,7 @@ def _indirect(scene):
 
 
 @pytest.mark.parametrize('pane', ['null', 'dielectric'])
-def test01_panes_light_passes_do_not_block_the_gather(variant_llvm_ad_rgb, pane):
+def test01_panes_light_passes_do_not_block_the_gather(variants_ad_rgb, pane):
     # A vertical pane between the wall and the camera's part of the floor: a null BSDF
     # passes all light, so the floor's indirect light stays as without it (mean within
     # 3 %, the surfel light's sampling noise at 8 samples); a thick glass pane passes

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 
-def test01_albedo_one_is_reported_and_finite(variant_llvm_ad_rgb):
+def test01_albedo_one_is_reported_and_finite(variants_ad_rgb):
     scene = mi.load_dict({
         'type': 'scene',
         'sensor': {'type': 'perspective', 'fov': 90,
