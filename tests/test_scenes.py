@@ -21,17 +21,18 @@ SUITE = ('cornell_box', 'bleeding_room', 'glossy', 'mirror_glass', 'env_constant
 # the camera pass's noise is removed (its `direct` column, an upper bound of the squared
 # bias: the gathers' own noise is still in it) is at most 3.23e-3 outside mirror_glass
 # (many_lights), and the worst channel's mean bias at most 1.0 % (cornell_box).
-# mirror_glass misses the light through its glass (a known limitation: delta surfaces
-# occlude but do not bleed), 2.12e-2 and -11.8 % there. Averaging 64x64 down to 32x32
-# does not raise a squared bias (Jensen; up to the weights' change with the averaged
-# reference), so these bound it here. Measured here (seeds 0, 1; 2, 3 alike): up to
-# 1.5e-3 (thin_blind; many_lights -6e-4 +- 1.2e-3, its noise), mirror_glass 1.8e-2;
-# channel biases up to 0.7 % (cornell_box), mirror_glass -9.9 %. Stopping at two
-# indirect bounces (max_depth 4) gives 9.3e-3 and -10.8 % in cornell_box, 8.2e-2 in
-# thin_blind: the test fails there.
+# mirror_glass misses light that the cloud does not carry (caustics); the budget there
+# predates commit b68eabf (gathers see through glass and follow mirrors), which measured
+# relMSE 1.03e-2 (a total: it bounds the squared bias) and -5.5 % at 64x64. Averaging
+# 64x64 down to 32x32 does not raise a squared bias (Jensen; up to the weights' change
+# with the averaged reference), so these bound it here. Measured here (seeds 0, 1; 2, 3
+# alike): up to 1.3e-3 (thin_blind; many_lights -1.2e-3 +- 1.2e-3, its noise),
+# mirror_glass 9.5e-3; channel biases up to 0.55 % (cornell_box), mirror_glass -6.0 %
+# (seeds 2, 3: -6.5 %; noise 0.34 %). Stopping at two indirect bounces (max_depth 4)
+# gave 9.3e-3 and -10.8 % in cornell_box, 8.2e-2 in thin_blind: the test fails there.
 BIAS_RELMSE = 3.3e-3
 MEAN_BIAS = 0.01
-KNOWN_LIMITS = {'mirror_glass': (2.2e-2, 0.12)}
+KNOWN_LIMITS = {'mirror_glass': (1.03e-2, 0.055)}
 
 
 def box_average(image, res):
