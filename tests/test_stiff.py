@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 
-def test01_albedo_one_is_reported_and_finite(variant_llvm_ad_rgb):
+def test01_albedo_one_is_reported_and_finite(variants_ad_rgb):
     scene = mi.load_dict({
         'type': 'scene',
         'sensor': {'type': 'perspective', 'fov': 90,
@@ -20,7 +20,7 @@ def test01_albedo_one_is_reported_and_finite(variant_llvm_ad_rgb):
     assert np.all(np.isfinite(image)) and image.min() > 0
 
 
-def test02_instances_in_area_mode_are_skipped_with_one_warning(variant_llvm_ad_rgb):
+def test02_instances_in_area_mode_are_skipped_with_one_warning(variants_ad_rgb):
     # Mitsuba gives instances no area sampling: area mode skips them (one warning) and
     # bakes the rest; a floor of area 4 takes every surfel.
     scene = mi.load_dict({
