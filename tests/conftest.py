@@ -12,10 +12,6 @@ import drjit as dr
 import mitsuba as mi
 import pytest
 
-# Still imported from here by test_gather, test_raster, test_raycast, test_cube_furnace;
-# new code imports them from paths.
-from paths import REFERENCES, ROOT, SCENES  # noqa: F401
-
 AD_RGB_VARIANTS = ('llvm_ad_rgb', 'cuda_ad_rgb')
 
 

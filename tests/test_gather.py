@@ -12,9 +12,8 @@ from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gath
 from mi_pcb.scenes import cornell_box
 
 
-@pytest.fixture(scope='module')
-def cornell_cloud():
-    mi.set_variant('llvm_ad_rgb')
+@pytest.fixture
+def cornell_cloud(variants_ad_rgb):
     scene = cornell_box(16)
     cloud = mi_pcb.bake(scene, surfels=20000, light_samples=4)
     # Gather points: where random camera rays first hit the scene.
@@ -32,7 +31,7 @@ def relative_l1(a, b):
     return float(np.abs(a - b).sum() / np.abs(b).sum())
 
 
-def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_cloud):
+def test01_octree_gather_converges_to_brute_force(variants_ad_rgb, cornell_cloud):
     host, p, n = cornell_cloud
     cloud = host.device()
     ref = reference_gather(cloud, p, n, GatherSettings())
@@ -66,7 +65,7 @@ def test01_octree_gather_converges_to_brute_force(variant_llvm_ad_rgb, cornell_c
     assert errors[0.0] < errors[0.03] < errors[0.1]
 
 
-def test02_without_clusters_gather_equals_reference_for_uniform_light(variant_llvm_ad_rgb,
+def test02_without_clusters_gather_equals_reference_for_uniform_light(variants_ad_rgb,
                                                                      cornell_cloud):
     # Every disc sends 1 (0 from behind): without clusters the gather sees the nearest
     # disc the reference's exact ray cast sees, so both sum the same pixel weights, for
@@ -92,7 +91,7 @@ def test02_without_clusters_gather_equals_reference_for_uniform_light(variant_ll
 
 
 @pytest.mark.parametrize('radius_scale', [1.0, 1.5])
-def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb, radius_scale):
+def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variants_ad_rgb, radius_scale):
     # Inside a closed sphere of uniform radiance 1 every pixel sees 1: the sum is pi, at
     # every radius_scale of the documented range (true discs alone leave gaps: 1.0 once
     # saw 0.951 pi).
@@ -115,7 +114,7 @@ def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variant_llvm_ad_rgb, radius
     assert g.occlusion.numpy().mean() == pytest.approx(1.0, abs=2e-4)
 
 
-def test04_node_harmonics_on_device_match_host_build(variant_llvm_ad_rgb, cornell_cloud):
+def test04_node_harmonics_on_device_match_host_build(variants_ad_rgb, cornell_cloud):
     host, _, _ = cornell_cloud
     # The host build of the same (already Morton-ordered) surfels gives the same nodes.
     tree = build_octree(host.positions, host.normals, host.radii, host.radiance)
@@ -156,7 +155,7 @@ def autocorrelation(e, lag):
     return float((e[:-lag] * e[lag:]).sum() / (e * e).sum())
 
 
-def test06_raster_error_is_not_a_pattern_along_a_floor(variant_llvm_ad_rgb):
+def test06_raster_error_is_not_a_pattern_along_a_floor(variants_ad_rgb):
     # A floor lit only by a wall of radiance 1 (x in [-1, 1], y = 1, z in [0, 1]): at
     # N = 512 points along a line across the floor the wall's irradiance is Lambert's
     # closed form. A raster fixed to the tangent frame gives every point the same pixel
@@ -200,7 +199,7 @@ def test06_raster_error_is_not_a_pattern_along_a_floor(variant_llvm_ad_rgb):
     assert turned.mean() == pytest.approx(0.0, abs=0.05 * exact.mean())
 
 
-def test07_pixels_that_see_a_mirror_follow_it(variant_llvm_ad_rgb):
+def test07_pixels_that_see_a_mirror_follow_it(variants_ad_rgb):
     # The floor and wall of test06 and a mirror (conductor: albedo-0 surfels) in the plane
     # x = 1 facing -x. At points across the floor the wall and its mirror image (x -> 2 - x)
     # send light; the mirror's reflected rays cross x = 1 at y in [0.2, 1], z in [0, 1],

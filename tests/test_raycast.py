@@ -25,7 +25,7 @@ def random_rays(n, seed):
 
 
 @pytest.mark.parametrize('radius_scale', [1.0, 1.5])
-def test01_octree_matches_brute_force(variant_llvm_ad_rgb, radius_scale):
+def test01_octree_matches_brute_force(variants_ad_rgb, radius_scale):
     cloud = mi_pcb.bake(cornell_box(16), surfels=4000, light_samples=1).device()
     o, d = random_rays(2000, seed=1)
     t_tree, i_tree, visits = raycast_octree(cloud, o, d, 0.0, 1e30, radius_scale)
@@ -39,7 +39,7 @@ def test01_octree_matches_brute_force(variant_llvm_ad_rgb, radius_scale):
     assert visits.numpy().mean() < 0.25 * len(cloud.radii)
 
 
-def test02_bounded_rays_and_misses(variant_llvm_ad_rgb):
+def test02_bounded_rays_and_misses(variants_ad_rgb):
     cloud = mi_pcb.bake(cornell_box(16), surfels=4000, light_samples=1).device()
     o, d = random_rays(500, seed=2)
     # With tmax tiny nothing is hit; pointing away from the box from outside misses.
