@@ -274,11 +274,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
             dr.eval(si, active, carried)
             return sparse_indirect(
                 si, active, self._film_size, spp, self.gather_spacing,
-                lambda s, a, unit: self._gather(s, ctx, device, solution, a, unit))
+                lambda s, a, unit: self.gather_at(s, ctx, device, solution, a, unit))
         if per_pixel == spp:
             # Every sample gathers: nothing to share, and the gather joins the render's
             # one kernel.
-            g = self._gather(si, ctx, device, solution, active)
+            g = self.gather_at(si, ctx, device, solution, active)
             return g.radiance, 1.0 - g.occlusion, mi.Float(g.cost)
         # Gather at the first `per_pixel` samples of each pixel. The camera rays, the
         # delta chain, the intersection and the direct light are evaluated once (with the
@@ -290,8 +290,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         compact = dr.arange(mi.UInt32, pixels * per_pixel)
         lane = (compact // per_pixel) * spp + compact % per_pixel
         g_active = dr.gather(mi.Bool, active, lane)
-        g = self._gather(dr.gather(mi.SurfaceInteraction3f, si, lane, g_active), ctx, device,
-                         solution, g_active)
+        g = self.gather_at(dr.gather(mi.SurfaceInteraction3f, si, lane, g_active), ctx,
+                           device, solution, g_active)
         # Every sample of a pixel shares one of its pixel's gathers (the film's filter
         # then reconstructs the indirect light from these per-pixel values); a sample
         # that shades nothing takes none.
@@ -305,10 +305,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
         cost = dr.gather(mi.Float, cost_g, source, shared)
         return indirect, ao, cost
 
-    def _gather(self, si, ctx, device, solution, active, unit_albedo=False):
+    def gather_at(self, si, ctx, device, solution, active, unit_albedo=False):
         """The point-based gather at `si`, on the side the ray arrived from, weighted by
         the BSDF (exact cosine weights for purely diffuse BSDFs, with albedo 1 if
-        `unit_albedo`)."""
+        `unit_albedo`): a GatherResult. Every gather of a render goes through here (a
+        subclass or a test may replace it)."""
         bsdf = si.bsdf()
         side = dr.sign(si.wi.z)
         normal = si.sh_frame.n * side

@@ -12,6 +12,7 @@ import pytest
 
 from mi_pcb.cloud_cache import cloud_key
 from mi_pcb.images import read_exr, write_exr
+from mi_pcb.metrics import relmse
 from mi_pcb.settings import BakeSettings
 
 from paths import SCENES
@@ -65,7 +66,10 @@ def test01_second_process_loads_the_cloud(variants_ad_rgb, scene_folder, tmp_pat
     assert len(os.listdir(cache)) == 1 and not [f for f in os.listdir(cache) if 'partial' in f]
     second, again = _render(scene_folder, cache, tmp_path / 'b.exr', variants_ad_rgb)
     assert 'cache load' in second and 'sampling' not in second
-    assert np.array_equal(image, again)
+    # The same cloud; the bounces and the film sum floats by parallel scatter-adds, whose
+    # order varies between runs (measured relMSE 1e-9 to 5e-7 between two processes):
+    # equal far below any error the renders are judged by (1e-3).
+    assert relmse(again, image) < 1e-5
 
 
 @pytest.mark.parametrize('edit', ['scene file', 'mesh', 'texture', 'settings'])

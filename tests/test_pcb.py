@@ -293,7 +293,7 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     for spacing in (1, 4):
         pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3,
                             'gather_spacing': spacing, 'aovs': 'indirect'})
-        monkeypatch.setattr(type(pcb), '_gather', linear_light)
+        monkeypatch.setattr(type(pcb), 'gather_at', linear_light)
         images[spacing] = np.array(mi.render(scene, integrator=pcb, spp=1))[..., 3:6]
     dense, sparse = images[1], images[4]
     error = np.abs(sparse - dense) / np.maximum(dense, 1e-6)

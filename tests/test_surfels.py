@@ -78,11 +78,15 @@ def test04_point_light_over_diffuse_plane(variants_ad_rgb):
     assert np.all(cloud.emission == 0)
 
 
-def test05_small_disk_light_over_diffuse_plane(variants_ad_rgb):
-    # Form factor from a point at offset r below a parallel disk of radius a at height h:
-    # F = (1 - (h^2 + r^2 - a^2) / sqrt((h^2 + r^2 + a^2)^2 - 4 a^2 r^2)) / 2,
-    # E = pi Le F, and the surfel reflects rho E / pi = rho Le F.
-    rho, le, a, h = 0.5, 3.0, 0.1, 0.5
+DISK_RADIANCE = 3.0
+
+
+def disk_light_ratio(light_samples):
+    """(cloud, surfels on the plane, their radiance over the exact one) under a disk light
+    of radius a at height h over a diffuse plane. Form factor from a point at offset r:
+    F = (1 - (h^2 + r^2 - a^2) / sqrt((h^2 + r^2 + a^2)^2 - 4 a^2 r^2)) / 2, E = pi Le F,
+    and the surfel reflects rho E / pi = rho Le F."""
+    rho, le, a, h = 0.5, DISK_RADIANCE, 0.1, 0.5
     T = mi.ScalarTransform4f
     scene = mi.load_dict({
         'type': 'scene',
@@ -90,17 +94,22 @@ def test05_small_disk_light_over_diffuse_plane(variants_ad_rgb):
         'light': {'type': 'disk',
                   'to_world': T().translate([0, 0, h]).scale(a).rotate([1, 0, 0], 180),
                   'emitter': {'type': 'area', 'radiance': le}}})
-    cloud = mi_pcb.bake(scene, surfels=20000, light_samples=64)
+    cloud = mi_pcb.bake(scene, surfels=20000, light_samples=light_samples)
     on_plane = np.abs(cloud.positions[:, 2]) < 1e-4
     r2 = np.sum(cloud.positions[on_plane, :2] ** 2, axis=1)
     s = h * h + r2 + a * a
     form_factor = 0.5 * (1 - (h * h + r2 - a * a) / np.sqrt(s * s - 4 * a * a * r2))
-    ratio = cloud.radiance[on_plane] / (rho * le * form_factor)[:, None]
+    return cloud, on_plane, cloud.radiance[on_plane] / (rho * le * form_factor)[:, None]
+
+
+def test05_small_disk_light_over_diffuse_plane(variants_ad_rgb):
+    # Surfel light under a disk light against its form factor (disk_light_ratio).
+    cloud, on_plane, ratio = disk_light_ratio(64)
     assert ratio.mean() == pytest.approx(1.0, abs=0.005)
     assert np.sqrt(np.mean((ratio - 1) ** 2)) < 0.03   # 64 samples of Monte Carlo noise
     # The emitter's own surfels carry its emission, facing down.
     light = ~on_plane
-    assert np.allclose(cloud.emission[light], le)
+    assert np.allclose(cloud.emission[light], DISK_RADIANCE)
     assert np.allclose(cloud.normals[light], [0, 0, -1], atol=1e-5)
 
 
@@ -177,20 +186,7 @@ def test10_stratified_light_samples_beat_independent_ones(variants_ad_rgb):
     # deviation of 0.17 here (16 independent samples: RMS 0.044, measured); a
     # Hammersley set shifted per surfel converges at least as N^-3/4 on this smooth
     # integrand, 16^-3/4 x 0.17 = 0.021. Bound: 0.025, below half of independent sampling.
-    rho, le, a, h = 0.5, 3.0, 0.1, 0.5
-    T = mi.ScalarTransform4f
-    scene = mi.load_dict({
-        'type': 'scene',
-        'plane': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': rho}},
-        'light': {'type': 'disk',
-                  'to_world': T().translate([0, 0, h]).scale(a).rotate([1, 0, 0], 180),
-                  'emitter': {'type': 'area', 'radiance': le}}})
-    cloud = mi_pcb.bake(scene, surfels=20000, light_samples=16)
-    on_plane = np.abs(cloud.positions[:, 2]) < 1e-4
-    r2 = np.sum(cloud.positions[on_plane, :2] ** 2, axis=1)
-    s = h * h + r2 + a * a
-    form_factor = 0.5 * (1 - (h * h + r2 - a * a) / np.sqrt(s * s - 4 * a * a * r2))
-    ratio = cloud.radiance[on_plane] / (rho * le * form_factor)[:, None]
+    cloud, on_plane, ratio = disk_light_ratio(16)
     assert ratio.mean() == pytest.approx(1.0, abs=0.005)
     assert np.sqrt(np.mean((ratio - 1) ** 2)) < 0.025
 
