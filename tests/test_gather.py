@@ -155,6 +155,25 @@ def autocorrelation(e, lag):
     return float((e[:-lag] * e[lag:]).sum() / (e * e).sum())
 
 
+def wall_lit_floor(count, surfels, **extra):
+    """A floor lit only by a wall of radiance 1 (x in [-1, 1], y = 1, z in [0, 1]), baked:
+    (cloud, wall radiance, its node power, `count` points on a line across the floor,
+    the wall's corners)."""
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict(dict({
+        'type': 'scene', 'floor': {'type': 'rectangle'},
+        'wall': {'type': 'rectangle', 'to_world': T().translate([0, 1, 0.5])
+                 @ T().rotate([1, 0, 0], 90) @ T().scale([1, 0.5, 1])},
+        'light': {'type': 'point', 'position': [0, 0, 3]}}, **extra))
+    host = mi_pcb.bake(scene, surfels=surfels, light_samples=1)
+    wall = (host.normals[:, 1] < -0.5).astype(np.float32)
+    radiance = mi.Color3f(np.repeat(wall[None], 3, axis=0))
+    power = NodeHarmonics(host.octree, host.normals, host.radii).power(radiance)
+    points = np.stack([np.linspace(-0.5, 0.5, count), np.full(count, 0.2), np.zeros(count)], 1)
+    corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, 1], [-1, 1, 1]], np.float64)
+    return host, radiance, power, points, corners
+
+
 def test06_raster_error_is_not_a_pattern_along_a_floor(variants_ad_rgb):
     # A floor lit only by a wall of radiance 1 (x in [-1, 1], y = 1, z in [0, 1]): at
     # N = 512 points along a line across the floor the wall's irradiance is Lambert's
@@ -167,19 +186,8 @@ def test06_raster_error_is_not_a_pattern_along_a_floor(variants_ad_rgb):
     # error's slow variation along the line, var(b) / var(e) < (0.02 / 0.1)^2 = 0.04
     # (b, e: rms of the mean error and of the error, relative to the irradiance).
     # Bound: 4 / sqrt(N) + 0.07 = 0.25.
-    T = mi.ScalarTransform4f
-    scene = mi.load_dict({
-        'type': 'scene', 'floor': {'type': 'rectangle'},
-        'wall': {'type': 'rectangle', 'to_world': T().translate([0, 1, 0.5])
-                 @ T().rotate([1, 0, 0], 90) @ T().scale([1, 0.5, 1])},
-        'light': {'type': 'point', 'position': [0, 0, 3]}})
-    host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
-    wall = (host.normals[:, 1] < -0.5).astype(np.float32)
-    radiance = mi.Color3f(np.repeat(wall[None], 3, axis=0))
-    power = NodeHarmonics(host.octree, host.normals, host.radii).power(radiance)
-    count = 512
-    points = np.stack([np.linspace(-0.5, 0.5, count), np.full(count, 0.2), np.zeros(count)], 1)
-    corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, 1], [-1, 1, 1]], np.float64)
+    host, radiance, power, points, corners = wall_lit_floor(512, 20000)
+    count = len(points)
     exact = np.array([rectangle_irradiance(corners, q) for q in points])
     p = mi.Point3f(points.T.astype(np.float32))
     n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, 1)
@@ -207,24 +215,14 @@ def test07_pixels_that_see_a_mirror_follow_it(variants_ad_rgb):
     # rectangles. Tolerance: the turned 8x8 raster's mean error on such crescents at the
     # horizon, +3.2 % for the wall alone (test06): 5 %.
     T = mi.ScalarTransform4f
-    scene = mi.load_dict({
-        'type': 'scene', 'floor': {'type': 'rectangle'},
-        'wall': {'type': 'rectangle', 'to_world': T().translate([0, 1, 0.5])
-                 @ T().rotate([1, 0, 0], 90) @ T().scale([1, 0.5, 1])},
-        'mirror': {'type': 'rectangle', 'bsdf': {'type': 'conductor'},
-                   'to_world': T().translate([1, 0, 0.5]) @ T().rotate([0, 1, 0], -90)
-                   @ T().scale([0.5, 1, 1])},
-        'light': {'type': 'point', 'position': [0, 0, 3]}})
-    host = mi_pcb.bake(scene, surfels=30000, light_samples=1)
-    wall = (host.normals[:, 1] < -0.5).astype(np.float32)
+    host, radiance, power, points, corners = wall_lit_floor(256, 30000, mirror={
+        'type': 'rectangle', 'bsdf': {'type': 'conductor'},
+        'to_world': T().translate([1, 0, 0.5]) @ T().rotate([0, 1, 0], -90)
+        @ T().scale([0.5, 1, 1])})
+    count = len(points)
     mirror = (host.normals[:, 0] < -0.5).astype(np.float32)
     assert mirror.sum() > 0 and np.all(host.albedo[mirror > 0] == 0)
-    radiance = mi.Color3f(np.repeat(wall[None], 3, axis=0))
     tint = mi.Color3f(np.repeat(mirror[None], 3, axis=0))
-    power = NodeHarmonics(host.octree, host.normals, host.radii).power(radiance)
-    count = 256
-    points = np.stack([np.linspace(-0.5, 0.5, count), np.full(count, 0.2), np.zeros(count)], 1)
-    corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, 1], [-1, 1, 1]], np.float64)
     image = corners * [-1, 1, 1] + [2, 0, 0]
     direct = np.array([rectangle_irradiance(corners, q) for q in points])
     mirrored = np.array([rectangle_irradiance(image, q) for q in points])
