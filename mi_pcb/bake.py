@@ -4,7 +4,6 @@ import mitsuba as mi
 import numpy as np
 
 from .direct_light import surfel_lighting
-from .node_harmonics import NodeHarmonics
 from .octree import build_octree
 from .point_cloud import PointCloud
 from .registry import check_variant
@@ -51,16 +50,17 @@ def bake(scene, settings=None, **params):
     octree = build_octree(positions, normals, radii, radiance, settings.leaf_size,
                           stopwatch=watch, harmonics=False)
     o = octree.order
-    # The node harmonics are summed on the device (much faster than numpy on the host);
-    # the host keeps a copy (for saving the cloud).
+    cloud = PointCloud(positions[o], normals[o], radii[o], albedo[o], emission[o],
+                       radiance[o], octree, settings=settings.to_dict(), mirror=mirror[o])
+    # The node harmonics are summed on the device (much faster than numpy on the host),
+    # by the cloud's one NodeHarmonics (the bounces reuse it); the host keeps a copy (for
+    # saving the cloud).
     with watch.stage('SH', sync_device=True):
-        harmonics = NodeHarmonics(octree, normals[o], radii[o])
+        harmonics = cloud.node_harmonics()
         sh_area = harmonics.area()
         sh_power = harmonics.power(mi.Color3f(radiance[o].T))
         octree.sh_area = sh_area.numpy().reshape(-1, SH_COEFFS)
         octree.sh_power = sh_power.numpy().reshape(-1, 3, SH_COEFFS)
-    cloud = PointCloud(positions[o], normals[o], radii[o], albedo[o], emission[o],
-                       radiance[o], octree, settings=settings.to_dict(), mirror=mirror[o])
     with watch.stage('upload', sync_device=True):
         cloud.device(harmonics=(sh_area, sh_power))
     cloud.timings = dict(watch.timings)

@@ -19,7 +19,6 @@ import mitsuba as mi
 import numpy as np
 
 from .gather import gather, index_rotation, regather
-from .node_harmonics import NodeHarmonics
 
 #: Two successive decay-ratio estimates lambda this close, relative to 1 - lambda, allow
 #: the closed-form tail: the tail factor lambda / (1 - lambda) is then known to ~1 %.
@@ -55,7 +54,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
     reflecting = np.flatnonzero(host_cloud.albedo.max(axis=1) > 0).astype(np.uint32)
     if len(reflecting) == 0:
         return BounceSolution(radiance=direct, sh_power=cloud.sh_power)
-    harmonics = NodeHarmonics(host_cloud.octree, host_cloud.normals, host_cloud.radii)
+    harmonics = host_cloud.node_harmonics()
     idx = mi.UInt32(reflecting)
     p = dr.gather(mi.Point3f, cloud.positions, idx)
     n = dr.gather(mi.Vector3f, cloud.normals, idx)

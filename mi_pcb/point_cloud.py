@@ -69,9 +69,19 @@ class PointCloud:
         self.timings = dict(timings or {})
         self.scene_key = None   # the content key of the scene it was baked from, if known
         self._device = None
+        self._harmonics = None
 
     def __len__(self):
         return len(self.radii)
+
+    def node_harmonics(self):
+        """The device's NodeHarmonics of this cloud (its surfels' lobes and the node
+        levels), made once: the bake sums the cloud's harmonics with it and the bounces
+        re-sum their power with the same one."""
+        if self._harmonics is None:
+            from .node_harmonics import NodeHarmonics
+            self._harmonics = NodeHarmonics(self.octree, self.normals, self.radii)
+        return self._harmonics
 
     @property
     def has_mirrors(self):
