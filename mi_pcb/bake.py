@@ -1,5 +1,7 @@
 """``mi_pcb.bake``: scene -> lit surfels -> octree -> device arrays, with stage timings."""
 
+import copy
+
 import mitsuba as mi
 import numpy as np
 
@@ -46,7 +48,7 @@ def bake(scene, settings=None, **params):
         albedo, emission, radiance = _host(light.albedo), _host(light.emission), \
             _host(light.radiance)
         mirror = _host(light.mirror)
-    del s, light
+    del light
     octree = build_octree(positions, normals, radii, radiance, settings.leaf_size,
                           stopwatch=watch, harmonics=False)
     o = octree.order
@@ -64,4 +66,33 @@ def bake(scene, settings=None, **params):
     with watch.stage('upload', sync_device=True):
         cloud.device(harmonics=(sh_area, sh_power))
     cloud.timings = dict(watch.timings)
+    # The placement stays with the cloud (on the device): an edit of materials or lights
+    # only relights it (see relight).
+    cloud.placement, cloud.placement_order = s, o
     return cloud
+
+
+def relight(cloud, scene, settings):
+    """Recomputes a baked cloud's light, albedo and mirror reflectance for `scene` (an
+    edit of its BSDFs or emitters), keeping its surfels and octree: the stages of a bake
+    that do not depend on materials and lights are not redone. Returns a new cloud, its
+    ``timings`` those of the stages run."""
+    watch = Stopwatch()
+    with watch.stage('direct light', sync_device=True):
+        light = surfel_lighting(scene, cloud.placement, settings.light_samples, settings.seed)
+        o = cloud.placement_order
+        albedo, emission, radiance, mirror = (_host(x)[o] for x in (
+            light.albedo, light.emission, light.radiance, light.mirror))
+    octree = copy.copy(cloud.octree)          # its power harmonics change
+    lit = PointCloud(cloud.positions, cloud.normals, cloud.radii, albedo, emission, radiance,
+                     octree, settings=settings.to_dict(), mirror=mirror)
+    lit._harmonics = cloud.node_harmonics()     # the geometry's: unchanged
+    with watch.stage('SH', sync_device=True):
+        sh_area = mi.Float(octree.sh_area.ravel())
+        sh_power = lit.node_harmonics().power(mi.Color3f(radiance.T))
+        octree.sh_power = sh_power.numpy().reshape(-1, 3, SH_COEFFS)
+    with watch.stage('upload', sync_device=True):
+        lit.device(harmonics=(sh_area, sh_power))
+    lit.timings = dict(watch.timings)
+    lit.placement, lit.placement_order = cloud.placement, o
+    return lit

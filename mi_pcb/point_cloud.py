@@ -70,6 +70,9 @@ class PointCloud:
         self.scene_key = None   # the content key of the scene it was baked from, if known
         self._device = None
         self._harmonics = None
+        # The surfels' placement on the device (a baked cloud only, not a loaded one) and
+        # the octree's order of it: what relighting after an edit starts from.
+        self.placement, self.placement_order = None, None
 
     def __len__(self):
         return len(self.radii)

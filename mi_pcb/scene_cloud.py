@@ -5,7 +5,7 @@ import os
 
 import mitsuba as mi
 
-from .bake import bake
+from .bake import bake, relight
 from .cloud_cache import CloudCache, scene_key
 from .point_cloud import PointCloud
 from .scene_fingerprint import changed_groups, scene_fingerprint
@@ -24,8 +24,10 @@ def resolve_cloud_file(path):
 class SceneCloud:
     """Gives a scene its point cloud: `path` loaded once if set, else baked on first use
     and again whenever the scene's geometry, materials or lights change (a
-    ``mi.traverse`` edit; the camera too for camera-mode surfels). ``changes`` names what
-    made the last bake (``['scene']`` for a new scene). With a `cache` folder, a bake is
+    ``mi.traverse`` edit; the camera too for camera-mode surfels); an edit of materials
+    or lights alone only relights the surfels (:func:`~mi_pcb.bake.relight`: no new
+    placement or octree). ``changes`` names what made the last bake (``['scene']`` for a
+    new scene). With a `cache` folder, a bake is
     first looked up there by the scene's content (``from_cache`` says whether it was
     found) and stored there after baking.
 
@@ -66,8 +68,13 @@ class SceneCloud:
                        if group != 'camera' or (self.settings.surfel_mode == 'camera'
                                                 and not self.pinned)]
         if self.cloud is None or changes:
-            self.cloud, self.from_cache = self.cache.get(
-                scene, self.settings, lambda: bake(scene, self.settings))
+            # An edit of materials or lights alone relights the surfels in place: their
+            # placement and octree depend on the geometry only.
+            relit = self.cloud is not None and self.cloud.placement is not None and \
+                set(changes) <= {'material', 'light'}
+            make = (lambda: relight(self.cloud, scene, self.settings)) if relit else \
+                (lambda: bake(scene, self.settings))
+            self.cloud, self.from_cache = self.cache.get(scene, self.settings, make)
             self.scene, self.changes, self.pinned = scene, changes, False
         self.fingerprint = fingerprint
         return self.cloud

@@ -253,6 +253,13 @@ def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
         assert indirect_ratio < 0.75
     else:
         assert abs(indirect_ratio - 1.0) > 0.01
+    # Materials and lights relight the surfels in place (no placement, no octree): the
+    # image of a full bake of the edited scene, up to the order of float sums.
+    relit = groups != ['geometry']
+    assert ('sampling' in pcb.timings) != relit and ('octree' in pcb.timings) != relit
+    fresh = mi.load_dict({'type': 'pcb', 'surfels': 3000, 'max_depth': 3, 'aovs': 'indirect',
+                          'light_samples': 4})
+    assert relmse(np.array(mi.render(scene, integrator=fresh, spp=4, seed=0)), after) < 1e-5
     # No edit: the cloud is kept.
     cloud = pcb.cloud()
     mi.render(scene, integrator=pcb, spp=4, seed=0)
