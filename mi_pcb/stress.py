@@ -221,13 +221,15 @@ OFFSET_CAUSE = ("Mitsuba's own limit (issue 11 item 3), not the gather, which se
                 "there for both. float32 positions there are ulp(x) apart: 1e-3 at 1e4, "
                 "8e-3 at 1e5, 6e-2 at 1e6")
 ALBEDO_1_CAUSE = 'issue 11 item 4: no warning that the bounce series does not converge'
-SPHERE_CAUSE = ("not located: the camera gathers see out 0, so no gap; the loss is about "
-                "2.6e-5 to 4.5e-5 per bounce, which only 1 / (1 - rho) >= 1000 lifts above "
-                "the noise")
-CUBE_CAUSE = ("the bounce tail at rho 0.999: the tail is delta * lambda / (1 - lambda), so an "
-              "error e in the estimated decay ratio lambda moves the result by about "
-              "e / (1 - lambda)^2 = 1e6 e of the last update; the cube's edge leak (fixed "
-              "by the edge-covering mesh lattice: 98.5 at rho 0.99) no longer dominates")
+SPHERE_CAUSE = ("the cloud's density: flat discs on the curved shell lose 4.5e-5 of the light "
+                "per bounce at 5 000 surfels (decay ratio 0.998955 for 0.999), which "
+                "1 / (1 - rho) = 1000 lifts to -4 %; at 20 000 surfels the loss is 3e-6 per "
+                "bounce and this case gives 997 (-0.3 %)")
+CUBE_CAUSE = ("the surfels' direct light at 4 light samples: emitter sampling near the cube's "
+              "edges is heavy-tailed (mean surfel light 0.972 for 0.999), so the first "
+              "updates are not yet the equilibrium's and the tail's decay ratio comes out "
+              "0.99912 for 0.999; with 64 light samples this case gives 993.6 (-0.6 %), with "
+              "20 000 surfels 991.9 (-0.8 %)")
 
 
 def furnace_case(name, build, rho, tolerance=None, kind='furnace', known='', **extra):
@@ -270,10 +272,11 @@ def cases():
         Case('light_radiance_1e6', lambda: room(light_radiance=1e6), **room_case),
         Case('light_size_1e-4', lambda: room(light_size=1e-4), **room_case),
         Case('sliver_floor', lambda: room(floor=sliver_floor()), **room_case,
-             known="a fan of 4096 slivers (no two form a quad) gets the mesh lattice's rows "
-                   "per triangle, about 0.4 surfels each: slivers far below the lattice's "
-                   "cell leave uncovered strips along their edges (the placement's open "
-                   "case; see mi_pcb/surfels.py mesh_lattice)"),
+             known="the mesh lattice on a fan of 4096 slivers (no two form a quad, each "
+                   "smaller than a lattice cell): the floor's 1678 surfels bunch (per eighth "
+                   "of x: 144 145 144 146 191 878 30 0) and 85 % of the floor lies outside "
+                   "every disc's reach at radius_scale 1.5 (measured on 3000 random points); "
+                   "the placement's open case (mi_pcb/surfels.py mesh_lattice)"),
         Case('zero_area_mesh_in_room', lambda: room(degenerate=zero_area_mesh(_white_bsdf())),
              **room_case),
         Case('zero_area_rectangle_in_room', lambda: room(flat={
