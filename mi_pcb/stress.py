@@ -272,11 +272,9 @@ def cases():
         Case('light_radiance_1e6', lambda: room(light_radiance=1e6), **room_case),
         Case('light_size_1e-4', lambda: room(light_size=1e-4), **room_case),
         Case('sliver_floor', lambda: room(floor=sliver_floor()), **room_case,
-             known="the mesh lattice on a fan of 4096 slivers (no two form a quad, each "
-                   "smaller than a lattice cell): the floor's 1678 surfels bunch (per eighth "
-                   "of x: 144 145 144 146 191 878 30 0) and 85 % of the floor lies outside "
-                   "every disc's reach at radius_scale 1.5 (measured on 3000 random points); "
-                   "the placement's open case (mi_pcb/surfels.py mesh_lattice)"),
+             known="a fan of 4096 slivers, each smaller than a lattice cell: their surfels "
+                   "are drawn over their area (mesh_lattice); a fail would mean they bunch "
+                   "again (at their centroids 85 % of the floor was outside every disc)"),
         Case('zero_area_mesh_in_room', lambda: room(degenerate=zero_area_mesh(_white_bsdf())),
              **room_case),
         Case('zero_area_rectangle_in_room', lambda: room(flat={

@@ -249,6 +249,19 @@ def mesh_lattice(vertices, faces, count):
     row, s, fraction = row_lattice(counts, piece_of_row, share)
     piece = piece_of_row[row]
     t = (moment / width)[row]                                       # the row's centroid
+    # A piece with one surfel (smaller than a cell) takes it at a stratified point drawn
+    # uniformly over its area, not at its centroid: the centroids of a fan of slivers
+    # lie on one arc (85 % of such a floor was outside every disc's reach).
+    lone = counts[piece] == 1
+    if lone.any():
+        # Low-discrepancy in both coordinates and uncorrelated with the pieces' order
+        # (a Hammersley point's first coordinate grows with it): radical inverse and
+        # the golden-ratio sequence.
+        k = np.arange(int(lone.sum()))
+        u, v = radical_inverse_2(k), np.modf(k * 0.6180339887498949 + 0.5)[0]
+        tapered = pieces.taper[piece[lone]] > 0
+        s[lone] = u
+        t[lone] = np.where(tapered, 1.0 - np.sqrt(1.0 - v), v)   # density 1 - t on a triangle
     p = pieces.point(piece, s, t)
     triangle = np.where(s >= t, pieces.tri_s[piece], pieces.tri_t[piece])
     v = vertices[faces[triangle]]
