@@ -39,7 +39,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .raster import check_raster_res, make_raster
+from .parameters import parameter
+from .raster import make_raster
 from .raycast import NO_HIT, PLANE_TOLERANCE, raycast_brute_force, raycast_octree
 from .sh import SH_COEFFS, sh_basis
 
@@ -66,10 +67,11 @@ MAX_MIRROR_BOUNCES = 4
 
 @dataclass(frozen=True)
 class GatherSettings:
-    """Gather parameters (documented with the ``pcb`` plugin)."""
-    max_solid_angle: float = 0.03
-    raster_res: int = 8
-    radius_scale: float = 1.5
+    """Gather parameters: defaults, ranges and docs in mi_pcb.parameters (the ``pcb``
+    rows), which checks each value on creation."""
+    max_solid_angle: float = parameter('pcb', 'max_solid_angle').default
+    raster_res: int = parameter('pcb', 'raster_res').default
+    radius_scale: float = parameter('pcb', 'radius_scale').default
 
     @property
     def disc_scale(self):
@@ -80,15 +82,8 @@ class GatherSettings:
         return max(self.radius_scale, COVER_SCALE)
 
     def __post_init__(self):
-        if not isinstance(self.max_solid_angle, (int, float)) or \
-                not 0.0 <= self.max_solid_angle <= 4 * np.pi:
-            raise ValueError("mi_pcb: parameter 'max_solid_angle' must lie in [0, 4 pi] "
-                             f"(got {self.max_solid_angle!r})")
-        check_raster_res(self.raster_res)
-        if not isinstance(self.radius_scale, (int, float)) or \
-                not 1.0 <= self.radius_scale <= 4.0:
-            raise ValueError("mi_pcb: parameter 'radius_scale' must lie in [1, 4] "
-                             f"(got {self.radius_scale!r})")
+        for name in ('max_solid_angle', 'raster_res', 'radius_scale'):
+            object.__setattr__(self, name, parameter('pcb', name).check(getattr(self, name)))
 
 
 class DeviceRaster:

@@ -87,10 +87,9 @@ class Raster:
 
 
 def check_raster_res(res):
-    """Raises ValueError naming 'raster_res' unless it is an integer in [2, 64]."""
-    if not isinstance(res, int) or isinstance(res, bool) or not 2 <= res <= 64:
-        raise ValueError(f"mi_pcb: parameter 'raster_res' must be an integer in [2, 64] "
-                         f"(got {res!r})")
+    """Raises ValueError naming 'raster_res' unless the parameter table accepts it."""
+    from .parameters import parameter
+    parameter('pcb', 'raster_res').check(res)
 
 
 def make_raster(res):
