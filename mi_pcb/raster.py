@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .parameters import parameter
+
 # Tanh-sinh (double exponential) nodes on [-1, 1]: exponential convergence even with
 # the square-root endpoint singularities of these integrands.
 _TAU = np.linspace(-3.5, 3.5, 141)
@@ -88,7 +90,6 @@ class Raster:
 
 def check_raster_res(res):
     """Raises ValueError naming 'raster_res' unless the parameter table accepts it."""
-    from .parameters import parameter
     parameter('pcb', 'raster_res').check(res)
 
 
