@@ -485,7 +485,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
     # Cores on one surface overlap each other's rims at similar depths; only a rim this
     # much nearer than the core disputes it.
     margin = 1.0 - min(0.5, settings.max_solid_angle ** 0.5)
-    tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
+    tmin = cloud.ray_tmin
 
     lane = dr.arange(mi.UInt32, width)
     elements = dr.full(mi.UInt32, NO_ELEMENT, width * count) if record else None
@@ -541,7 +541,7 @@ def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, act
     p, n = mi.Point3f(p), mi.Vector3f(n)
     frame, lobe_frame = raster_frame(n, rotation), mi.Frame3f(n)
     width = dr.width(p)
-    tmin = 1e-5 * float(np.linalg.norm(cloud.extent))
+    tmin = cloud.ray_tmin
 
     def body(q, total, covered):
         k = dr.gather(mi.UInt32, raster.pixels, q)

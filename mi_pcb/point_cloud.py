@@ -49,6 +49,12 @@ class DeviceCloud:
     sh_area: object      # mi.Float, 9 per node
     sh_power: object     # mi.Float, 27 per node (channel-major: c * 9 + k)
 
+    @property
+    def ray_tmin(self):
+        """Where rays cast through the cloud start: 1e-5 of the root box's diagonal (past
+        the disc the ray leaves from, well inside the cloud's float32 precision)."""
+        return 1e-5 * float(np.linalg.norm(self.extent))
+
 
 class PointCloud:
     """Surfels (positions, normals, radii, albedo, emission, radiance, mirror

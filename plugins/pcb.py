@@ -255,8 +255,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
                                  mixed)
         mixed &= bs.pdf > 0
         d = si.to_world(bs.wo)
-        tmin = 1e-5 * float(dr.norm(mi.ScalarVector3f(device.extent)))
-        _, hit, _ = raycast_octree(device, si.p, d, tmin, dr.inf,
+        _, hit, _ = raycast_octree(device, si.p, d, device.ray_tmin, dr.inf,
                                    self.gather_settings.radius_scale, mixed)
         hit_some = mixed & (hit != NO_HIT)
         # A disc met from behind occludes but sends nothing this way.
@@ -267,25 +266,23 @@ class PcbIntegrator(mi.SamplingIntegrator):
     def _indirect(self, sampler, si, ctx, device, solution, active, width, carried):
         spp = max(1, width // self._pixel_count)
         per_pixel = min(self.gather_samples, spp)
-        if self.gather_spacing > 1:
-            # Gathers at a sparse grid of pixels, interpolated in between: the per-lane
-            # state is evaluated once (as below) for the grid and the interpolation.
-            sampler.schedule_state()
-            dr.eval(si, active, carried)
-            return sparse_indirect(
-                si, active, self._film_size, spp, self.gather_spacing,
-                lambda s, a, unit: self.gather_at(s, ctx, device, solution, a, unit))
-        if per_pixel == spp:
+        if per_pixel == spp and self.gather_spacing == 1:
             # Every sample gathers: nothing to share, and the gather joins the render's
             # one kernel.
             g = self.gather_at(si, ctx, device, solution, active)
             return g.radiance, 1.0 - g.occlusion, mi.Float(g.cost)
-        # Gather at the first `per_pixel` samples of each pixel. The camera rays, the
-        # delta chain, the intersection and the direct light are evaluated once (with the
-        # sampler state and the `carried` values the rest of the sample goes on from), so
-        # that neither gathering their lanes nor finishing the sample recomputes them.
+        # The gathers take some lanes (a sparse grid of pixels, or the first `per_pixel`
+        # samples of each pixel). The camera rays, the delta chain, the intersection and
+        # the direct light are evaluated once (with the sampler state and the `carried`
+        # values the rest of the sample goes on from), so that neither gathering their
+        # lanes nor finishing the sample recomputes them.
         sampler.schedule_state()
         dr.eval(si, active, carried)
+        if self.gather_spacing > 1:
+            # Gathers at a sparse grid of pixels, interpolated in between.
+            return sparse_indirect(
+                si, active, self._film_size, spp, self.gather_spacing,
+                lambda s, a, unit: self.gather_at(s, ctx, device, solution, a, unit))
         pixels = width // spp
         compact = dr.arange(mi.UInt32, pixels * per_pixel)
         lane = (compact // per_pixel) * spp + compact % per_pixel
