@@ -64,12 +64,12 @@ def scene_key(scene, camera=False):
     return hashlib.blake2b('\n'.join(sorted(entries)).encode(), digest_size=20).hexdigest()
 
 
-def cloud_key(scene, settings):
+def cloud_key(scene, settings, content=None):
     """Hex key of the cloud `settings` (a BakeSettings) bake from `scene` with this
-    version of the package."""
-    camera = settings.surfel_mode == 'camera'
-    text = f'mi_pcb {_package_version()} {sorted(settings.to_dict().items())} ' \
-        f'{scene_key(scene, camera)}'
+    version of the package; `content`: the scene's key (scene_key), if already known."""
+    if content is None:
+        content = scene_key(scene, settings.surfel_mode == 'camera')
+    text = f'mi_pcb {_package_version()} {sorted(settings.to_dict().items())} {content}'
     return hashlib.blake2b(text.encode(), digest_size=20).hexdigest()
 
 
@@ -85,14 +85,10 @@ class CloudCache:
     def get(self, scene, settings, bake):
         """(cloud, True when it came from the cache). A baked cloud records the key of
         the scene it was baked from (a file saved from it can then be checked)."""
-        if not self.folder:
-            cloud = bake()
-            if cloud is not None:
-                cloud.scene_key = scene_key(scene, settings.surfel_mode == 'camera')
-            return cloud, False
-        key = cloud_key(scene, settings)
-        path = self.path(key)
-        if os.path.isfile(path):
+        # The scene's content is hashed once: the cache's key and the cloud's record.
+        content = scene_key(scene, settings.surfel_mode == 'camera')
+        path = self.path(cloud_key(scene, settings, content)) if self.folder else None
+        if path and os.path.isfile(path):
             start = time.perf_counter()
             cloud = PointCloud.load(path)
             cloud.timings = {'cache load': time.perf_counter() - start}
@@ -100,8 +96,9 @@ class CloudCache:
         cloud = bake()
         if cloud is None:   # a scene without area has no cloud to keep
             return None, False
-        cloud.scene_key = scene_key(scene, settings.surfel_mode == 'camera')
-        os.makedirs(self.folder, exist_ok=True)
-        with atomic_path(path) as tmp:
-            cloud.save(tmp)
+        cloud.scene_key = content
+        if path:
+            os.makedirs(self.folder, exist_ok=True)
+            with atomic_path(path) as tmp:
+                cloud.save(tmp)
         return cloud, False
