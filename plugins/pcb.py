@@ -96,6 +96,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self._pixel_count = 1
         self._film_size = (1, 1)
         self._mirror_tint = None
+        self._rendering = None   # the scene a render() in progress prepared,
+        self._prepared = (None, None)   # and its (cloud, solution)
 
     # The public side of the point cloud: cloud(), cloud_for(scene),
     # pin_cloud(scene, cloud), cloud_report() (mi_pcb.scene_cloud).
@@ -141,7 +143,12 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return (self.max_depth == -1 or self.max_depth >= 3) and len(scene.shapes()) > 0
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
-        self.cloud_and_solution(scene)
+        # The cloud and the bounces are made ready once per render: Mitsuba's render
+        # re-enters this override once, and `sample` reads what this prepared.
+        outer = self._rendering is not scene
+        if outer:
+            self._prepared = self.cloud_and_solution(scene)
+            self._rendering = scene
         # Lanes of one pixel are consecutive in Mitsuba's wavefront; a wavefront holds
         # every pixel of the film's crop once per sample of the pass actually traced
         # (Mitsuba splits a render into passes by `samples_per_pass`, and by itself past
@@ -150,11 +157,16 @@ class PcbIntegrator(mi.SamplingIntegrator):
         size = film_sensor.film().crop_size()
         self._film_size = (int(size[0]), int(size[1]))
         self._pixel_count = self._film_size[0] * self._film_size[1]
-        return super().render(scene, sensor, seed, spp, develop, evaluate)
+        try:
+            return super().render(scene, sensor, seed, spp, develop, evaluate)
+        finally:
+            if outer:
+                self._rendering = None
 
     # -- per sample -----------------------------------------------------------------------
     def sample(self, scene, sampler, ray, medium=None, active=True):
-        cloud, solution = self.cloud_and_solution(scene)
+        cloud, solution = self._prepared if self._rendering is scene else \
+            self.cloud_and_solution(scene)
         width = dr.width(ray.o)
         active = mi.Bool(active)
         ctx = mi.BSDFContext()
