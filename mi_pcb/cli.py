@@ -68,6 +68,13 @@ def _defines(pairs):
     return out
 
 
+def check_scene_files(paths):
+    """Refuses scene files that do not exist, naming the first."""
+    for path in paths:
+        if not os.path.isfile(path):
+            raise UsageError(f"scene file '{path}' does not exist")
+
+
 def check_outputs(outputs, inputs):
     """Refuses, before any work, outputs that would overwrite an input, share a path, or
     have an extension other than the one written. `outputs`: (option, path, extension)."""
@@ -90,8 +97,7 @@ def check_outputs(outputs, inputs):
 
 def render_command(args):
     defines = _defines(args.define)
-    if not os.path.isfile(args.scene):
-        raise UsageError(f"scene file '{args.scene}' does not exist")
+    check_scene_files([args.scene])
     out = args.output or os.path.splitext(os.path.basename(args.scene))[0] + '.exr'
     preview = os.path.splitext(out)[0] + '.png'
     outputs = [('-o', out, '.exr'), ('-o (its PNG preview)', preview, '.png')]
@@ -140,9 +146,7 @@ def compare_command(args):
         run_compare
     scenes = args.scenes or [os.path.join(SCENE_DIR, f) for f in sorted(os.listdir(SCENE_DIR))
                              if f.endswith('.xml')]
-    for scene in scenes:
-        if not os.path.isfile(scene):
-            raise UsageError(f"scene file '{scene}' does not exist")
+    check_scene_files(scenes)
     for option, value in (('--res', args.res), ('--pcb-spp', args.pcb_spp),
                           ('--ref-spp', args.ref_spp)):
         if value < 1:
@@ -165,8 +169,7 @@ def compare_command(args):
 def frames_command(args):
     from .frames import frame_name, run_frames
     defines = _defines(args.define)
-    if not os.path.isfile(args.scene):
-        raise UsageError(f"scene file '{args.scene}' does not exist")
+    check_scene_files([args.scene])
     if not args.orbit and not args.sensors:
         raise UsageError('give --orbit N or --sensors')
     if args.workers < 0:

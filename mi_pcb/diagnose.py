@@ -266,7 +266,7 @@ def add_parser(subparsers, parents=()):
 
 def command(args):
     """Runs ``mi-pcb diagnose``; returns the exit status."""
-    from .cli import UsageError, _defines, check_outputs, select_variant
+    from .cli import UsageError, _defines, check_outputs, check_scene_files, select_variant
     from .scene_files import scene_inputs
     sources = [s.strip() for s in args.sources.split(',') if s.strip()]
     unknown = sorted(set(sources) - set(SOURCES))
@@ -274,9 +274,7 @@ def command(args):
         raise UsageError(f"unknown --sources {unknown}; choose from {', '.join(SOURCES)}")
     if args.reference and len(args.scenes) > 1:
         raise UsageError('--reference takes one scene')
-    for scene in args.scenes:
-        if not os.path.isfile(scene):
-            raise UsageError(f"scene file '{scene}' does not exist")
+    check_scene_files(args.scenes)
     check_outputs([('-o', args.output, '.csv')],
                   set().union(*(scene_inputs(s) for s in args.scenes)))
     select_variant(args.variant)
