@@ -1,24 +1,26 @@
-"""``mi_pcb.bake``: scene -> lit surfels -> octree -> device arrays, with stage timings."""
+"""``mi_pcb.bake``: scene -> lit surfels -> octree -> device arrays, with stage timings.
+
+The surfels are placed and lit on the device; only their geometry goes down, for the
+host's octree build, and only the octree's order and node arrays come up: every array
+crosses between host and device once (:mod:`mi_pcb.transfers` counts them).
+"""
 
 import copy
+import dataclasses
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 
 from .direct_light import surfel_lighting
+from .node_harmonics import NodeHarmonics
 from .octree import build_octree
-from .point_cloud import PointCloud
+from .point_cloud import PointCloud, device_arrays, device_cloud
 from .registry import check_variant
 from .settings import BakeSettings
-from .sh import SH_COEFFS
 from .surfels import sample_surfels
 from .timing import Stopwatch
-
-
-def _host(x):
-    """(N, k) float32 numpy array of a Dr.Jit vector array (or (N,) for a scalar array)."""
-    a = np.asarray(x.numpy(), np.float32)
-    return np.ascontiguousarray(a.T) if a.ndim == 2 else a
+from .transfers import to_device, to_host
 
 
 def bake(scene, settings=None, **params):
@@ -38,38 +40,47 @@ def bake(scene, settings=None, **params):
     watch = Stopwatch()
 
     with watch.stage('sampling', sync_device=True):
-        s = sample_surfels(scene, settings)
-    if s is None:   # no shape has any area: no cloud
+        placement = sample_surfels(scene, settings)
+    if placement is None:   # no shape has any area: no cloud
         return None
     with watch.stage('direct light', sync_device=True):
-        light = surfel_lighting(scene, s, settings.light_samples, settings.seed)
-        positions, normals = _host(s.p), _host(s.n)
-        radii = np.sqrt(_host(s.area) / np.pi)
-        albedo, emission, radiance = _host(light.albedo), _host(light.emission), \
-            _host(light.radiance)
-        mirror = _host(light.mirror)
-    del light
-    octree = build_octree(positions, normals, radii, radiance, settings.leaf_size,
-                          stopwatch=watch, harmonics=False)
-    o = octree.order
-    cloud = PointCloud(positions[o], normals[o], radii[o], albedo[o], emission[o],
-                       radiance[o], octree, settings=settings.to_dict(), mirror=mirror[o])
-    # The node harmonics are summed on the device (much faster than numpy on the host),
-    # by the cloud's one NodeHarmonics (the bounces reuse it); the host keeps a copy (for
-    # saving the cloud).
-    with watch.stage('SH', sync_device=True):
-        harmonics = cloud.node_harmonics()
-        sh_area = harmonics.area()
-        sh_power = harmonics.power(mi.Color3f(radiance[o].T))
-        octree.sh_area = sh_area.numpy().reshape(-1, SH_COEFFS)
-        octree.sh_power = sh_power.numpy().reshape(-1, 3, SH_COEFFS)
+        light = surfel_lighting(scene, placement, settings.light_samples, settings.seed)
+        dr.eval(light.albedo, light.emission, light.radiance, light.mirror)
+        # The octree is built on the host from the surfels' geometry, the one copy down.
+        radii = dr.sqrt(placement.area * (1.0 / dr.pi))
+        host = dict(positions=to_host(placement.p, 'positions'),
+                    normals=to_host(placement.n, 'normals'), radii=to_host(radii, 'radii'))
+    octree = build_octree(host['positions'], host['normals'], host['radii'], None,
+                          settings.leaf_size, stopwatch=watch, harmonics=False)
+    # Its order and node arrays go up once; the surfels are sorted on the device.
     with watch.stage('upload', sync_device=True):
-        cloud.device(harmonics=(sh_area, sh_power))
+        order = to_device(mi.UInt32, octree.order.astype(np.uint32), 'order')
+        surfels = dict(positions=dr.gather(mi.Point3f, placement.p, order),
+                       normals=dr.gather(mi.Vector3f, mi.Vector3f(placement.n), order),
+                       radii=dr.gather(mi.Float, radii, order), **_in_order(light, order))
+        dr.eval(*surfels.values())
+        host = {name: array[octree.order] for name, array in host.items()}
+    # The node harmonics are summed on the device by the cloud's one NodeHarmonics (the
+    # bounces reuse it); the host copy is made only to save the cloud.
+    with watch.stage('SH', sync_device=True):
+        harmonics = NodeHarmonics(octree, surfels['normals'], surfels['radii'])
+        sh_area, sh_power = harmonics.area(), harmonics.power(surfels['radiance'])
+    with watch.stage('upload', sync_device=True):
+        device = device_cloud(surfels, octree, sh_area, sh_power)
+        dr.eval(*device_arrays(device))
+    cloud = PointCloud.on_device(device, octree, settings.to_dict(), host=host,
+                                 harmonics=harmonics)
     cloud.timings = dict(watch.timings)
     # The placement stays with the cloud (on the device): an edit of materials or lights
     # only relights it (see relight).
-    cloud.placement, cloud.placement_order = s, o
+    cloud.placement, cloud.placement_order = placement, order
     return cloud
+
+
+def _in_order(light, order):
+    """The surfels' light arrays (albedo, emission, radiance, mirror), in octree order."""
+    return {name: dr.gather(mi.Color3f, getattr(light, name), order)
+            for name in ('albedo', 'emission', 'radiance', 'mirror')}
 
 
 def relight(cloud, scene, settings):
@@ -80,19 +91,18 @@ def relight(cloud, scene, settings):
     watch = Stopwatch()
     with watch.stage('direct light', sync_device=True):
         light = surfel_lighting(scene, cloud.placement, settings.light_samples, settings.seed)
-        o = cloud.placement_order
-        albedo, emission, radiance, mirror = (_host(x)[o] for x in (
-            light.albedo, light.emission, light.radiance, light.mirror))
+        lit_surfels = _in_order(light, cloud.placement_order)
+        dr.eval(*lit_surfels.values())
     octree = copy.copy(cloud.octree)          # its power harmonics change
-    lit = PointCloud(cloud.positions, cloud.normals, cloud.radii, albedo, emission, radiance,
-                     octree, settings=settings.to_dict(), mirror=mirror)
-    lit._harmonics = cloud.node_harmonics()     # the geometry's: unchanged
+    octree.sh_power = None
+    harmonics = cloud.node_harmonics()        # the geometry's: unchanged
     with watch.stage('SH', sync_device=True):
-        sh_area = mi.Float(octree.sh_area.ravel())
-        sh_power = lit.node_harmonics().power(mi.Color3f(radiance.T))
-        octree.sh_power = sh_power.numpy().reshape(-1, 3, SH_COEFFS)
-    with watch.stage('upload', sync_device=True):
-        lit.device(harmonics=(sh_area, sh_power))
+        sh_power = harmonics.power(lit_surfels['radiance'])
+        dr.eval(sh_power)
+    device = dataclasses.replace(cloud.device(), sh_power=sh_power, **lit_surfels)
+    geometry = dict(positions=cloud.positions, normals=cloud.normals, radii=cloud.radii)
+    lit = PointCloud.on_device(device, octree, settings.to_dict(), host=geometry,
+                               harmonics=harmonics)
     lit.timings = dict(watch.timings)
-    lit.placement, lit.placement_order = cloud.placement, o
+    lit.placement, lit.placement_order = cloud.placement, cloud.placement_order
     return lit

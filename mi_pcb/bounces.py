@@ -51,45 +51,45 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
         return BounceSolution(radiance=direct, sh_power=cloud.sh_power)
     # Only surfels that reflect need to gather; with none (black, mirror and glass
     # surfaces only) there is no bounce to compute.
-    reflecting = np.flatnonzero(host_cloud.albedo.max(axis=1) > 0).astype(np.uint32)
-    if len(reflecting) == 0:
+    reflecting = dr.compress(dr.max(cloud.albedo) > 0)
+    if dr.width(reflecting) == 0:
         return BounceSolution(radiance=direct, sh_power=cloud.sh_power)
     harmonics = host_cloud.node_harmonics()
-    idx = mi.UInt32(reflecting)
-    p = dr.gather(mi.Point3f, cloud.positions, idx)
-    n = dr.gather(mi.Vector3f, cloud.normals, idx)
-    albedo = dr.gather(mi.Color3f, cloud.albedo, idx)
+    position = dr.gather(mi.Point3f, cloud.positions, reflecting)
+    normal = dr.gather(mi.Vector3f, cloud.normals, reflecting)
+    albedo = dr.gather(mi.Color3f, cloud.albedo, reflecting)
     # Each surfel's raster turned by its own angle: the raster's error in the surfels'
     # light is then noise, not a pattern shared by neighbouring surfels.
-    rotation = index_rotation(idx)
-    area = mi.Float(host_cloud.areas.astype(np.float32))
-    L, P = direct, cloud.sh_power
+    rotation = index_rotation(reflecting)
+    area = dr.pi * dr.square(cloud.radii)
+    light, power = direct, cloud.sh_power
     previous, ratio = None, None
     limit = bounces if bounces > 0 else max_bounces
-    solution = BounceSolution(radiance=L, sh_power=P)
+    solution = BounceSolution(radiance=light, sh_power=power)
     elements = None
-    for b in range(1, limit + 1):
+    for bounce in range(1, limit + 1):
         # The first bounce walks the octree and records what each pixel sees; the
         # others re-integrate that with the new radiance.
         if elements is None:
-            g = gather(cloud, p, n, settings, radiance=L, sh_power=P, record=True,
-                       rotation=rotation)
-            gathered, elements = g.radiance, g.elements
+            first = gather(cloud, position, normal, settings, radiance=light, sh_power=power,
+                           record=True, rotation=rotation)
+            gathered, elements = first.radiance, first.elements
             dr.eval(gathered, elements)
         else:
-            gathered = regather(cloud, n, settings, elements, L, P, rotation=rotation)
+            gathered = regather(cloud, normal, settings, elements, light, power,
+                                rotation=rotation)
         update = dr.zeros(mi.Color3f, cloud.surfel_count)
-        dr.scatter(update, albedo * gathered * (1.0 / dr.pi), idx)
-        L_new = direct + update
-        delta = L_new - L
-        L = L_new
-        P = harmonics.power(L)
-        dr.eval(L, P)
-        solution = BounceSolution(radiance=L, sh_power=P, bounces=b)
+        dr.scatter(update, albedo * gathered * (1.0 / dr.pi), reflecting)
+        new_light = direct + update
+        delta = new_light - light
+        light = new_light
+        power = harmonics.power(light)
+        dr.eval(light, power)
+        solution = BounceSolution(radiance=light, sh_power=power, bounces=bounce)
         if bounces > 0:
             continue
         change = _area_dot(area, delta, delta)
-        size = _area_dot(area, L, L)
+        size = _area_dot(area, light, light)
         if np.all(change <= (tolerance ** 2) * np.maximum(size, 1e-30)):
             break
         if previous is not None:
@@ -106,26 +106,27 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
             if stable:
                 if np.any(ratio >= MAX_RATIO):
                     # Light that does not decay: no finite solution (albedo 1, closed).
-                    _warn_no_convergence(host_cloud, b, ratio)
+                    _warn_no_convergence(cloud, bounce, ratio)
                 factor = mi.Color3f(*(ratio / (1.0 - ratio)).astype(np.float32).tolist())
-                L = L + delta * factor
-                P = harmonics.power(L)
-                dr.eval(L, P)
-                solution = BounceSolution(radiance=L, sh_power=P, bounces=b,
+                light = light + delta * factor
+                power = harmonics.power(light)
+                dr.eval(light, power)
+                solution = BounceSolution(radiance=light, sh_power=power, bounces=bounce,
                                           ratio=ratio.tolist(), tail=True)
                 break
         previous = delta
     else:
         if bounces < 0:
-            _warn_no_convergence(host_cloud, limit, ratio)
+            _warn_no_convergence(cloud, limit, ratio)
     return solution
 
 
-def _warn_no_convergence(host_cloud, limit, ratio):
+def _warn_no_convergence(cloud, limit, ratio):
     """max_depth -1 did not converge (ended at max_bounces, or a decay ratio of 1): say
     why (an albedo of 1 in a closed scene has no finite solution; the result stays
-    finite: the bounces computed, or their tail at the largest ratio, MAX_RATIO)."""
-    largest = float(host_cloud.albedo.max())
+    finite: the bounces computed, or their tail at the largest ratio, MAX_RATIO).
+    `cloud` is the DeviceCloud."""
+    largest = float(dr.max(dr.max(cloud.albedo))[0])
     decay = '' if ratio is None else f', decay ratio {float(np.max(ratio)):.4f} per bounce'
     warnings.warn(f'mi_pcb: the surfel bounces did not converge after {limit} bounces '
                   f'(largest albedo {largest:.4f}{decay}); the light stays finite but is '

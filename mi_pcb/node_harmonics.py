@@ -11,33 +11,38 @@ import mitsuba as mi
 import numpy as np
 
 from .sh import SH_COEFFS, clamped_cosine_sh
+from .transfers import to_device
 
 
 class NodeHarmonics:
     """Node sums of the surfels' area (9 per node) and power (27) harmonics.
 
-    `octree` is a :class:`~mi_pcb.octree.Octree`; `normals` (N, 3) and `radii` (N,) are
-    host arrays of its surfels in octree order.
+    `octree` is a :class:`~mi_pcb.octree.Octree`; `normals` (mi.Vector3f) and `radii`
+    (mi.Float) are the device arrays of its surfels in octree order.
     """
 
     def __init__(self, octree, normals, radii):
-        t = octree
-        self.node_count = t.node_count
-        self.surfel_count = len(radii)
-        leaves = np.flatnonzero(t.is_leaf)
-        self.leaf = mi.UInt32(np.repeat(leaves, t.count[leaves]).astype(np.uint32))
-        self.levels = []
-        for d in range(int(t.depth.max()), 0, -1):
-            nodes = np.flatnonzero(t.depth == d)
-            self.levels.append((mi.UInt32(nodes.astype(np.uint32)),
-                                mi.UInt32(t.parent[nodes].astype(np.uint32))))
+        tree = octree
+        self.node_count = tree.node_count
+        self.surfel_count = dr.width(radii)
+        # Each surfel's leaf; the nodes sorted by depth with their parents, and where
+        # each depth's nodes start in that order (uploaded once, sliced on the device).
+        leaves = np.flatnonzero(tree.is_leaf)
+        self.leaf = to_device(mi.UInt32, np.repeat(leaves, tree.count[leaves]).astype(np.uint32),
+                              'leaf')
+        by_depth = np.argsort(tree.depth, kind='stable')
+        self.level_nodes = to_device(mi.UInt32, by_depth.astype(np.uint32), 'level_nodes')
+        self.level_parents = to_device(
+            mi.UInt32, np.maximum(tree.parent[by_depth], 0).astype(np.uint32), 'level_parents')
+        level_start = np.searchsorted(tree.depth[by_depth], np.arange(tree.depth.max() + 2))
+        # (first slot, node count) per level, deepest first (children before parents).
+        self.levels = [(int(level_start[depth]), int(level_start[depth + 1] - level_start[depth]))
+                       for depth in range(int(tree.depth.max()), 0, -1)]
         # The area-weighted lobe of each surfel, surfel-major (i * 9 + k).
-        n = mi.Vector3f(np.asarray(normals, np.float32).T)
-        r = mi.Float(np.asarray(radii, np.float32))
-        index = dr.arange(mi.UInt32, self.surfel_count) * SH_COEFFS
+        surfel_slot = dr.arange(mi.UInt32, self.surfel_count) * SH_COEFFS
         self.lobe = dr.zeros(mi.Float, self.surfel_count * SH_COEFFS)
-        for k, lobe_k in enumerate(clamped_cosine_sh(n.x, n.y, n.z)):
-            dr.scatter(self.lobe, lobe_k * (dr.pi * r * r), index + k)
+        for k, lobe_k in enumerate(clamped_cosine_sh(normals.x, normals.y, normals.z)):
+            dr.scatter(self.lobe, lobe_k * (dr.pi * radii * radii), surfel_slot + k)
         dr.eval(self.lobe)
 
     def _sum(self, values, width):
@@ -48,12 +53,16 @@ class NodeHarmonics:
                           dr.gather(mi.UInt32, self.leaf, lane // width) * width
                           + lane % width)
         dr.eval(sums)
-        for nodes, parents in self.levels:
-            lane = dr.arange(mi.UInt32, dr.width(nodes) * width)
-            m, c = lane // width, lane % width
-            value = dr.gather(mi.Float, sums, dr.gather(mi.UInt32, nodes, m) * width + c)
-            dr.scatter_reduce(dr.ReduceOp.Add, sums, value,
-                              dr.gather(mi.UInt32, parents, m) * width + c)
+        # Each level adds into its parents, deepest first.
+        for first, count in self.levels:
+            lane = dr.arange(mi.UInt32, count * width)
+            # The level's first slot is opaque: one kernel for every level, not one each.
+            slot = dr.opaque(mi.UInt32, first) + lane // width
+            coefficient = lane % width
+            node = dr.gather(mi.UInt32, self.level_nodes, slot)
+            parent = dr.gather(mi.UInt32, self.level_parents, slot)
+            value = dr.gather(mi.Float, sums, node * width + coefficient)
+            dr.scatter_reduce(dr.ReduceOp.Add, sums, value, parent * width + coefficient)
             dr.eval(sums)
         return sums
 
@@ -65,9 +74,10 @@ class NodeHarmonics:
         """SH of area x radiance per channel, 27 per node, channel-major (c * 9 + k),
         for surfel radiance `radiance` (mi.Color3f)."""
         lane = dr.arange(mi.UInt32, self.surfel_count * 3 * SH_COEFFS)
-        i, ck = lane // (3 * SH_COEFFS), lane % (3 * SH_COEFFS)
-        c, k = ck // SH_COEFFS, ck % SH_COEFFS
-        L = dr.gather(mi.Color3f, radiance, i)
-        channel = dr.select(c == 0, L.x, dr.select(c == 1, L.y, L.z))
-        return self._sum(dr.gather(mi.Float, self.lobe, i * SH_COEFFS + k) * channel,
-                         3 * SH_COEFFS)
+        surfel, slot = lane // (3 * SH_COEFFS), lane % (3 * SH_COEFFS)
+        channel, coefficient = slot // SH_COEFFS, slot % SH_COEFFS
+        light = dr.gather(mi.Color3f, radiance, surfel)
+        light_channel = dr.select(channel == 0, light.x,
+                                  dr.select(channel == 1, light.y, light.z))
+        return self._sum(dr.gather(mi.Float, self.lobe, surfel * SH_COEFFS + coefficient)
+                         * light_channel, 3 * SH_COEFFS)

@@ -13,9 +13,15 @@ import numpy as np
 
 from .cloud_check import check_cloud_arrays
 from .octree import Octree
+from .sh import SH_COEFFS
+from .transfers import to_device, to_host
 
 #: Surfel arrays, each (N, 3) float32 except radii (N,).
 SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance', 'mirror')
+
+#: Their Mitsuba array types on the device.
+SURFEL_TYPES = dict(positions='Point3f', normals='Vector3f', radii='Float', albedo='Color3f',
+                    emission='Color3f', radiance='Color3f', mirror='Color3f')
 
 #: 2: surfels hold their mirror reflectance.
 FILE_VERSION = 2
@@ -56,20 +62,70 @@ class DeviceCloud:
         return 1e-5 * float(np.linalg.norm(self.extent))
 
 
+def device_arrays(device):
+    """The Dr.Jit arrays of a DeviceCloud (every field but its sizes and variant)."""
+    return [getattr(device, name) for name in device.__dataclass_fields__
+            if name not in ('variant', 'surfel_count', 'node_count', 'extent')]
+
+
+def device_cloud(surfels, octree, sh_area, sh_power):
+    """A DeviceCloud of surfel arrays already on the device (name -> array, in octree
+    order), the octree's node arrays (uploaded here, once) and its node harmonics."""
+    import drjit as dr
+    import mitsuba as mi
+    t = octree
+    cone_angle = to_device(mi.Float, t.cone_angle, 'cone_angle')
+    return DeviceCloud(
+        variant=mi.variant(), surfel_count=len(t.order), node_count=t.node_count,
+        extent=tuple(float(e) for e in t.bbox_max[0] - t.bbox_min[0]), **surfels,
+        bbox_min=to_device(mi.Point3f, t.bbox_min, 'bbox_min'),
+        bbox_max=to_device(mi.Point3f, t.bbox_max, 'bbox_max'),
+        skip=to_device(mi.UInt32, t.skip.astype(np.uint32), 'skip'),
+        start=to_device(mi.UInt32, t.start.astype(np.uint32), 'start'),
+        count=to_device(mi.UInt32, t.count.astype(np.uint32), 'count'),
+        is_leaf=to_device(mi.Bool, t.is_leaf, 'is_leaf'),
+        area=to_device(mi.Float, t.area, 'area'),
+        radius_max=to_device(mi.Float, t.radius_max, 'radius_max'),
+        normal=to_device(mi.Vector3f, t.normal, 'normal'),
+        cone_cos=dr.cos(cone_angle), cone_sin=dr.sin(cone_angle),
+        sh_area=sh_area, sh_power=sh_power)
+
+
+class _HostCopy:
+    """A surfel array's host copy. A baked cloud's light is made on the device and stays
+    there: its host copy is downloaded the first time it is read (to save the cloud)."""
+
+    def __set_name__(self, owner, name):
+        self.name = name
+
+    def __get__(self, cloud, owner=None):
+        if cloud is None:
+            return self
+        if cloud._host[self.name] is None:
+            cloud._host[self.name] = to_host(getattr(cloud._device, self.name), self.name)
+        return cloud._host[self.name]
+
+
 class PointCloud:
     """Surfels (positions, normals, radii, albedo, emission, radiance, mirror
-    reflectance) and their octree."""
+    reflectance) and their octree.
+
+    Made from host arrays (a loaded file), uploaded once per variant by :meth:`device`,
+    or by :meth:`on_device` from what a bake made on the device (each array then crosses
+    between host and device at most once: see :mod:`mi_pcb.transfers`).
+    """
+
+    positions, normals, radii = _HostCopy(), _HostCopy(), _HostCopy()
+    albedo, emission, radiance, mirror = _HostCopy(), _HostCopy(), _HostCopy(), _HostCopy()
 
     def __init__(self, positions, normals, radii, albedo, emission, radiance, octree,
                  settings=None, timings=None, mirror=None):
-        self.positions = np.asarray(positions, np.float32)
-        self.normals = np.asarray(normals, np.float32)
-        self.radii = np.asarray(radii, np.float32)
-        self.albedo = np.asarray(albedo, np.float32)
-        self.emission = np.asarray(emission, np.float32)
-        self.radiance = np.asarray(radiance, np.float32)
-        self.mirror = np.zeros_like(self.radiance) if mirror is None else \
-            np.asarray(mirror, np.float32)
+        radiance = np.asarray(radiance, np.float32)
+        self._host = dict(
+            positions=np.asarray(positions, np.float32), normals=np.asarray(normals, np.float32),
+            radii=np.asarray(radii, np.float32), albedo=np.asarray(albedo, np.float32),
+            emission=np.asarray(emission, np.float32), radiance=radiance,
+            mirror=np.zeros_like(radiance) if mirror is None else np.asarray(mirror, np.float32))
         self.octree = octree
         self.settings = dict(settings or {})
         self.timings = dict(timings or {})
@@ -77,11 +133,24 @@ class PointCloud:
         self._device = None
         self._harmonics = None
         # The surfels' placement on the device (a baked cloud only, not a loaded one) and
-        # the octree's order of it: what relighting after an edit starts from.
+        # the octree's order of it (mi.UInt32): what relighting after an edit starts from.
         self.placement, self.placement_order = None, None
 
+    @classmethod
+    def on_device(cls, device, octree, settings, host=None, harmonics=None):
+        """A cloud whose arrays are on the device already (`device`, a DeviceCloud);
+        `host` holds the host copies made on the way (name -> array), `harmonics` the
+        NodeHarmonics that summed its node harmonics."""
+        cloud = cls.__new__(cls)
+        cloud._host = {name: None for name in SURFEL_ARRAYS}
+        cloud._host.update(host or {})
+        cloud.octree, cloud.settings, cloud.timings = octree, dict(settings or {}), {}
+        cloud.scene_key, cloud._device, cloud._harmonics = None, device, harmonics
+        cloud.placement, cloud.placement_order = None, None
+        return cloud
+
     def __len__(self):
-        return len(self.radii)
+        return len(self.octree.order)
 
     def node_harmonics(self):
         """The device's NodeHarmonics of this cloud (its surfels' lobes and the node
@@ -89,13 +158,17 @@ class PointCloud:
         re-sum their power with the same one."""
         if self._harmonics is None:
             from .node_harmonics import NodeHarmonics
-            self._harmonics = NodeHarmonics(self.octree, self.normals, self.radii)
+            device = self.device()
+            self._harmonics = NodeHarmonics(self.octree, device.normals, device.radii)
         return self._harmonics
 
     @property
     def has_mirrors(self):
         """Whether any surfel is a mirror (the camera gather then follows them)."""
-        return bool(np.any(self.mirror > 0))
+        if self._host['mirror'] is not None:
+            return bool(np.any(self._host['mirror'] > 0))
+        import drjit as dr
+        return bool(dr.any(dr.max(self._device.mirror) > 0))
 
     @property
     def areas(self):
@@ -106,40 +179,36 @@ class PointCloud:
                 f'settings={self.settings}]')
 
     # -- device --------------------------------------------------------------------------
-    def device(self, harmonics=None):
-        """Flat Dr.Jit arrays of this cloud for the current variant (uploaded once).
-
-        `harmonics`: the node harmonics (sh_area, sh_power) already on the device, as
-        the bake sums them there, to use instead of uploading the host copies.
-        """
+    def device(self):
+        """Flat Dr.Jit arrays of this cloud for the current variant (uploaded once)."""
         import drjit as dr
         import mitsuba as mi
         if self._device is not None and self._device.variant == mi.variant():
             return self._device
+        # Another variant's arrays (or none): from the host copies.
+        sh_area, sh_power = self._host_harmonics()
+        surfels = {name: to_device(getattr(mi, SURFEL_TYPES[name]), getattr(self, name), name)
+                   for name in SURFEL_ARRAYS}
+        self._device = device_cloud(surfels, self.octree, to_device(mi.Float, sh_area.ravel(),
+                                    'sh_area'), to_device(mi.Float, sh_power.ravel(), 'sh_power'))
+        self._harmonics = None
+        dr.eval(*device_arrays(self._device))
+        return self._device
+
+    def _host_harmonics(self):
+        """The node harmonics on the host (sh_area (M, 9), sh_power (M, 3, 9)),
+        downloaded once from the device where they were summed."""
         t = self.octree
-        sh_area, sh_power = harmonics if harmonics is not None else (
-            mi.Float(t.sh_area.ravel()), mi.Float(t.sh_power.ravel()))
-        f = self._device = DeviceCloud(
-            variant=mi.variant(), surfel_count=len(self), node_count=t.node_count,
-            extent=tuple(float(e) for e in t.bbox_max[0] - t.bbox_min[0]),
-            positions=mi.Point3f(self.positions.T), normals=mi.Vector3f(self.normals.T),
-            radii=mi.Float(self.radii), albedo=mi.Color3f(self.albedo.T),
-            emission=mi.Color3f(self.emission.T), radiance=mi.Color3f(self.radiance.T),
-            mirror=mi.Color3f(self.mirror.T),
-            bbox_min=mi.Point3f(t.bbox_min.T), bbox_max=mi.Point3f(t.bbox_max.T),
-            skip=mi.UInt32(t.skip.astype(np.uint32)), start=mi.UInt32(t.start.astype(np.uint32)),
-            count=mi.UInt32(t.count.astype(np.uint32)), is_leaf=mi.Bool(t.is_leaf),
-            area=mi.Float(t.area), radius_max=mi.Float(t.radius_max),
-            normal=mi.Vector3f(t.normal.T),
-            cone_cos=mi.Float(np.cos(t.cone_angle)),
-            cone_sin=mi.Float(np.sin(t.cone_angle)), sh_area=sh_area, sh_power=sh_power)
-        dr.eval(*[getattr(f, name) for name in f.__dataclass_fields__
-                  if name not in ('variant', 'surfel_count', 'node_count', 'extent')])
-        return f
+        if t.sh_area is None:
+            t.sh_area = to_host(self._device.sh_area, 'sh_area').reshape(-1, SH_COEFFS)
+        if t.sh_power is None:
+            t.sh_power = to_host(self._device.sh_power, 'sh_power').reshape(-1, 3, SH_COEFFS)
+        return t.sh_area, t.sh_power
 
     # -- files ---------------------------------------------------------------------------
     def save(self, path):
         """Writes the cloud to a compressed ``.npz`` file."""
+        self._host_harmonics()
         arrays = {name: getattr(self, name) for name in SURFEL_ARRAYS}
         arrays.update({'octree_' + name: getattr(self.octree, name) for name in Octree.ARRAYS})
         meta = {'version': FILE_VERSION, 'settings': self.settings, 'timings': self.timings,

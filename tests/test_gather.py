@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import mi_pcb
-from mi_pcb.node_harmonics import NodeHarmonics
 from mi_pcb.octree import build_octree
 from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gather
 from mi_pcb.scenes import cornell_box
@@ -76,7 +75,7 @@ def test02_without_clusters_gather_equals_reference_for_uniform_light(variants_a
     host, p, n = cornell_cloud
     cloud = host.device()
     ones = dr.full(mi.Color3f, 1.0, len(host))
-    power = NodeHarmonics(host.octree, host.normals, host.radii).power(ones)
+    power = host.node_harmonics().power(ones)
     settings = GatherSettings(max_solid_angle=0.0)
     rotation = index_rotation(dr.arange(mi.UInt32, dr.width(p)))
     g = gather(cloud, p, n, settings, radiance=ones, sh_power=power,
@@ -104,7 +103,7 @@ def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variants_ad_rgb, radius_sca
     p = dr.gather(mi.Point3f, cloud.positions, idx)
     n = dr.gather(mi.Vector3f, cloud.normals, idx)
     ones = dr.full(mi.Color3f, 1.0, len(host))
-    power = NodeHarmonics(host.octree, host.normals, host.radii).power(ones)
+    power = host.node_harmonics().power(ones)
     g = gather(cloud, p, n, GatherSettings(radius_scale=radius_scale), radiance=ones,
                sh_power=power)
     # Energy lost between discs: at most 2e-4 on average (what albedo 0.99 tolerates)
@@ -120,13 +119,14 @@ def test04_node_harmonics_on_device_match_host_build(variants_ad_rgb, cornell_cl
     tree = build_octree(host.positions, host.normals, host.radii, host.radiance)
     assert np.array_equal(tree.order, np.arange(len(host)))
     assert np.array_equal(tree.start, host.octree.start)
-    harmonics = NodeHarmonics(host.octree, host.normals, host.radii)
+    harmonics = host.node_harmonics()
     area = harmonics.area().numpy().reshape(-1, 9)
     power = harmonics.power(host.device().radiance).numpy().reshape(-1, 3, 9)
     assert np.allclose(area, tree.sh_area, atol=1e-5 * np.abs(tree.sh_area).max())
     assert np.allclose(power, tree.sh_power, atol=1e-5 * np.abs(tree.sh_power).max())
     # The bake's harmonics are the device's.
-    assert np.allclose(host.octree.sh_power, power, atol=1e-6 * np.abs(power).max())
+    assert np.allclose(host.device().sh_power.numpy().reshape(-1, 3, 9), power,
+                       atol=1e-6 * np.abs(power).max())
 
 
 def test05_settings_are_validated():
@@ -168,7 +168,7 @@ def wall_lit_floor(count, surfels, **extra):
     host = mi_pcb.bake(scene, surfels=surfels, light_samples=1)
     wall = (host.normals[:, 1] < -0.5).astype(np.float32)
     radiance = mi.Color3f(np.repeat(wall[None], 3, axis=0))
-    power = NodeHarmonics(host.octree, host.normals, host.radii).power(radiance)
+    power = host.node_harmonics().power(radiance)
     points = np.stack([np.linspace(-0.5, 0.5, count), np.full(count, 0.2), np.zeros(count)], 1)
     corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, 1], [-1, 1, 1]], np.float64)
     return host, radiance, power, points, corners

@@ -1,0 +1,80 @@
+"""The bake's data flow: each array crosses between host and device once, and one
+NodeHarmonics serves the bake and the bounces."""
+
+import io
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+import mi_pcb
+from mi_pcb import node_harmonics, transfers
+from mi_pcb.bake import relight
+from mi_pcb.point_cloud import PointCloud
+from mi_pcb.scenes import cornell_box
+from mi_pcb.settings import BakeSettings
+
+#: What a bake copies: the surfels' geometry down (the host builds the octree), the
+#: octree's order, node arrays and the node-harmonics index arrays up.
+DOWN = {'positions', 'normals', 'radii'}
+UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'is_leaf', 'area',
+      'radius_max', 'normal', 'cone_angle', 'leaf', 'level_nodes', 'level_parents'}
+
+
+def test01_a_bake_copies_each_array_once(variants_ad_rgb):
+    with transfers.counted() as copies:
+        cloud = mi_pcb.bake(cornell_box(16), surfels=3000, light_samples=2)
+    assert {name for direction, name in copies if direction == 'down'} == DOWN
+    assert {name for direction, name in copies if direction == 'up'} == UP
+    assert set(copies.values()) == {1}
+    # The light stays on the device until the cloud is saved: then each array comes
+    # down once, and a second save copies nothing.
+    with transfers.counted() as copies:
+        cloud.save(io.BytesIO())
+        assert set(copies.values()) == {1}
+        assert {name for _, name in copies} == {'albedo', 'emission', 'radiance', 'mirror',
+                                                'sh_area', 'sh_power'}
+        cloud.save(io.BytesIO())
+        assert set(copies.values()) == {1}
+
+
+def test02_host_copies_equal_the_device_arrays(variants_ad_rgb):
+    # What the host holds (sorted on the host) is what the device holds (sorted there).
+    cloud = mi_pcb.bake(cornell_box(16), surfels=3000, light_samples=2)
+    device = cloud.device()
+    for name in ('positions', 'normals', 'radii', 'radiance'):
+        on_device = np.asarray(getattr(device, name).numpy())
+        on_device = on_device.T if on_device.ndim == 2 else on_device
+        assert np.array_equal(getattr(cloud, name), on_device), name
+    # A saved and loaded cloud renders the same light: its harmonics made the trip.
+    buffer = io.BytesIO()
+    cloud.save(buffer)
+    buffer.seek(0)
+    loaded = PointCloud.load(buffer).device()
+    assert np.array_equal(loaded.sh_power.numpy(), device.sh_power.numpy())
+
+
+def test03_relighting_copies_nothing(variants_ad_rgb):
+    scene = cornell_box(16)
+    settings = BakeSettings(surfels=3000, light_samples=2)
+    cloud = mi_pcb.bake(scene, settings)
+    with transfers.counted() as copies:
+        lit = relight(cloud, scene, settings)
+        dr.eval(lit.device().radiance)
+    assert not copies
+    assert np.array_equal(lit.device().radiance.numpy(), cloud.device().radiance.numpy())
+
+
+def test04_one_node_harmonics_per_bake(variants_ad_rgb, monkeypatch):
+    made = []
+    original = node_harmonics.NodeHarmonics.__init__
+
+    def counting_init(self, *args):
+        made.append(self)
+        original(self, *args)
+    monkeypatch.setattr(node_harmonics.NodeHarmonics, '__init__', counting_init)
+    # A converged render: the bake sums the harmonics, every bounce re-sums their power.
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'light_samples': 2, 'max_depth': -1})
+    mi.render(cornell_box(8), integrator=pcb, spp=1)
+    assert pcb.bounce_solution().bounces >= 2
+    assert len(made) == 1
