@@ -50,12 +50,19 @@ def allocate_counts(areas, total):
     return np.where(areas > 0, np.maximum(counts, 1), 0)
 
 
-def systematic_counts(share):
-    """Integer counts summing to round(share.sum()) with every partial sum within 1/2 of
-    the shares' (systematic sampling): pieces much smaller than one surfel get one in
-    turn, in their order, instead of all rounding to zero."""
-    edges = np.round(np.concatenate(([0.0], np.cumsum(share))))
-    return np.diff(edges).astype(np.int64)
+def systematic_counts(share, spans):
+    """Integer counts summing to round(share.sum()) over each span (slices, one after the
+    other) with every partial sum within 1/2 of the shares' (systematic sampling):
+    pieces much smaller than one surfel get one in turn, in their order, instead of all
+    rounding to zero. The partial sums restart on every span (one cumsum each: one sum
+    over all spans less an offset would round otherwise)."""
+    partial = np.empty(len(share))
+    for span in spans:
+        np.cumsum(share[span], out=partial[span])
+    edges = np.round(partial)
+    before = np.concatenate(([0.0], edges[:-1]))
+    before[[span.start for span in spans]] = 0.0
+    return (edges - before).astype(np.int64)
 
 
 def _row_counts(piece_of_row, share_of_row, counts):
@@ -133,7 +140,7 @@ def _with_back_twins(s):
 
 @dataclass
 class _Pieces:
-    """A mesh cut into lattice pieces, each the image of the parameter square under
+    """Meshes cut into lattice pieces, each the image of the parameter square under
     p(s, t) = corner + s along + t across - taper s t along: parallelograms (taper 0,
     two triangles that share their longest edge) and single triangles (taper 1: rows
     parallel to the longest edge, shrinking to the apex at t = 1)."""
@@ -144,33 +151,47 @@ class _Pieces:
     area: np.ndarray     # (P,)
     tri_s: np.ndarray    # (P,) triangle holding the points with s >= t
     tri_t: np.ndarray    # (P,) triangle holding the points with s < t
+    mesh: np.ndarray     # (P,) the mesh the piece lies on
 
     def height(self):
         """Extent across the rows (perpendicular to `along`)."""
         return self.area * (1.0 + self.taper) / np.maximum(np.linalg.norm(self.along, axis=1),
                                                             1e-300)
 
-    def point(self, piece, s, t):
-        s, t = s[:, None], t[:, None]
-        return (self.corner[piece] + s * self.along[piece] + t * self.across[piece]
-                - (self.taper[piece, None] * s * t) * self.along[piece])
+    def point(self, piece, s_along, t_across):
+        """Points p(s, t) of the given pieces, as their x, y and z arrays (axis by axis:
+        the same floats as on (N, 3) rows, in a fraction of the time)."""
+        tapered = self.taper[piece] * s_along * t_across
+
+        def of_piece(vectors, axis):
+            return vectors[:, axis][piece]
+        return [of_piece(self.corner, axis) + s_along * of_piece(self.along, axis)
+                + t_across * of_piece(self.across, axis) - tapered * of_piece(self.along, axis)
+                for axis in range(3)]
 
 
-def _mesh_pieces(vertices, faces):
-    """Lattice pieces of a triangle mesh, in the order of their first triangle."""
-    v = vertices[faces]                                  # (T, 3 corners, 3)
-    area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1)
+def _mesh_pieces(vertices, faces, mesh_of_face):
+    """Lattice pieces of triangle meshes stacked into one vertex and one face array (faces
+    index the stacked vertices, mesh_of_face is nondecreasing), in the order of their
+    first triangle: mesh by mesh."""
+    corners = vertices[faces]                                      # (T, 3 corners, 3)
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                         corners[:, 2] - corners[:, 0]), axis=1)
     # Edge k lies opposite corner k; the longest one is the base, its opposite the apex.
-    edge_len = np.linalg.norm(v[:, [2, 0, 1]] - v[:, [1, 2, 0]], axis=2)
+    edge_len = np.linalg.norm(corners[:, [2, 0, 1]] - corners[:, [1, 2, 0]], axis=2)
     apex = np.argmax(edge_len, axis=1)
-    rows = np.arange(len(faces))
-    a, b, c = v[rows, (apex + 1) % 3], v[rows, (apex + 2) % 3], v[rows, apex]
+    triangles = np.arange(len(faces))
+    base_start = corners[triangles, (apex + 1) % 3]
+    base_end = corners[triangles, (apex + 2) % 3]
+    apex_point = corners[triangles, apex]
 
-    # Pairs: triangles whose longest edges join the same two points (by position: split
-    # vertices share none of their indices) and whose apexes mirror each other through
-    # its midpoint, to float32 precision of the coordinates.
-    ends = np.stack((a, b), axis=1).astype(np.float32)
-    _, point_id = np.unique(ends.reshape(-1, 3).view(np.dtype((np.void, 12))),
+    # Pairs: triangles of one mesh whose longest edges join the same two points (by
+    # position: split vertices share none of their indices) and whose apexes mirror each
+    # other through its midpoint, to float32 precision of the coordinates.
+    ends = np.empty((len(faces), 2, 4), np.float32)
+    ends[:, 0, :3], ends[:, 1, :3] = base_start, base_end
+    ends.view(np.int32)[:, :, 3] = mesh_of_face[:, None]   # no point is on two meshes
+    _, point_id = np.unique(ends.reshape(-1, 4).view(np.dtype((np.void, 16))),
                             return_inverse=True)
     point_id = point_id.reshape(-1, 2).astype(np.int64)
     key = np.min(point_id, axis=1) * (int(point_id.max()) + 1) + np.max(point_id, axis=1)
@@ -179,48 +200,70 @@ def _mesh_pieces(vertices, faces):
     alone = np.ones(len(order) + 1, bool)
     alone[1:-1] = ~same
     # Exactly two triangles on the edge: order[i], order[i + 1] with i a pair start.
-    first = np.flatnonzero(same & alone[:-2] & alone[2:])
-    t1, t2 = order[first], order[first + 1]
-    scale = np.max(np.abs(np.concatenate((a[t1], b[t1], c[t1], c[t2]), axis=1)), axis=1)
-    mirror = np.linalg.norm(c[t1] + c[t2] - a[t1] - b[t1], axis=1)
-    flat = mirror <= 16 * np.finfo(np.float32).eps * (scale + edge_len[t1, apex[t1]])
-    flat &= (area[t1] > 0) & (area[t2] > 0)
-    t1, t2 = t1[flat], t2[flat]
+    pair_start = np.flatnonzero(same & alone[:-2] & alone[2:])
+    first, second = order[pair_start], order[pair_start + 1]
+    scale = np.max(np.abs(np.concatenate((base_start[first], base_end[first], apex_point[first],
+                                          apex_point[second]), axis=1)), axis=1)
+    mirror = np.linalg.norm(apex_point[first] + apex_point[second] - base_start[first]
+                            - base_end[first], axis=1)
+    flat = mirror <= 16 * np.finfo(np.float32).eps * (scale + edge_len[first, apex[first]])
+    flat &= (area[first] > 0) & (area[second] > 0)
+    first, second = first[flat], second[flat]
     paired = np.zeros(len(faces), bool)
-    paired[t1] = paired[t2] = True
+    paired[first] = paired[second] = True
     single = np.flatnonzero(~paired)
 
-    # Parallelogram a, c1, b, c2: edges from a to either apex, rows along the longer.
-    e1, e2 = c[t1] - a[t1], c[t2] - a[t1]
-    swap = np.linalg.norm(e2, axis=1) > np.linalg.norm(e1, axis=1)
-    along = np.where(swap[:, None], e2, e1)
-    across = np.where(swap[:, None], e1, e2)
-    # Points with more of e1 than of e2 lie in t1's half.
-    tri_s = np.where(swap, t2, t1)
-    tri_t = np.where(swap, t1, t2)
-    parts = _Pieces(corner=np.concatenate((a[t1], a[single])),
-                    along=np.concatenate((along, b[single] - a[single])),
-                    across=np.concatenate((across, c[single] - a[single])),
-                    taper=np.concatenate((np.zeros(len(t1)), np.ones(len(single)))),
-                    area=np.concatenate((area[t1] + area[t2], area[single])),
-                    tri_s=np.concatenate((tri_s, single)), tri_t=np.concatenate((tri_t, single)))
-    first_triangle = np.argsort(np.concatenate((np.minimum(t1, t2), single)), kind='stable')
-    return _Pieces(*(getattr(parts, f)[first_triangle] for f in _Pieces.__dataclass_fields__))
+    # Parallelogram base_start, apex 1, base_end, apex 2: edges from base_start to either
+    # apex, rows along the longer.
+    to_apex1 = apex_point[first] - base_start[first]
+    to_apex2 = apex_point[second] - base_start[first]
+    swap = np.linalg.norm(to_apex2, axis=1) > np.linalg.norm(to_apex1, axis=1)
+    along = np.where(swap[:, None], to_apex2, to_apex1)
+    across = np.where(swap[:, None], to_apex1, to_apex2)
+    # Points with more of to_apex1 than of to_apex2 lie in the first triangle's half.
+    tri_s = np.where(swap, second, first)
+    tri_t = np.where(swap, first, second)
+    parts = _Pieces(corner=np.concatenate((base_start[first], base_start[single])),
+                    along=np.concatenate((along, base_end[single] - base_start[single])),
+                    across=np.concatenate((across, apex_point[single] - base_start[single])),
+                    taper=np.concatenate((np.zeros(len(first)), np.ones(len(single)))),
+                    area=np.concatenate((area[first] + area[second], area[single])),
+                    tri_s=np.concatenate((tri_s, single)), tri_t=np.concatenate((tri_t, single)),
+                    mesh=mesh_of_face[np.concatenate((first, single))])
+    first_triangle = np.argsort(np.concatenate((np.minimum(first, second), single)), kind='stable')
+    return _Pieces(*(getattr(parts, field)[first_triangle]
+                     for field in _Pieces.__dataclass_fields__))
 
 
-def _barycentric(p, v0, v1, v2):
-    """Barycentric coordinates (b1, b2) of points p in triangles (v0, v1, v2)."""
-    e1, e2, d = v1 - v0, v2 - v0, p - v0
-    d11, d12, d22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
-    d1, d2 = (d * e1).sum(1), (d * e2).sum(1)
+def _barycentric(point, corner0, corner1, corner2):
+    """Barycentric coordinates (b1, b2) of points in triangles (corner0, corner1, corner2),
+    each given as its x, y and z arrays."""
+    def minus(x, y):
+        return [x_axis - y_axis for x_axis, y_axis in zip(x, y)]
+
+    def dot(x, y):
+        return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]   # ((x + y) + z), as numpy's sum
+    edge1, edge2, offset = minus(corner1, corner0), minus(corner2, corner0), minus(point, corner0)
+    d11, d12, d22 = dot(edge1, edge1), dot(edge1, edge2), dot(edge2, edge2)
+    d1, d2 = dot(offset, edge1), dot(offset, edge2)
     det = np.maximum(d11 * d22 - d12 * d12, 1e-300)
     b1 = np.clip((d22 * d1 - d12 * d2) / det, 0.0, 1.0)
     b2 = np.clip((d11 * d2 - d12 * d1) / det, 0.0, 1.0 - b1)
     return b1, b2
 
 
-def mesh_lattice(vertices, faces, count):
-    """`count` surfels over a triangle mesh: (triangle, barycentric b1, b2, area) each.
+def _segment_starts(segment_of, segments):
+    """Index of each segment's first element in an array sorted by segment, and the
+    segments' sizes."""
+    sizes = np.bincount(segment_of, minlength=segments)
+    return np.cumsum(sizes) - sizes, sizes
+
+
+def mesh_lattice(vertices, faces, counts, mesh_of_face=None):
+    """counts[m] surfels over each mesh m of triangle meshes stacked into one vertex and
+    one face array (faces index the stacked vertices; mesh_of_face, nondecreasing, says
+    which mesh each face is on; None: one mesh, counts a number). Returns (triangle,
+    barycentric b1, b2, area, mesh) for each surfel, mesh by mesh.
 
     Why a lattice of rows per piece: sampling the mesh through its triangle
     distribution (Mitsuba's sample_position) warps a stratified square into each
@@ -231,42 +274,68 @@ def mesh_lattice(vertices, faces, count):
     a surfel within a disc's reach of every point up to the edges; quads (two
     triangles) take one lattice, so their diagonal is no seam. Pieces far smaller than
     a surfel get one in turn (systematic), and lend their area to the next piece that
-    has one."""
-    pieces = _mesh_pieces(vertices, faces)
-    counts = systematic_counts(pieces.area / pieces.area.sum() * count)
-    has = counts > 0
-    owner = np.minimum.accumulate(np.where(has, np.arange(len(counts)), len(counts))[::-1])[::-1]
-    owner[owner == len(counts)] = np.flatnonzero(has)[-1]
-    area = np.bincount(owner, weights=pieces.area, minlength=len(counts))
+    has one.
+
+    All meshes are placed at once (numpy over all their pieces); each one's surfels are
+    those it would get alone."""
+    if mesh_of_face is None:
+        mesh_of_face = np.zeros(len(faces), np.int64)
+    counts = np.atleast_1d(counts)
+    meshes = len(counts)
+    pieces = _mesh_pieces(vertices, faces, mesh_of_face)
+    piece_count = len(pieces.area)
+    mesh_start, pieces_per_mesh = _segment_starts(pieces.mesh, meshes)
+    spans = [slice(start, start + size) for start, size in zip(mesh_start.tolist(),
+                                                               pieces_per_mesh.tolist())]
+    # Each mesh's area by numpy's pairwise sum, as np.sum of that mesh alone (reduceat
+    # adds in another order).
+    mesh_area = np.array([pieces.area[span].sum() for span in spans])
+    piece_counts = systematic_counts(pieces.area / mesh_area[pieces.mesh] * counts[pieces.mesh],
+                                     spans)
+    has = piece_counts > 0
+    # Owner: the next piece of the mesh with a surfel, else the mesh's last one.
+    index = np.arange(piece_count)
+    owner = np.minimum.accumulate(np.where(has, index, piece_count)[::-1])[::-1]
+    last_owner = np.maximum.reduceat(np.where(has, index, -1), mesh_start)
+    elsewhere = owner == piece_count
+    elsewhere[~elsewhere] = pieces.mesh[owner[~elsewhere]] != pieces.mesh[~elsewhere]
+    owner[elsewhere] = last_owner[pieces.mesh[elsewhere]]
+    area = np.bincount(owner, weights=pieces.area, minlength=piece_count)
     # Rows of square cells; a row's share of the piece is its length times its height.
-    piece_of_row, k = _rows(np.where(has, row_count(pieces.height(), pieces.area, counts), 0))
-    rows = np.bincount(piece_of_row, minlength=len(counts))[piece_of_row]
-    t0, t1 = k / rows, (k + 1) / rows
+    piece_of_row, row_in_piece = _rows(
+        np.where(has, row_count(pieces.height(), pieces.area, piece_counts), 0))
+    rows = np.bincount(piece_of_row, minlength=piece_count)[piece_of_row]
+    row_bottom, row_top = row_in_piece / rows, (row_in_piece + 1) / rows
     taper = pieces.taper[piece_of_row]
-    width = (t1 - t0) * (1.0 - 0.5 * taper * (t0 + t1))            # integral of 1 - taper t
-    moment = (t1 ** 2 - t0 ** 2) / 2 - taper * (t1 ** 3 - t0 ** 3) / 3
-    share = width / (1.0 - 0.5 * taper)
-    row, s, fraction = row_lattice(counts, piece_of_row, share)
+    # The integral of 1 - taper t over the row, and of t (1 - taper t).
+    width = (row_top - row_bottom) * (1.0 - 0.5 * taper * (row_bottom + row_top))
+    moment = (row_top ** 2 - row_bottom ** 2) / 2 - taper * (row_top ** 3 - row_bottom ** 3) / 3
+    row_share = width / (1.0 - 0.5 * taper)
+    row, s_along, fraction = row_lattice(piece_counts, piece_of_row, row_share)
     piece = piece_of_row[row]
-    t = (moment / width)[row]                                       # the row's centroid
+    t_across = (moment / width)[row]                                   # the row's centroid
+    mesh = pieces.mesh[piece]
     # A piece with one surfel (smaller than a cell) takes it at a stratified point drawn
     # uniformly over its area, not at its centroid: the centroids of a fan of slivers
     # lie on one arc (85 % of such a floor was outside every disc's reach).
-    lone = counts[piece] == 1
-    if lone.any():
+    lone = np.flatnonzero(piece_counts[piece] == 1)
+    if len(lone):
         # Low-discrepancy in both coordinates and uncorrelated with the pieces' order
         # (a Hammersley point's first coordinate grows with it): radical inverse and
-        # the golden-ratio sequence.
-        k = np.arange(int(lone.sum()))
-        u, v = radical_inverse_2(k), np.modf(k * 0.6180339887498949 + 0.5)[0]
+        # the golden-ratio sequence, numbered from 0 on every mesh.
+        lone_mesh = mesh[lone]
+        number = np.arange(len(lone)) - np.searchsorted(lone_mesh, lone_mesh)
+        radical, golden = radical_inverse_2(number), np.modf(number * 0.6180339887498949 + 0.5)[0]
         tapered = pieces.taper[piece[lone]] > 0
-        s[lone] = u
-        t[lone] = np.where(tapered, 1.0 - np.sqrt(1.0 - v), v)   # density 1 - t on a triangle
-    p = pieces.point(piece, s, t)
-    triangle = np.where(s >= t, pieces.tri_s[piece], pieces.tri_t[piece])
-    v = vertices[faces[triangle]]
-    b1, b2 = _barycentric(p, v[:, 0], v[:, 1], v[:, 2])
-    return triangle, b1, b2, area[piece] * fraction
+        s_along[lone] = radical
+        t_across[lone] = np.where(tapered, 1.0 - np.sqrt(1.0 - golden), golden)  # density 1 - t
+    points = pieces.point(piece, s_along, t_across)
+    triangle = np.where(s_along >= t_across, pieces.tri_s[piece], pieces.tri_t[piece])
+    coordinates = np.ascontiguousarray(vertices.T)
+    corner_vertices = (faces[:, corner][triangle] for corner in range(3))
+    b1, b2 = _barycentric(points, *([axis[vertex] for axis in coordinates]
+                                    for vertex in corner_vertices))
+    return triangle, b1, b2, area[piece] * fraction, mesh
 
 
 def radical_inverse_2(k):
@@ -280,14 +349,18 @@ def radical_inverse_2(k):
     return k.astype(np.float64) / 2.0**32
 
 
-def hammersley(count):
-    """`count` Hammersley points of the unit square, (k + 1/2) / c by the radical inverse
-    of k: parameters for shapes other than meshes. (A lattice of rows through their
-    sample_position was tried: it covers a rectangle and a disk to the edges, but a
-    closed sphere of 5 000 surfels lost 5.6e-4 of its hemispheres to it and 2e-4 or
-    less to these points.)"""
-    k = np.arange(count)
-    return (k + 0.5) / count, radical_inverse_2(k) + 0.5 / np.exp2(np.ceil(np.log2(max(count, 2))))
+def hammersley(counts):
+    """Hammersley points of the unit square, counts[i] for shape i one after the other:
+    the k-th of c is ((k + 1/2) / c, radical_inverse_2(k) + 1 / (2 c')), c' = c rounded
+    up to a power of two: parameters for shapes other than meshes. (A lattice of rows
+    through their sample_position was tried: it covers a rectangle and a disk to the
+    edges, but a closed sphere of 5 000 surfels lost 5.6e-4 of its hemispheres to it and
+    2e-4 or less to these points.)"""
+    counts = np.atleast_1d(counts)
+    count = np.repeat(counts, counts)
+    index = np.arange(len(count)) - np.repeat(np.cumsum(counts) - counts, counts)
+    return ((index + 0.5) / count,
+            radical_inverse_2(index) + 0.5 / np.exp2(np.ceil(np.log2(np.maximum(count, 2)))))
 
 
 def see_through_flags(flags):
@@ -323,50 +396,175 @@ def in_stable_order(shapes):
     return sorted(shapes, key=key)
 
 
+def _to_device(array_type, values, dtype):
+    """`values` as a Dr.Jit array, read from a 64-byte aligned copy. Dr.Jit reads numpy
+    memory in place, and a kernel's code (so its cache key) records whether its inputs
+    are aligned: an input that happened to lie elsewhere compiled the kernel anew."""
+    values = np.ascontiguousarray(values, dtype)
+    storage = np.empty(values.nbytes + 64, np.uint8)
+    offset = -storage.ctypes.data % 64
+    aligned = storage[offset:offset + values.nbytes].view(dtype)
+    aligned[:] = values.ravel()
+    return array_type(aligned)
+
+
+@dataclass
+class _StackedMeshes:
+    """Meshes' buffers, one after the other; faces index the stacked vertices."""
+    vertices: np.ndarray       # (V, 3) float32
+    faces: np.ndarray          # (T, 3) int64
+    mesh_of_face: np.ndarray   # (T,)
+    texcoords: np.ndarray      # (V, 2) float32, zero on meshes without texcoords
+
+    @classmethod
+    def of(cls, meshes):
+        positions = [mesh.vertex_positions_buffer().numpy().reshape(-1, 3) for mesh in meshes]
+        faces = [mesh.faces_buffer().numpy().reshape(-1, 3).astype(np.int64) for mesh in meshes]
+        vertex_counts = np.array([len(mesh_positions) for mesh_positions in positions])
+        vertex_starts = np.cumsum(vertex_counts) - vertex_counts
+        texcoords = np.zeros((vertex_counts.sum(), 2), np.float32)
+        for mesh, start, vertex_count in zip(meshes, vertex_starts, vertex_counts):
+            if mesh.has_vertex_texcoords():
+                texcoords[start:start + vertex_count] = \
+                    mesh.vertex_texcoords_buffer().numpy().reshape(-1, 2)
+        return cls(vertices=np.concatenate(positions),
+                   faces=np.concatenate([mesh_faces + start
+                                         for mesh_faces, start in zip(faces, vertex_starts)]),
+                   mesh_of_face=np.repeat(np.arange(len(meshes)),
+                                          [len(mesh_faces) for mesh_faces in faces]),
+                   texcoords=texcoords)
+
+
+@dataclass
+class _Placement:
+    """Where area mode puts each surfel, on the host: its shape (an index into the shapes
+    sampled), the triangle and barycentrics (b1, b2) on a mesh or the Hammersley point
+    (the sample of sample_position) elsewhere, and the area it stands for."""
+    shape: np.ndarray      # (N,) int64
+    triangle: np.ndarray   # (N,) uint32: a face of the stacked meshes, 0 off meshes
+    sample: np.ndarray     # (2, N) float32: (b1, b2) or the Hammersley point
+    area: np.ndarray       # (N,) float32
+
+
+def _place(shapes, areas, counts, is_mesh, meshes):
+    """counts[i] surfels on shapes[i] (of area areas[i]), shape by shape in order: all
+    meshes' lattices at once, all other shapes' Hammersley points at once."""
+    mesh_shapes, other_shapes = np.flatnonzero(is_mesh), np.flatnonzero(~is_mesh)
+    sizes = counts.copy()
+    if meshes is not None:
+        triangle, b1, b2, mesh_area, mesh_of_point = mesh_lattice(
+            meshes.vertices.astype(np.float64), meshes.faces, counts[mesh_shapes],
+            meshes.mesh_of_face)
+        mesh_point_start, sizes[mesh_shapes] = _segment_starts(mesh_of_point, len(mesh_shapes))
+    shape_start = np.cumsum(sizes) - sizes
+    shape_of_surfel = np.repeat(np.arange(len(shapes)), sizes)
+    placement = _Placement(shape=shape_of_surfel,
+                           triangle=np.zeros(len(shape_of_surfel), np.uint32),
+                           sample=np.zeros((2, len(shape_of_surfel)), np.float32),
+                           area=np.zeros(len(shape_of_surfel), np.float32))
+    if meshes is not None:
+        at = (shape_start[mesh_shapes][mesh_of_point] + np.arange(len(mesh_of_point))
+              - mesh_point_start[mesh_of_point])
+        placement.triangle[at] = triangle
+        placement.sample[0, at], placement.sample[1, at] = b1, b2
+        placement.area[at] = mesh_area
+    if len(other_shapes):
+        at = np.flatnonzero(~is_mesh[shape_of_surfel])
+        placement.sample[0, at], placement.sample[1, at] = hammersley(counts[other_shapes])
+        placement.area[at] = np.repeat(areas[other_shapes] / counts[other_shapes],
+                                       counts[other_shapes])
+    return placement
+
+
+#: Bits of a shape's kind in sample_area's kernel.
+_MESH, _FLIPPED, _TEXCOORDS = 1, 2, 4
+
+
+def _mesh_surface(meshes, triangle, barycentric, kind, on_mesh):
+    """Position, face normal and uv at barycentrics (b1, b2) of triangles of stacked
+    meshes (lanes on_mesh), by the operations of Mitsuba's
+    Mesh::compute_surface_interaction (the same floats), for all meshes at once."""
+    faces = _to_device(mi.UInt32, meshes.faces, np.uint32)
+    vertices = _to_device(mi.Float, meshes.vertices, np.float32)
+    texcoords = _to_device(mi.Float, meshes.texcoords, np.float32)
+    corner = dr.gather(mi.Vector3u, faces, triangle, on_mesh)
+    p0, p1, p2 = (dr.gather(mi.Point3f, vertices, vertex, on_mesh) for vertex in corner)
+    uv0, uv1, uv2 = (dr.gather(mi.Point2f, texcoords, vertex, on_mesh) for vertex in corner)
+    b1, b2 = barycentric.x, barycentric.y
+    b0 = 1.0 - b1 - b2
+    position = dr.fma(p0, b0, dr.fma(p1, b1, p2 * b2))
+    normal = mi.Normal3f(dr.normalize(dr.cross(p1 - p0, p2 - p0)))
+    normal = dr.select((kind & _FLIPPED) != 0, -normal, normal)
+    uv = dr.select((kind & _TEXCOORDS) != 0, dr.fma(uv2, b2, dr.fma(uv1, b1, uv0 * b0)),
+                   barycentric)
+    return position, normal, uv
+
+
 def sample_area(scene, count):
     """Surfels over every shape in proportion to area (``area`` mode): on meshes a
     lattice of rows per quad or triangle that reaches its edges, elsewhere Hammersley
-    points through the shape's sample_position. None where the scene has no area."""
+    points through the shape's sample_position. None where the scene has no area.
+
+    The placement is computed on the host for all shapes at once, then one kernel
+    evaluates it for all of them (meshes by their stacked buffers, other shapes through
+    one vectorized sample_position): per-shape values reach it as arrays, never as
+    literals in its code, so it compiles once for any number of shapes."""
     shapes = in_stable_order(scene.shapes())
     # Mitsuba gives instances no area or sampling: they are skipped, with one warning.
-    instances = [s for s in shapes if _is_instance(s)]
+    instances = [shape for shape in shapes if _is_instance(shape)]
     if instances:
         warnings.warn(f"mi_pcb: surfel_mode='area' cannot sample instances: {len(instances)} "
                       "get no surfels (surfel_mode='camera' places surfels on them)",
                       stacklevel=3)
-        shapes = [s for s in shapes if not _is_instance(s)]
+        shapes = [shape for shape in shapes if not _is_instance(shape)]
     shapes, areas = _usable(shapes)
     if not shapes:
         return None
     counts = allocate_counts(areas, count)
+    is_mesh = np.array([shape.is_mesh() for shape in shapes])
+    meshes = _StackedMeshes.of([shape for shape in shapes if shape.is_mesh()]) \
+        if is_mesh.any() else None
+    placement = _place(shapes, areas, counts, is_mesh, meshes)
 
-    # Meshes on the host from their triangles; other shapes through sample_position.
-    parts, area_parts, id_parts = [], [], []
-    for i, shape in enumerate(shapes):
-        if shape.is_mesh():
-            vertices = shape.vertex_positions_buffer().numpy().reshape(-1, 3).astype(np.float64)
-            faces = shape.faces_buffer().numpy().reshape(-1, 3).astype(np.int64)
-            triangle, b1, b2, area = mesh_lattice(vertices, faces, counts[i])
-            pi = dr.zeros(mi.PreliminaryIntersection3f, len(area))
-            pi.prim_index = mi.UInt32(triangle.astype(np.uint32))
-            pi.prim_uv = mi.Point2f(b1.astype(np.float32), b2.astype(np.float32))
-            pi.t = 1.0
-            si = shape.compute_surface_interaction(dr.zeros(mi.Ray3f, len(area)), pi)
-            parts.append((si.p, si.n, si.uv))
+    # Lanes: the surfels, then a twin facing -n of every surfel whose material reflects
+    # on both sides.
+    two_sided = np.array([mi.has_flag(flags, mi.BSDFFlags.BackSide)
+                          and mi.has_flag(flags, mi.BSDFFlags.Smooth)
+                          for flags in (shape.bsdf().flags() for shape in shapes)])
+    surfels = len(placement.shape)
+    lane_of = np.concatenate((np.arange(surfels), np.flatnonzero(two_sided[placement.shape])))
+    kind = np.array([(_MESH | _FLIPPED * shape.has_flipped_normals()
+                      | _TEXCOORDS * shape.has_vertex_texcoords()) if shape.is_mesh() else 0
+                     for shape in shapes], np.uint32)
+    registry_id = np.array([dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0]
+                            for shape in shapes], np.uint32)
+    lane_shape = placement.shape[lane_of]
+    shape_id = _to_device(mi.UInt32, registry_id[lane_shape], np.uint32)
+    lane_kind = _to_device(mi.UInt32, kind[lane_shape], np.uint32)
+    sample = mi.Point2f(_to_device(mi.Float, placement.sample[0, lane_of], np.float32),
+                        _to_device(mi.Float, placement.sample[1, lane_of], np.float32))
+    on_mesh = (lane_kind & _MESH) != 0
+
+    # Device: one kernel for every lane.
+    if meshes is not None:
+        position, normal, uv = _mesh_surface(
+            meshes, _to_device(mi.UInt32, placement.triangle[lane_of], np.uint32), sample,
+            lane_kind, on_mesh)
+    if not is_mesh.all():
+        others = dr.reinterpret_array(mi.ShapePtr, dr.select(on_mesh, 0, shape_id))
+        drawn = others.sample_position(0.0, sample, ~on_mesh)
+        surface = (drawn.p, drawn.n, drawn.uv)
+        if meshes is None:
+            # Broadcast fields that come out of the call as constants, if any.
+            position, normal, uv = (field + dr.zeros(type(field), len(lane_of))
+                                    for field in surface)
         else:
-            u, v = hammersley(counts[i])
-            ps = shape.sample_position(0.0, mi.Point2f(u.astype(np.float32),
-                                                       v.astype(np.float32)))
-            # Broadcast fields a shape returns as constants (a rectangle's normal).
-            parts.append(tuple(x + dr.zeros(type(x), len(u)) for x in (ps.p, ps.n, ps.uv)))
-            area = np.full(len(u), areas[i] / counts[i])
-        area_parts.append(area)
-        id_parts.append(np.full(len(area), dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0],
-                                np.uint32))
-    p, n, uv = (concat([part[k] for part in parts]) for k in range(3))
-    s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=mi.Float(np.concatenate(area_parts)),
-                      shape=mi.UInt32(np.concatenate(id_parts)))
-    return _with_back_twins(s)
+            position, normal, uv = (dr.select(on_mesh, on, off) for on, off in
+                                    zip((position, normal, uv), surface))
+    twin = dr.arange(mi.UInt32, len(lane_of)) >= dr.opaque(mi.UInt32, surfels)
+    return SurfelSamples(p=position, n=dr.select(twin, -normal, normal), n_geo=normal, uv=uv,
+                         area=_to_device(mi.Float, placement.area[lane_of], np.float32),
+                         shape=shape_id)
 
 
 def _camera_rays(sensor, grid, frustum_scale):

@@ -3,7 +3,8 @@
     MI_PCB_CACHE= .venv/bin/python scripts/measure_sampling.py [area|camera|octree]...
 
 area:   area-mode sampling of a scene of 71 shapes (rectangles, cubes, spheres), cold,
-        then warm: the same scene again and a fresh load of it.
+        then warm: the same scene again and a fresh load of it; kernel launches and
+        kernels not in Dr.Jit's memory of a warm run, and of a new scene of 50 shapes.
 camera: camera-mode sampling of scenes/large_scene.xml at 200 000 surfels, warm.
 octree: build_octree against one stable np.argsort of its Morton keys (2e5, 1e6).
 """
@@ -45,6 +46,17 @@ def timed(f, repeat=3):
 
 
 def area():
+    def kernels(f):
+        """Kernel launches of f() and how many of its kernels missed Dr.Jit's in-memory
+        cache (compiled, or loaded from its disk cache)."""
+        dr.set_flag(dr.JitFlag.KernelHistory, True)
+        dr.kernel_history()
+        f()
+        history = dr.kernel_history()
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+        return len(history), sum(1 for k in history
+                                 if k['type'] == dr.KernelType.JIT and not k['cache_hit'])
+
     settings = BakeSettings(surfels=200_000)
     scene = mi.load_dict(many_shapes())
     start = time.perf_counter()
@@ -53,6 +65,13 @@ def area():
           f'same scene {timed(lambda: sample_surfels(scene, settings)):.3f} s, '
           f'fresh load {timed(lambda: sample_surfels(mi.load_dict(many_shapes()), settings)) :.3f} s '
           f'(load included; load alone {timed(lambda: mi.load_dict(many_shapes())):.3f} s)')
+    # Warm: the same scene again, then a scene of another number of shapes, never sampled.
+    for label, sampled in (('same scene', scene),
+                           ('50 shapes, new', mi.load_dict(many_shapes(50)))):
+        start = time.perf_counter()
+        launches, new = kernels(lambda: sample_surfels(sampled, settings))
+        print(f'  warm, {label}: {time.perf_counter() - start:.3f} s, {launches} kernel launches, '
+              f'{new} kernels not in memory')
 
 
 def camera():

@@ -3,6 +3,7 @@
 import math
 import os
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 import pytest
@@ -301,3 +302,40 @@ def test15_one_integrator_renders_a_scene_without_area_after_one_with(variants_a
         with pytest.warns(UserWarning, match='zero or non-finite area'):
             image = np.array(mi.render(empty, integrator=integrator, spp=1))
         assert np.allclose(image, 0.5, rtol=1e-6)
+
+
+def row_of_shapes(count, scale):
+    """`count` rectangles, cubes and spheres in a row, every fourth one two-sided."""
+    T = mi.ScalarTransform4f
+    scene = {'type': 'scene'}
+    for i in range(count):
+        bsdf = {'type': 'twosided', 'bsdf': {'type': 'diffuse'}} if i % 4 == 0 else \
+            {'type': 'diffuse'}
+        scene[f'shape{i}'] = {'type': ('rectangle', 'cube', 'sphere')[i % 3], 'bsdf': bsdf,
+                              'to_world': T().translate([2.0 * i, 0, 0]).scale(scale + 0.01 * i)}
+    return mi.load_dict(scene)
+
+
+def test16_area_mode_compiles_once_for_any_number_of_shapes(variants_ad_rgb):
+    # Area mode places every shape's surfels in one kernel whose per-shape values (vertex
+    # buffers, shape ids, where each shape's surfels start) reach it as arrays, never as
+    # literals in its code. So once it has run, neither the same scene again nor a scene
+    # of another number of shapes, sizes and places compiles a kernel: 0 kernels missed
+    # Dr.Jit's in-memory cache. (The placement before it compiled one per shape of every
+    # new scene, their offsets in one concatenation being literals: 49 for 50 shapes.)
+    from mi_pcb.settings import BakeSettings
+    from mi_pcb.surfels import sample_surfels
+    settings = BakeSettings(surfels=5000)
+    first = row_of_shapes(12, 0.5)
+    sample_surfels(first, settings)
+    for scene in (first, row_of_shapes(31, 0.3)):
+        dr.set_flag(dr.JitFlag.KernelHistory, True)
+        try:
+            dr.kernel_history()
+            samples = sample_surfels(scene, settings)
+            history = dr.kernel_history()
+        finally:
+            dr.set_flag(dr.JitFlag.KernelHistory, False)
+        assert len(samples) > 5000   # the surfels and the two-sided shapes' twins
+        compiled = [k for k in history if k['type'] == dr.KernelType.JIT and not k['cache_hit']]
+        assert len(compiled) == 0
