@@ -66,8 +66,9 @@ def area():
           f'fresh load {timed(lambda: sample_surfels(mi.load_dict(many_shapes()), settings)) :.3f} s '
           f'(load included; load alone {timed(lambda: mi.load_dict(many_shapes())):.3f} s)')
     # Warm: the same scene again, then a scene of another number of shapes, never sampled.
-    for label, sampled in (('same scene', scene),
-                           ('50 shapes, new', mi.load_dict(many_shapes(50)))):
+    for label, load in (('same scene', lambda: scene),
+                        ('50 shapes, new', lambda: mi.load_dict(many_shapes(50)))):
+        sampled = load()
         start = time.perf_counter()
         launches, new = kernels(lambda: sample_surfels(sampled, settings))
         print(f'  warm, {label}: {time.perf_counter() - start:.3f} s, {launches} kernel launches, '
