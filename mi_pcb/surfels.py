@@ -12,6 +12,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from .transfers import to_device
+
 #: Most surfaces one camera ray is followed through.
 MAX_LAYERS = 64
 
@@ -396,18 +398,6 @@ def in_stable_order(shapes):
     return sorted(shapes, key=key)
 
 
-def _to_device(array_type, values, dtype):
-    """`values` as a Dr.Jit array, read from a 64-byte aligned copy. Dr.Jit reads numpy
-    memory in place, and a kernel's code (so its cache key) records whether its inputs
-    are aligned: an input that happened to lie elsewhere compiled the kernel anew."""
-    values = np.ascontiguousarray(values, dtype)
-    storage = np.empty(values.nbytes + 64, np.uint8)
-    offset = -storage.ctypes.data % 64
-    aligned = storage[offset:offset + values.nbytes].view(dtype)
-    aligned[:] = values.ravel()
-    return array_type(aligned)
-
-
 @dataclass
 class _StackedMeshes:
     """Meshes' buffers, one after the other; faces index the stacked vertices."""
@@ -484,9 +474,12 @@ def _mesh_surface(meshes, triangle, barycentric, kind, on_mesh):
     """Position, face normal and uv at barycentrics (b1, b2) of triangles of stacked
     meshes (lanes on_mesh), by the operations of Mitsuba's
     Mesh::compute_surface_interaction (the same floats), for all meshes at once."""
-    faces = _to_device(mi.UInt32, meshes.faces, np.uint32)
-    vertices = _to_device(mi.Float, meshes.vertices, np.float32)
-    texcoords = _to_device(mi.Float, meshes.texcoords, np.float32)
+    # Flat buffers, as Mitsuba's meshes hold them.
+    faces = to_device(mi.UInt32, np.ravel(meshes.faces).astype(np.uint32), 'mesh_faces')
+    vertices = to_device(mi.Float, np.ravel(meshes.vertices).astype(np.float32),
+                         'mesh_vertices')
+    texcoords = to_device(mi.Float, np.ravel(meshes.texcoords).astype(np.float32),
+                          'mesh_texcoords')
     corner = dr.gather(mi.Vector3u, faces, triangle, on_mesh)
     p0, p1, p2 = (dr.gather(mi.Point3f, vertices, vertex, on_mesh) for vertex in corner)
     uv0, uv1, uv2 = (dr.gather(mi.Point2f, texcoords, vertex, on_mesh) for vertex in corner)
@@ -539,16 +532,17 @@ def sample_area(scene, count):
     registry_id = np.array([dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0]
                             for shape in shapes], np.uint32)
     lane_shape = placement.shape[lane_of]
-    shape_id = _to_device(mi.UInt32, registry_id[lane_shape], np.uint32)
-    lane_kind = _to_device(mi.UInt32, kind[lane_shape], np.uint32)
-    sample = mi.Point2f(_to_device(mi.Float, placement.sample[0, lane_of], np.float32),
-                        _to_device(mi.Float, placement.sample[1, lane_of], np.float32))
+    shape_id = to_device(mi.UInt32, registry_id[lane_shape].astype(np.uint32), 'surfel_shape')
+    lane_kind = to_device(mi.UInt32, kind[lane_shape].astype(np.uint32), 'surfel_kind')
+    sample = mi.Point2f(*(to_device(mi.Float, placement.sample[axis, lane_of].astype(np.float32),
+                                    f'surfel_sample_{axis}') for axis in (0, 1)))
     on_mesh = (lane_kind & _MESH) != 0
 
     # Device: one kernel for every lane.
     if meshes is not None:
         position, normal, uv = _mesh_surface(
-            meshes, _to_device(mi.UInt32, placement.triangle[lane_of], np.uint32), sample,
+            meshes, to_device(mi.UInt32, placement.triangle[lane_of].astype(np.uint32),
+                               'surfel_triangle'), sample,
             lane_kind, on_mesh)
     if not is_mesh.all():
         others = dr.reinterpret_array(mi.ShapePtr, dr.select(on_mesh, 0, shape_id))
@@ -563,7 +557,8 @@ def sample_area(scene, count):
                                     zip((position, normal, uv), surface))
     twin = dr.arange(mi.UInt32, len(lane_of)) >= dr.opaque(mi.UInt32, surfels)
     return SurfelSamples(p=position, n=dr.select(twin, -normal, normal), n_geo=normal, uv=uv,
-                         area=_to_device(mi.Float, placement.area[lane_of], np.float32),
+                         area=to_device(mi.Float, placement.area[lane_of].astype(np.float32),
+                                        'surfel_area'),
                          shape=shape_id)
 
 

@@ -39,9 +39,20 @@ def to_host(array, name):
     return np.ascontiguousarray(host.T) if host.ndim == 2 else host
 
 
+def _aligned(values):
+    """A 64-byte aligned copy of a contiguous array. Dr.Jit reads numpy memory in place,
+    and a kernel's code (so its cache key) records whether its inputs are aligned: an
+    input that happened to lie elsewhere compiled the kernel anew."""
+    storage = np.empty(values.nbytes + 64, np.uint8)
+    offset = -storage.ctypes.data % 64
+    aligned = storage[offset:offset + values.nbytes].view(values.dtype).reshape(values.shape)
+    aligned[...] = values
+    return aligned
+
+
 def to_device(array_type, host, name):
     """Device copy (`array_type`, e.g. mi.Point3f) of a host array: (N, k) rows of a
-    k-vector, or (N,)."""
+    k-vector, or (N,), of the dtype `array_type` holds."""
     _count('up', name)
     host = np.asarray(host)
-    return array_type(np.ascontiguousarray(host.T) if host.ndim == 2 else host)
+    return array_type(_aligned(np.ascontiguousarray(host.T if host.ndim == 2 else host)))

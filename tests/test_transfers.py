@@ -15,17 +15,21 @@ from mi_pcb.scenes import cornell_box
 from mi_pcb.settings import BakeSettings
 
 #: What a bake copies: the surfels' geometry down (the host builds the octree), the
-#: octree's order, node arrays and the node-harmonics index arrays up.
+#: octree's order, node arrays and the node-harmonics index arrays up (besides the
+#: placement's inputs, made on the host: its lattice and the meshes' buffers).
 DOWN = {'positions', 'normals', 'radii'}
 UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'is_leaf', 'area',
       'radius_max', 'normal', 'cone_angle', 'leaf', 'level_nodes', 'level_parents'}
+PLACEMENT = {'mesh_faces', 'mesh_vertices', 'mesh_texcoords', 'surfel_shape', 'surfel_kind',
+             'surfel_sample_0', 'surfel_sample_1', 'surfel_triangle', 'surfel_area'}
 
 
 def test01_a_bake_copies_each_array_once(variants_ad_rgb):
     with transfers.counted() as copies:
         cloud = mi_pcb.bake(cornell_box(16), surfels=3000, light_samples=2)
     assert {name for direction, name in copies if direction == 'down'} == DOWN
-    assert {name for direction, name in copies if direction == 'up'} == UP
+    placement = {name for name in PLACEMENT if ('up', name) in copies}
+    assert {name for direction, name in copies if direction == 'up'} == UP | placement
     assert set(copies.values()) == {1}
     # The light stays on the device until the cloud is saved: then each array comes
     # down once, and a second save copies nothing.
