@@ -20,7 +20,6 @@ leaves earlier files as they were. A mistake prints one line naming the option o
 
 import argparse
 import os
-import re
 import sys
 import time
 
@@ -30,6 +29,7 @@ import mitsuba as mi
 
 from . import diagnose
 from .atomic_write import atomic_path
+from .errors import error_line
 from .images import write_preview
 from .scene_files import scene_inputs
 from .timing import Stopwatch
@@ -269,31 +269,6 @@ def make_parser():
                               parents=[common])
     plot_cmd.add_argument('csv')
     return parser
-
-
-def error_line(error):
-    """One line for a user: the innermost message of an exception chain (an error raised
-    inside ``mi.render`` reaches here wrapped by Dr.Jit's custom-op error; one raised by a
-    plugin while a scene loads, inside Mitsuba's message with a traceback), without
-    source locations."""
-    while True:
-        inner = error.__cause__ or (None if error.__suppress_context__ else error.__context__)
-        if inner is None or (str(error) and 'see above' not in str(error)):
-            break
-        error = inner
-    text = str(error).strip()
-    where = ''
-    if 'Traceback (most recent call last)' in text:
-        where = text.split(': failed to instantiate')[0]
-        text = text.splitlines()[-1].split(': ', 1)[-1]
-    text = ' '.join(text.split()) or type(error).__name__
-    text = re.sub(r'^(\[[\w.]+:\d+\] )?(mi_pcb: )?', '', text)
-    where = re.sub(r'^\[[\w.]+:\d+\] (At )?', '', where)
-    if where and where not in text:
-        text += f' (in {where})'
-    if isinstance(error, OSError) and error.filename and str(error.filename) not in text:
-        text += f": '{error.filename}'"
-    return text
 
 
 def main(argv=None):

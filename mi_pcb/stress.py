@@ -46,6 +46,7 @@ import mitsuba as mi
 
 from .cli import REFERENCE_DIR, SCENE_DIR, select_variant
 from .device_info import device_label
+from .errors import error_line, innermost
 from .images import read_exr
 from .timing import timed
 
@@ -408,22 +409,14 @@ def run_case(case, debug=False):
         notes = [str(w.message).splitlines()[0] for w in caught] + appender.lines
         _judge(case, row, image, expected, sigma, notes)
     except Exception as error:  # noqa: BLE001  (a crash is a result: one line in the table)
-        row.verdict, row.note = 'FAIL', 'crash: ' + crash_line(error)
+        row.verdict, row.note = 'FAIL', (
+            f'crash: {type(innermost(error)).__name__}: {error_line(error)}'[:200])
         if debug:
             traceback.print_exc()
     finally:
         logger.remove_appender(appender)
         dr.flush_malloc_cache()
     return row
-
-
-def crash_line(error):
-    """'Type: first line' of the innermost cause: an error inside ``mi.render`` arrives
-    wrapped as "drjit.custom(...) error ... (see above)", its own message in __cause__."""
-    while error.__cause__ is not None or error.__context__ is not None:
-        error = error.__cause__ or error.__context__
-    lines = str(error).strip().splitlines() or ['']
-    return f'{type(error).__name__}: {lines[0]}'[:200]
 
 
 def _expected(case, scene, row):

@@ -9,7 +9,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mi_pcb.cli import error_line
+from mi_pcb.errors import error_line
 from mi_pcb.point_cloud import PointCloud
 
 from paths import SCENES

@@ -36,7 +36,8 @@ def test03_a_crash_is_a_fail_row(variants_ad_rgb):
         raise IndexError('list index out of range\nsecond line')
     row = stress.run_case(stress.Case('broken', broken_scene, 1.0, 0.01, 'furnace'))
     assert row.verdict == 'FAIL'
-    assert row.note == 'crash: IndexError: list index out of range'
+    # One line, as the CLI prints errors: the message's lines joined.
+    assert row.note == 'crash: IndexError: list index out of range second line'
 
 
 def test04_an_error_inside_render_names_its_cause(variants_ad_rgb):
