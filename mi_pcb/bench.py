@@ -17,7 +17,10 @@ with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same
 against a path reference made on the same device, and path's spp ladder (time, relMSE)
 up to the point where it reaches pcb's error; the kernels a warm render launches with
 its cloud in hand (``dr.kernel_history``), and the gather's throughput in raster samples
-per second (gathers x raster pixels over the warm render time: a lower bound).
+per second (2^20 warm gathers at the cloud's surfels, 2^14 on the CPU, times the
+raster's pixels); with ``pyoidn``, pcb + OIDN and path + OIDN beside them (denoise and
+guide time included). Every render and the reference use a box pixel filter (OIDN
+needs one).
 ``accuracy``: every suite scene (or the scenes given) at default settings against its
 stored reference (``reference_renders/NAME_{depth3,full}_RES.exr``), at max_depth 3 and
 -1: relMSE, the worst channel mean's deviation, and the render time (bake included).
@@ -103,7 +106,9 @@ def _path_reference(scene, max_depth, spp):
 
 
 def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
-    scene = cornell_box(resolution)
+    from .denoise import INSTALL_HINT, Denoiser, available
+    # Box filter: every method and the reference under the one filter OIDN needs.
+    scene = cornell_box(resolution, 'box')
     ref_seconds, ref = timed(lambda: _path_reference(scene, max_depth, ref_spp))
     props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels}
     # First render: JIT compile + bake + bounces + gather.
@@ -119,8 +124,8 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
             full, full_timings = seconds, dict(integrator.timings)
     _, render_only = _timed_render(scene, integrator, spp, repeats)
     error = relmse(image, ref)
-    print(f'pcb, Cornell box {resolution}x{resolution}, max_depth {max_depth}, {spp} spp, '
-          f'{surfels} surfels; {mi.variant()} on {device_label()}')
+    print(f'pcb, Cornell box {resolution}x{resolution} (box filter), max_depth {max_depth}, '
+          f'{spp} spp, {surfels} surfels; {mi.variant()} on {device_label()}')
     print(f'  reference: path {ref_spp} spp, {ref_seconds:.1f} s')
     print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
     print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
@@ -128,19 +133,38 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
     print(f'  warm render, cloud reused       {render_only * 1e3:9.1f} ms')
     launches, kernels = _launches(scene, integrator, spp)
     print(f'  kernel launches, cloud reused   {launches:9d}  ({kernels} compiled kernels)')
-    gathers = resolution * resolution * min(integrator.gather_samples, spp)
-    samples = gathers * device_raster(integrator.gather_settings.raster_res).count
-    print(f'  gather throughput               {samples / render_only / 1e9:9.2f} G raster '
-          f'samples/s ({gathers / render_only / 1e6:.1f} M gathers/s)')
+    points, seconds = _gather_throughput(integrator, repeats)
+    raster = device_raster(integrator.gather_settings.raster_res).count
+    print(f'  gather throughput               {points * raster / seconds / 1e9:9.2f} G raster '
+          f'samples/s ({points / seconds / 1e6:.1f} M gathers/s, {points} gathers at the '
+          'surfels)')
     print(f'  pcb relMSE                      {error:.3e}')
-    # Path at growing spp: time and error, until it reaches pcb's error.
+    denoiser = Denoiser() if available() else None
+    if denoiser is None:
+        print(f'  path + OIDN, pcb + OIDN: left out, {INSTALL_HINT}')
+    else:
+        seconds, denoised = timed(lambda: denoiser(
+            scene, mi.render(scene, integrator=integrator, spp=spp, seed=5), spp))
+        seconds = min(seconds, timed(lambda: denoiser(
+            scene, mi.render(scene, integrator=integrator, spp=spp, seed=6), spp))[0])
+        print(f'  pcb + OIDN ({denoiser.device}), cloud reused  {seconds * 1e3:9.1f} ms, '
+              f'relMSE {relmse(denoised, ref):.3e}')
+    # Path at growing spp (and path + OIDN): time and error, until both reach pcb's.
     path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
     reached = None
-    print(f"  {'path spp':>10} {'warm ms':>10} {'relMSE':>10}")
+    print(f"  {'path spp':>10} {'warm ms':>10} {'relMSE':>10} {'+OIDN ms':>10} {'relMSE':>10}")
     for path_spp in (1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024):
         _, seconds = _timed_render(scene, path, path_spp, repeats)
-        path_error = relmse(mi.render(scene, integrator=path, spp=path_spp, seed=77), ref)
-        print(f'  {path_spp:>10} {seconds * 1e3:>10.1f} {path_error:>10.3e}')
+        path_image = mi.render(scene, integrator=path, spp=path_spp, seed=77)
+        path_error = relmse(path_image, ref)
+        line = f'  {path_spp:>10} {seconds * 1e3:>10.1f} {path_error:>10.3e}'
+        if denoiser is not None:
+            oidn_seconds = min(timed(lambda: denoiser(scene, mi.render(
+                scene, integrator=path, spp=path_spp, seed=78 + k), path_spp))[0]
+                for k in range(repeats))
+            oidn_error = relmse(denoiser(scene, path_image, path_spp), ref)
+            line += f' {oidn_seconds * 1e3:>10.1f} {oidn_error:>10.3e}'
+        print(line, flush=True)
         if path_error <= error:
             reached = (path_spp, seconds)
             break
@@ -149,6 +173,25 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
               f'(pcb warm full {full * 1e3:.1f} ms: ratio path/pcb {reached[1] / full:.2f})')
     else:
         print('  path does not reach pcb relMSE within 1024 spp')
+
+
+def _gather_throughput(integrator, repeats):
+    """(gathers, best seconds) of warm gathers at the cloud's surfels (each surfel's point
+    repeated, its raster turned by the point's index): 2^20 on a GPU, 2^14 on the CPU."""
+    from .gather import gather, index_rotation
+    points = 1 << (20 if mi.variant().startswith('cuda') else 14)
+    cloud = integrator.cloud().device()
+    index = dr.arange(mi.UInt32, points)
+    surfel = index % cloud.surfel_count
+    p = dr.gather(mi.Point3f, cloud.positions, surfel)
+    n = dr.gather(mi.Vector3f, cloud.normals, surfel)
+    dr.eval(p, n)
+    best = float('inf')
+    for _ in range(repeats + 1):       # the first run compiles
+        seconds, _ = timed(lambda: gather(cloud, p, n, integrator.gather_settings,
+                                          rotation=index_rotation(index)).radiance)
+        best = min(best, seconds)
+    return points, best
 
 
 def _launches(scene, integrator, spp):
