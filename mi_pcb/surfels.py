@@ -546,7 +546,11 @@ def sample_area(scene, count):
             lane_kind, on_mesh)
     if not is_mesh.all():
         others = dr.reinterpret_array(mi.ShapePtr, dr.select(on_mesh, 0, shape_id))
-        drawn = others.sample_position(0.0, sample, ~on_mesh)
+        # Evaluated, not symbolic: a symbolic call traces every shape alive in the
+        # process, and an instance or shape group of another scene has no
+        # sample_position. Evaluated, it calls the shapes its lanes hold.
+        with dr.scoped_set_flag(dr.JitFlag.SymbolicCalls, False):
+            drawn = others.sample_position(0.0, sample, ~on_mesh)
         surface = (drawn.p, drawn.n, drawn.uv)
         if meshes is None:
             # Broadcast fields that come out of the call as constants, if any.

@@ -339,3 +339,21 @@ def test16_area_mode_compiles_once_for_any_number_of_shapes(variants_ad_rgb):
         assert len(samples) > 5000   # the surfels and the two-sided shapes' twins
         compiled = [k for k in history if k['type'] == dr.KernelType.JIT and not k['cache_hit']]
         assert len(compiled) == 0
+
+
+def test17_area_mode_beside_a_live_instanced_scene(variants_ad_rgb):
+    # Shapes of other scenes alive in the process (here an instance and its shape group,
+    # which have no sample_position) do not enter the placement of this one: its sphere
+    # and rectangle get their surfels, over their exact areas.
+    from mi_pcb.settings import BakeSettings
+    from mi_pcb.surfels import sample_surfels
+    instanced = mi.load_dict({'type': 'scene',
+                              'group': {'type': 'shapegroup', 'ball': {'type': 'sphere'}},
+                              'copy': {'type': 'instance',
+                                       'shape': {'type': 'ref', 'id': 'group'}}})
+    scene = mi.load_dict({'type': 'scene', 'ball': {'type': 'sphere'},
+                          'square': {'type': 'rectangle'}})
+    samples = sample_surfels(scene, BakeSettings(surfels=1000))
+    assert len(samples) == 1000
+    assert abs(float(dr.sum(samples.area)[0]) - (4 * math.pi + 4)) < 1e-3 * (4 * math.pi + 4)
+    del instanced
