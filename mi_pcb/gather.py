@@ -20,7 +20,10 @@ one that no core covers, or whose nearest rim lies clearly in front of its core 
 between discs, or a silhouette), is ray cast exactly through the octree. A node's
 radiance towards the lane is its power over its projected area (both from spherical
 harmonics), a surfel's is its outgoing radiance; a pixel that sees nothing contributes
-nothing (emitters are direct lighting). The sum over pixels of weight x radiance is
+nothing (emitters are direct lighting), or, given an ``environment``, the environment's
+radiance in its direction (:mod:`mi_pcb.env_light`: the environment occluded by the
+cloud), where a second cast with larger discs finds it open too if one is asked for
+(closing the gaps of camera-mode clouds). The sum over pixels of weight x radiance is
 returned, weights from a lobe (default: each pixel's exact cosine-weighted solid angle).
 
 The raster is turned about the normal by a per-lane angle (``rotation``, a number in
@@ -201,7 +204,7 @@ def cosine_lobe(direction, cos_weight):
 
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
-           active=True, record=False, rotation=None, mirror_tint=None):
+           active=True, record=False, rotation=None, mirror_tint=None, environment=None):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
@@ -215,10 +218,19 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     `mirror_tint` (mi.Color3f per surfel, or None): the delta reflectance of mirror
     surfels (0 elsewhere); a pixel that sees a mirror surfel follows its reflection
     (:func:`_follow_mirrors`). Not with `record` (regather keeps no tints).
+    `environment` (or None): (lanes, radiance, cover_scale): in `lanes` (mi.Bool), the
+    pixels that see no element take ``radiance(d, active)``, the radiance (mi.Color3f)
+    arriving from world directions d (0 where not active); with a `cover_scale` above
+    ``disc_scale`` (else None), only those that a second cast, with discs of that
+    multiple of their radius, finds open too. Not with `record` (regather re-integrates
+    the cloud's light alone).
     """
     if record and mirror_tint is not None:
         raise ValueError('mi_pcb: gather records no mirror reflections (record and '
                          'mirror_tint together)')
+    if record and environment is not None:
+        raise ValueError('mi_pcb: gather records no environment light (record and '
+                         'environment together)')
     radiance = cloud.radiance if radiance is None else radiance
     sh_power = cloud.sh_power if sh_power is None else sh_power
     raster = device_raster(settings.raster_res)
@@ -397,21 +409,24 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     cost = values[names.index('cost')]
     depth, ids, rim = values[-3:]
     return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim,
-                    lobe, cost, active, record, mirror_tint)
+                    lobe, cost, active, record, mirror_tint, environment)
 
 
 def _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q, element, lobe,
-                 active, arrival=None, tint=1.0):
+                 active, arrival=None, tint=1.0, sky=None):
     """Pixel q's lobe-weighted radiance from `element`, and its cosine weight (`frame`:
     the raster's, :func:`raster_frame`; `lobe_frame`: the lobe's, ``mi.Frame3f(n)``).
     `arrival`: the direction the light travels from the element (default: back along the
-    pixel's), `tint` the mirrors' reflectance on the way."""
+    pixel's), `tint` the mirrors' reflectance on the way; `sky`: the radiance of a pixel
+    that sees no element (None: nothing)."""
     k = dr.gather(mi.UInt32, raster.pixels, q, active)
     w = dr.gather(mi.Float, raster.cos_weight, k, active)
     d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
     seen = active & (element != NO_ELEMENT)
     L = element_radiance(cloud, radiance, sh_power, element, -d if arrival is None else arrival,
                          seen)
+    if sky is not None:
+        L, seen = dr.select(seen, L, sky), active
     return dr.select(seen, lobe(lobe_frame.to_local(d), w) * tint * L, 0.0), w
 
 
@@ -476,10 +491,11 @@ def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active
 
 
 def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim, lobe,
-             cost, active, record, mirror_tint=None):
+             cost, active, record, mirror_tint=None, environment=None):
     """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
     covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
-    silhouette): its ray is then cast exactly through the octree."""
+    silhouette): its ray is then cast exactly through the octree; one the cast finds
+    open takes the `environment`'s radiance."""
     width = dr.width(cost)
     count = raster.count
     # Cores on one surface overlap each other's rims at similar depths; only a rim this
@@ -514,8 +530,20 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                 cloud, mirror_tint, p, d, t, element, settings, tmin, active)
             arrival = -last
             cost += mirror_visits
+        sky = None
+        if environment is not None:
+            # Open pixels see the environment (where a cast with larger discs finds them
+            # open too, if asked for).
+            lanes, sky_radiance, cover_scale = environment
+            open_sky = active & lanes & ~occluded
+            if cover_scale is not None and cover_scale > settings.disc_scale:
+                _, hit_sky, sky_visits = raycast_octree(cloud, p, d, tmin, dr.inf,
+                                                        cover_scale, open_sky, plane=frame.n)
+                cost += dr.select(open_sky, sky_visits, 0)
+                open_sky &= hit_sky == NO_HIT
+            sky = sky_radiance(d, open_sky)
         light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
-                                element, lobe, active, arrival, tint)
+                                element, lobe, active, arrival, tint, sky)
         total += light
         covered += dr.select(active & occluded, w, 0.0)
         cost += dr.select(disputed, visits, 0)

@@ -174,6 +174,17 @@ PARAMETERS = (
        'once the decay ratio of the updates is stable.', ('pcb',), low=0.0, high=1.0,
        low_open=True),
     _p('max_bounces', 'int', 64, '``max_depth=-1``: most surfel bounces.', ('pcb',), low=1),
+    _p('env_light', 'string', 'auto', 'How the environment light (``envmap``, ``constant``) '
+       'reaches diffuse surfaces where the gather runs (``max_depth`` -1 or >= 3). '
+       '``raster``: through the gather raster, from a prefiltered copy, occluded by the '
+       'cloud and free of sampling noise (the camera pass leaves it out of its emitter and '
+       'BSDF samples there; surfaces with glossy or delta lobes sample it; the ``direct`` '
+       'output holds none of it, ``indirect`` all). ``sample``: emitter and BSDF sampling, '
+       'as for every other emitter. ``auto``: the raster, with the bright peaks of an '
+       '``envmap`` (a sun) split off and sampled (``direct`` holds those), unless the scene '
+       'has glass, null surfaces or instances (the raster would see the environment '
+       'through them); sampling otherwise. Area, point and directional lights are always '
+       'sampled.', ('pcb',), choices=('auto', 'raster', 'sample')),
     _p('aovs', 'string', '', 'Comma-separated extra outputs: ``direct``, ``indirect`` (RGB '
        'each), ``ao`` (point-based ambient occlusion: unoccluded cosine-weighted '
        'fraction), ``cost`` (gather loop iterations).', ('pcb',)),

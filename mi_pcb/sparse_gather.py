@@ -4,13 +4,14 @@ Indirect light is smooth almost everywhere, so pcb gathers at every `spacing`-th
 of each image axis (the last row and column too) and interpolates the others
 bilinearly from the four grid pixels around them, each weighted by how well it
 stands in for the shading point: a grid point lends its light only where the normals
-agree and the shading point lies on its tangent plane. Diffuse light is interpolated
-as irradiance (the gather with unit albedo) and multiplied by the shading point's own
-albedo, so textures stay sharp. A sample gathers itself instead where the
+agree, the shading point lies on its tangent plane and both gather the same kind of
+light (with the environment's or without: :mod:`mi_pcb.env_light`). Diffuse light is
+interpolated as irradiance (the gather with unit albedo) and multiplied by the shading
+point's own albedo, so textures stay sharp. A sample gathers itself instead where the
 interpolation cannot be trusted: a glossy BSDF (its gather depends on the view), too
 little accepted weight (a silhouette, a crease, another surface), or grid points whose
 light differs too much (contact shadows, light boundaries). Such samples of one pixel
-share the gather of the pixel's first one.
+share the gather of the pixel's first one (of their kind).
 
 :func:`sparse_indirect` needs the per-lane state evaluated (it gathers from it) and
 returns the indirect light, ambient occlusion and cost of every lane.
@@ -47,9 +48,10 @@ def _arrival_normal(si):
     return mi.Vector3f(si.sh_frame.n * dr.sign(si.wi.z))
 
 
-def interpolate(grid, film, spacing, lane_pixel, p, n, active):
+def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     """(irradiance, ao, cost, ok) of shading points (p, n) in pixels `lane_pixel` from
-    the grid (a dict of evaluated per-grid-point arrays: p, n, light, ao, cost, valid)."""
+    the grid (a dict of evaluated per-grid-point arrays: p, n, light, ao, cost, valid,
+    and kind where the lanes have a light `kind`, mi.Bool)."""
     width, height = film
     columns, rows = grid_size(width, height, spacing)
     x, y = lane_pixel % width, lane_pixel // width
@@ -75,6 +77,8 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active):
         offset = p - q
         accept = valid & (dr.dot(n, m) > NORMAL_COS) & \
             (dr.abs(dr.dot(offset, m)) <= PLANE_TOLERANCE * dr.norm(offset) + 1e-7)
+        if kind is not None:
+            accept &= dr.gather(mi.Bool, grid['kind'], k, valid) == kind
         w = dr.select(accept, w, 0.0)
         light = dr.gather(mi.Color3f, grid['light'], k, accept)
         total += w * light
@@ -92,12 +96,15 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active):
     return total * inv, ao * inv, cost * inv, ok
 
 
-def sparse_indirect(si, active, film, spp, spacing, gather_at):
+def sparse_indirect(si, active, film, spp, spacing, gather_at, light_kind=None):
     """Indirect light, ambient occlusion and gather cost of every lane (an evaluated
     wavefront of `spp` consecutive samples per pixel of a `film` = (width, height)).
 
     ``gather_at(si, active, unit_albedo)`` gathers (a GatherResult) at interactions;
-    with `unit_albedo` the diffuse lobe is weighted without its albedo."""
+    with `unit_albedo` the diffuse lobe is weighted without its albedo.
+    ``light_kind(si, active)`` (mi.Bool per lane, or None: one kind) tells two kinds of
+    gathers apart (pcb: with the environment's light or without); a grid point lends
+    its light to lanes of its own kind only."""
     width, height = film
     columns, rows = grid_size(width, height, spacing)
     lanes = dr.width(si.p)
@@ -113,21 +120,34 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at):
     g = gather_at(g_si, g_active & g_diffuse, True)
     grid = dict(p=g_si.p, n=_arrival_normal(g_si), light=g.radiance, ao=1.0 - g.occlusion,
                 cost=mi.Float(g.cost), valid=g_active & g_diffuse)
+    if light_kind is not None:
+        grid['kind'] = light_kind(g_si, g_active)
     dr.eval(*grid.values())
 
-    # 2. Every lane interpolates; a pixel whose samples cannot gathers at the first of them.
+    # 2. Every lane interpolates; a pixel whose samples cannot gathers at the first of them
+    #    (at the first of each kind: a sample takes a gather of its own kind only).
     lane = dr.arange(mi.UInt32, lanes)
     pixel = lane // spp
     diffuse = ~mi.has_flag(si.bsdf().flags(), mi.BSDFFlags.Glossy)
+    kind = None if light_kind is None else light_kind(si, active)
     irradiance, ao, cost, ok = interpolate(grid, film, spacing, pixel, si.p,
-                                           _arrival_normal(si), active & diffuse)
+                                           _arrival_normal(si), active & diffuse, kind)
     alone = active & ~ok
-    first_alone = dr.block_reduce(dr.ReduceOp.Min, dr.select(alone, lane, NO_LANE), spp)
-    own = dr.compress(first_alone != NO_LANE)          # the pixels that gather themselves
-    # Their gathers, scattered into per-pixel arrays for the samples of those pixels.
     pixels = width * height
-    own_light = dr.zeros(mi.Color3f, pixels)
-    own_ao, own_cost = dr.zeros(mi.Float, pixels), dr.zeros(mi.Float, pixels)
+    groups = [alone] if kind is None else [alone & ~kind, alone & kind]
+    first = [dr.block_reduce(dr.ReduceOp.Min, dr.select(members, lane, NO_LANE), spp)
+             for members in groups]
+    # Per slot (a pixel, and a kind: slots of kind True follow those of kind False).
+    slot = pixel if kind is None else pixel + mi.UInt32(kind) * pixels
+    first_alone = first[0]
+    if kind is not None:
+        k = dr.arange(mi.UInt32, 2 * pixels)
+        first_alone = dr.select(k < pixels, dr.gather(mi.UInt32, first[0], k, k < pixels),
+                                dr.gather(mi.UInt32, first[1], k - pixels, k >= pixels))
+    own = dr.compress(first_alone != NO_LANE)          # the slots that gather alone
+    # Their gathers, scattered into per-slot arrays for the samples of those pixels.
+    own_light = dr.zeros(mi.Color3f, dr.width(first_alone))
+    own_ao, own_cost = (dr.zeros(mi.Float, dr.width(first_alone)) for _ in range(2))
     if dr.width(own) > 0:
         own_lane = dr.gather(mi.UInt32, first_alone, own)
         r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True, False)
@@ -138,11 +158,11 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at):
 
     # 3. Interpolated irradiance times the lane's own albedo, or the pixel's own gather.
     albedo = si.bsdf().eval_diffuse_reflectance(si, active)
-    indirect = dr.select(alone, dr.gather(mi.Color3f, own_light, pixel, alone),
+    indirect = dr.select(alone, dr.gather(mi.Color3f, own_light, slot, alone),
                          albedo * irradiance)
-    ao = dr.select(alone, dr.gather(mi.Float, own_ao, pixel, alone), ao)
+    ao = dr.select(alone, dr.gather(mi.Float, own_ao, slot, alone), ao)
     # Cost: the own gather's, or the grid's shared over the pixels of a cell.
-    cost = dr.select(alone, dr.gather(mi.Float, own_cost, pixel, alone),
+    cost = dr.select(alone, dr.gather(mi.Float, own_cost, slot, alone),
                      cost / (spacing * spacing))
     return (dr.select(active, indirect, 0.0), dr.select(active, ao, 0.0),
             dr.select(active, cost, 0.0))

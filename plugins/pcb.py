@@ -5,6 +5,7 @@ import mitsuba as mi
 from mitsuba.ad.integrators.common import mis_weight
 
 from mi_pcb.bounces import solve_bounces
+from mi_pcb.env_light import environment_light
 from mi_pcb.gather import GatherSettings, gather, point_rotation
 from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
@@ -12,6 +13,7 @@ from mi_pcb.parameters import read as read_parameters
 from mi_pcb.parameters import to_string as parameters_string
 from mi_pcb.parameters import with_parameter_rows
 from mi_pcb.scene_cloud import CLOUD_METHODS, SceneCloud, warn_ignored_bake_settings
+from mi_pcb.scene_fingerprint import scene_fingerprint
 from mi_pcb.sparse_gather import sparse_indirect
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
@@ -45,6 +47,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
     octree is rasterized into a per-lane raster and integrated with the BSDF (exact
     cosine weights for diffuse lobes, ``bsdf.eval`` per pixel direction otherwise).
     Light of further bounces is computed in the point cloud (see ``mi_pcb.bounces``).
+    With ``env_light`` (see ``mi_pcb.env_light``), diffuse surfaces take the
+    environment's light from the gather too: raster pixels that no cloud element covers
+    look it up, and the camera pass leaves the environment out of its samples there
+    (a sample of it counts zero; the other emitters' MIS weights are unchanged), but
+    for the bright peaks split off it, sampled on their own.
     Work a scene does not need is left out: no point cloud is baked for ``max_depth``
     1 or 2 or a scene without shapes, and no gather runs when no surfel sends any
     light (black, mirror and glass surfaces only, or no emitter reaching them) unless
@@ -83,6 +90,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self.bounce_tolerance = values['bounce_tolerance']
         self.max_bounces = values['max_bounces']
         self.hide_emitters = values['hide_emitters']
+        self.env_light = values['env_light']
         self.aovs = [a.strip() for a in values['aovs'].split(',') if a.strip()]
         unknown = [a for a in self.aovs if a not in AOV_CHANNELS]
         if unknown:
@@ -96,6 +104,9 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self._pixel_count = 1
         self._film_size = (1, 1)
         self._mirror_tint = None
+        self._environment = None   # the EnvironmentLight the gather takes, or None,
+        self._environment_how = None   # (log level, the line saying so),
+        self._environment_key = None   # for this (scene, lights, camera-mode surfels)
         self._rendering = None   # the scene a render() in progress prepared,
         self._prepared = (None, None)   # and its (cloud, solution)
 
@@ -133,6 +144,28 @@ class PcbIntegrator(mi.SamplingIntegrator):
             self._mirror_tint = cloud.device().mirror if cloud.has_mirrors else None
         return self.solution
 
+    def prepare(self, scene):
+        """(cloud, bounce solution) of `scene`, as :meth:`cloud_and_solution`, and the way
+        its environment's light goes (``self._environment``: an EnvironmentLight where
+        the gather takes it, else None), logged."""
+        cloud, solution = self.cloud_and_solution(scene)
+        if solution is None:
+            self._environment, self._environment_key = None, None
+            level, how = mi.LogLevel.Info, 'every emitter sampled (no gather)'
+        else:
+            # Made again only when the scene or its lights change.
+            fingerprint = self.clouds.fingerprint or scene_fingerprint(scene)
+            camera_surfels = cloud.settings.get('surfel_mode') == 'camera'
+            key = (scene, fingerprint['light'], camera_surfels)
+            if key != self._environment_key:
+                light, level, how = environment_light(
+                    scene, self.env_light, self.gather_settings.raster_res, camera_surfels)
+                self._environment, self._environment_how = light, (level, how)
+                self._environment_key = key
+            level, how = self._environment_how
+        mi.Log(level, f'mi_pcb: pcb: {how}')
+        return cloud, solution
+
     def bounce_solution(self):
         """The surfel bounces of the last render (a BounceSolution: radiance, sh_power,
         bounces, tail), or None where no gather was needed."""
@@ -147,7 +180,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # re-enters this override once, and `sample` reads what this prepared.
         outer = self._rendering is not scene
         if outer:
-            self._prepared = self.cloud_and_solution(scene)
+            self._prepared = self.prepare(scene)
             self._rendering = scene
         # Lanes of one pixel are consecutive in Mitsuba's wavefront; a wavefront holds
         # every pixel of the film's crop once per sample of the pass actually traced
@@ -166,7 +199,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
     # -- per sample -----------------------------------------------------------------------
     def sample(self, scene, sampler, ray, medium=None, active=True):
         cloud, solution = self._prepared if self._rendering is scene else \
-            self.cloud_and_solution(scene)
+            self.prepare(scene)
         width = dr.width(ray.o)
         active = mi.Bool(active)
         ctx = mi.BSDFContext()
@@ -199,11 +232,16 @@ class PcbIntegrator(mi.SamplingIntegrator):
             labels=('sampler', 'ray', 'si', 'beta', 'L', 'depth', 'shade', 'active'),
             label='mi_pcb.pcb_delta_chain')
 
-        # The shaded hit: direct light with MIS, and the cloud's light by the delta lobe
-        # of a mixed BSDF (plastic's coat).
+        # The shaded hit: direct light with MIS (the environment left to the gather where
+        # it takes it), and the cloud's light by the delta lobe of a mixed BSDF (plastic's
+        # coat).
         bsdf = si.bsdf(ray)
-        direct = self._direct_light(scene, sampler, si, bsdf, ctx, shade)
         wants_indirect = shade & (depth + 2 <= max_depth)
+        environment = self._environment
+        gathered_env = None if environment is None else \
+            environment.gathered_by(bsdf, wants_indirect)
+        direct = self._direct_light(scene, sampler, si, bsdf, ctx, shade, environment,
+                                    gathered_env)
         if solution is not None and has_mixed_bsdf(scene):
             direct += self._delta_lobe_light(sampler, si, bsdf, cloud.device(), solution,
                                              wants_indirect)
@@ -230,18 +268,35 @@ class PcbIntegrator(mi.SamplingIntegrator):
                 aovs.append(cost)
         return L, active, aovs
 
-    def _direct_light(self, scene, sampler, si, bsdf, ctx, active):
-        # Emitter sampling.
+    def _direct_light(self, scene, sampler, si, bsdf, ctx, active, environment=None,
+                      gathered_env=None):
+        """Direct light by emitter and BSDF sampling with MIS. Where `gathered_env`
+        (lanes whose environment light the gather takes from `environment`, an
+        EnvironmentLight), a sample of the environment counts zero and its peaks are
+        sampled on their own instead (with MIS against the BSDF sample)."""
+        # Emitter sampling; where the environment is the only emitter and the gather
+        # takes it, there is nothing to sample.
+        sampled = active if environment is None or not environment.alone else \
+            active & ~gathered_env
         ds, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(active), True,
-                                                       active)
+                                                       sampled)
         wo = si.to_local(ds.d)
-        bsdf_value, bsdf_pdf = bsdf.eval_pdf(ctx, si, wo, active)
+        bsdf_value, bsdf_pdf = bsdf.eval_pdf(ctx, si, wo, sampled)
         mis = dr.select(ds.delta, 1.0, mis_weight(ds.pdf, bsdf_pdf))
-        result = dr.select(active & (ds.pdf > 0), em_weight * bsdf_value * mis, 0.0)
-        # BSDF sampling, counting emitters it hits.
+        counted = sampled & (ds.pdf > 0)
+        if environment is not None:
+            counted &= ~(gathered_env & environment.is_emitter(ds.emitter))
+        result = dr.select(counted, em_weight * bsdf_value * mis, 0.0)
+        peaks = None if environment is None else environment.peaks
+        if peaks is not None:
+            result += self._peak_light(scene, sampler, si, bsdf, ctx, peaks, gathered_env)
+        # BSDF sampling, counting emitters it hits (but a gathered environment; of that
+        # only its peaks, weighted against their own sampling).
         bs, weight = bsdf.sample(ctx, si, sampler.next_1d(active), sampler.next_2d(active),
                                  active)
         valid = active & (bs.pdf > 0)
+        if environment is not None and environment.alone and peaks is None:
+            valid &= ~gathered_env
         ray = si.spawn_ray(si.to_world(bs.wo))
         si_e = scene.ray_intersect(ray, valid)
         emitter = si_e.emitter(scene)
@@ -250,8 +305,26 @@ class PcbIntegrator(mi.SamplingIntegrator):
                                                                             mi.BSDFFlags.Delta))
         mis_b = dr.select(mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta), 1.0,
                           mis_weight(bs.pdf, pdf_e))
-        result += dr.select(valid, weight * emitter.eval(si_e, valid) * mis_b, 0.0)
+        emitted = emitter.eval(si_e, valid)
+        if environment is not None:
+            to_env = valid & gathered_env & environment.is_emitter(emitter)
+            emitted = dr.select(to_env, 0.0, emitted)
+            if peaks is not None:
+                emitted = dr.select(to_env, peaks.eval(si_e, to_env), emitted)
+                mis_b = dr.select(to_env, mis_weight(bs.pdf, peaks.pdf_direction(si, ds_e,
+                                                                                  to_env)),
+                                  mis_b)
+        result += dr.select(valid, weight * emitted * mis_b, 0.0)
         return result
+
+    def _peak_light(self, scene, sampler, si, bsdf, ctx, peaks, active):
+        """Light of the environment's `peaks` (an emitter of their own) by one emitter
+        sample with its shadow ray, weighted against BSDF sampling (power heuristic)."""
+        ds, weight = peaks.sample_direction(si, sampler.next_2d(active), active)
+        sampled = active & (ds.pdf > 0)
+        visible = sampled & ~scene.ray_test(si.spawn_ray_to(ds.p), sampled)
+        bsdf_value, bsdf_pdf = bsdf.eval_pdf(ctx, si, si.to_local(ds.d), visible)
+        return dr.select(visible, weight * bsdf_value * mis_weight(ds.pdf, bsdf_pdf), 0.0)
 
     def _delta_lobe_light(self, sampler, si, bsdf, device, solution, active):
         """Light from the point cloud by the delta lobes of a mixed BSDF (plastic's coat, a
@@ -291,10 +364,14 @@ class PcbIntegrator(mi.SamplingIntegrator):
         sampler.schedule_state()
         dr.eval(si, active, carried)
         if self.gather_spacing > 1:
-            # Gathers at a sparse grid of pixels, interpolated in between.
+            # Gathers at a sparse grid of pixels, interpolated in between; those with the
+            # environment's light lend it only to lanes that take it too.
+            environment = self._environment
             return sparse_indirect(
                 si, active, self._film_size, spp, self.gather_spacing,
-                lambda s, a, unit: self.gather_at(s, ctx, device, solution, a, unit))
+                lambda s, a, unit: self.gather_at(s, ctx, device, solution, a, unit),
+                None if environment is None else
+                lambda s, a: environment.gathered_by(s.bsdf(), a))
         pixels = width // spp
         compact = dr.arange(mi.UInt32, pixels * per_pixel)
         lane = (compact // per_pixel) * spp + compact % per_pixel
@@ -312,13 +389,28 @@ class PcbIntegrator(mi.SamplingIntegrator):
         indirect = dr.gather(mi.Color3f, g.radiance, source, shared)
         ao = dr.gather(mi.Float, ao_g, source, shared)
         cost = dr.gather(mi.Float, cost_g, source, shared)
+        if self._environment is not None:
+            # A sample that takes the environment's light from the gather while its
+            # pixel's gather has none (of another kind, or missing), or the other way
+            # round, gathers itself.
+            kind = self._environment.gathered_by(si.bsdf(), active)
+            source_lane = (own // spp) * spp + (own % spp) % per_pixel
+            source_kind = dr.gather(mi.Bool, kind, source_lane)
+            alone = dr.compress(active & dr.select(shared, kind != source_kind, kind))
+            if dr.width(alone) > 0:
+                r = self.gather_at(dr.gather(mi.SurfaceInteraction3f, si, alone), ctx, device,
+                                   solution, True)
+                dr.scatter(indirect, r.radiance, alone)
+                dr.scatter(ao, 1.0 - r.occlusion, alone)
+                dr.scatter(cost, mi.Float(r.cost), alone)
         return indirect, ao, cost
 
     def gather_at(self, si, ctx, device, solution, active, unit_albedo=False):
         """The point-based gather at `si`, on the side the ray arrived from, weighted by
         the BSDF (exact cosine weights for purely diffuse BSDFs, with albedo 1 if
-        `unit_albedo`): a GatherResult. Every gather of a render goes through here (a
-        subclass or a test may replace it)."""
+        `unit_albedo`): a GatherResult, with the environment's light where it takes it
+        (``self._environment``). Every gather of a render goes through here (a subclass or
+        a test may replace it)."""
         bsdf = si.bsdf()
         side = dr.sign(si.wi.z)
         normal = si.sh_frame.n * side
@@ -332,11 +424,15 @@ class PcbIntegrator(mi.SamplingIntegrator):
             glossy = f_cos * (cos_weight / dr.maximum(local.z, 1e-6))
             return dr.select(diffuse_only, albedo * (cos_weight / dr.pi), glossy)
 
+        # Pixels open to the environment take its light on the surfaces it is gathered by.
+        sky = None if self._environment is None else self._environment.sky(bsdf, active)
+
         # The raster turned by an angle hashed from the shading point (the compacted lanes
         # here have no sampler of their own): its error is noise, not stripes.
         return gather(device, si.p, normal, self.gather_settings, radiance=solution.radiance,
                       sh_power=solution.sh_power, lobe=lobe, active=active,
-                      rotation=point_rotation(si.p), mirror_tint=self._mirror_tint)
+                      rotation=point_rotation(si.p), mirror_tint=self._mirror_tint,
+                      environment=sky)
 
     def aov_names(self):
         return [c for name in self.aovs for c in AOV_CHANNELS[name]]
