@@ -103,13 +103,20 @@ def exact_settings(props):
 
 
 def camera_pass_integrator(props):
-    """pcb with its gather switched off: its image is the camera pass alone, drawn from
-    the same samples as pcb's full render at the same seed and spp."""
+    """pcb with the cloud's light switched off: its image is the camera pass alone, drawn
+    from the same samples as pcb's full render at the same seed and spp. It keeps the
+    render's choice of what the gather takes (an environment gathered through the
+    raster is left out of its samples here too), and adds nothing of the cloud: neither
+    the gather nor the cloud's light by the delta lobes of mixed BSDFs."""
     pcb_class = type(mi.load_dict({'type': 'pcb', 'max_depth': 2}))
 
     class CameraPass(pcb_class):
-        def cloud_and_solution(self, scene):
-            return None, None
+        def _indirect(self, sampler, si, ctx, device, solution, active, width, carried):
+            nothing = dr.zeros(mi.Float, width)
+            return dr.zeros(mi.Color3f, width), nothing, nothing
+
+        def _delta_lobe_light(self, sampler, si, bsdf, device, solution, active):
+            return dr.zeros(mi.Color3f, dr.width(si.p))
 
     properties = mi.Properties('pcb')
     for key, value in props.items():

@@ -144,7 +144,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
             self._mirror_tint = cloud.device().mirror if cloud.has_mirrors else None
         return self.solution
 
-    def prepare(self, scene):
+    def _prepare_scene(self, scene):
         """(cloud, bounce solution) of `scene`, as :meth:`cloud_and_solution`, and the way
         its environment's light goes (``self._environment``: an EnvironmentLight where
         the gather takes it, else None), logged."""
@@ -180,7 +180,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # re-enters this override once, and `sample` reads what this prepared.
         outer = self._rendering is not scene
         if outer:
-            self._prepared = self.prepare(scene)
+            self._prepared = self._prepare_scene(scene)
             self._rendering = scene
         # Lanes of one pixel are consecutive in Mitsuba's wavefront; a wavefront holds
         # every pixel of the film's crop once per sample of the pass actually traced
@@ -199,7 +199,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
     # -- per sample -----------------------------------------------------------------------
     def sample(self, scene, sampler, ray, medium=None, active=True):
         cloud, solution = self._prepared if self._rendering is scene else \
-            self.prepare(scene)
+            self._prepare_scene(scene)
         width = dr.width(ray.o)
         active = mi.Bool(active)
         ctx = mi.BSDFContext()
