@@ -145,9 +145,10 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, light_kind=None):
         first_alone = dr.select(k < pixels, dr.gather(mi.UInt32, first[0], k, k < pixels),
                                 dr.gather(mi.UInt32, first[1], k - pixels, k >= pixels))
     own = dr.compress(first_alone != NO_LANE)          # the slots that gather alone
-    # Their gathers, scattered into per-slot arrays for the samples of those pixels.
-    own_light = dr.zeros(mi.Color3f, dr.width(first_alone))
-    own_ao, own_cost = (dr.zeros(mi.Float, dr.width(first_alone)) for _ in range(2))
+    # Their gathers, scattered into per-slot arrays for the samples of those pixels (left
+    # unset elsewhere: only lanes that gather alone read them, from their own slots).
+    own_light = dr.empty(mi.Color3f, dr.width(first_alone))
+    own_ao, own_cost = (dr.empty(mi.Float, dr.width(first_alone)) for _ in range(2))
     if dr.width(own) > 0:
         own_lane = dr.gather(mi.UInt32, first_alone, own)
         r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True, False)
