@@ -1,5 +1,7 @@
 """Octree invariants on the host build (numpy only)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -123,3 +125,120 @@ def test09_single_surfel_and_bad_input():
         build_octree(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)))
     with pytest.raises(ValueError, match='leaf_size'):
         build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], [[1, 1, 1]], leaf_size=0)
+
+
+def reference_octree(p, nrm, radii, leaf_size=8, max_depth=MAX_DEPTH):
+    """The slow, obvious build: Morton codes bit by bit, a stable sort, a recursion that
+    splits a node of more than leaf_size surfels into its octants (leaf-sized chunks
+    at the depth cap) and per-node aggregates over its surfels, in float64."""
+    p = np.asarray(p, np.float32).astype(np.float64)
+    nrm = np.asarray(nrm, np.float32).astype(np.float64)
+    radii = np.asarray(radii, np.float32).astype(np.float64)
+    n, bits = len(p), 21
+    lo = p.min(axis=0)
+    extent = float((p.max(axis=0) - lo).max())
+    extent = extent * (1.0 + 1e-6) if extent > 0 else 1.0
+    codes = []
+    for point in p:
+        cell = [min(max(math.floor((c - l) * (1 << bits) / extent), 0), (1 << bits) - 1)
+                for c, l in zip(point, lo)]
+        codes.append(sum(((cell[axis] >> b) & 1) << (3 * b + 2 - axis)
+                         for b in range(bits) for axis in range(3)))
+    order = sorted(range(n), key=lambda i: (codes[i], i))
+    nodes = []
+
+    def visit(start, count, depth, parent):
+        node = dict(start=start, count=count, depth=depth, parent=parent)
+        nodes.append(node)
+        index = len(nodes) - 1
+        if count > leaf_size:
+            if depth < max_depth:
+                digit = [codes[order[i]] >> (3 * (bits - depth - 1)) & 7
+                         for i in range(start, start + count)]
+                runs = [i for i in range(count) if i == 0 or digit[i] != digit[i - 1]]
+                children = list(zip(runs, runs[1:] + [count]))
+            else:
+                children = [(i, min(i + leaf_size, count)) for i in range(0, count, leaf_size)]
+            for first, end in children:
+                visit(start + first, end - first, depth + 1, index)
+        node['skip'] = len(nodes)
+        node['is_leaf'] = node['skip'] == index + 1
+
+    visit(0, n, 0, -1)
+    # Aggregates over each node's surfels; cones bottom-up (children come after parents).
+    for node in nodes:
+        members = order[node['start']:node['start'] + node['count']]
+        ps, ns, rs = p[members], nrm[members], radii[members]
+        reach = rs[:, None] * np.sqrt(np.maximum(0.0, 1.0 - ns * ns))
+        node['bbox_min'], node['bbox_max'] = (ps - reach).min(axis=0), (ps + reach).max(axis=0)
+        node['radius_max'] = rs.max()
+        node['area'] = (np.pi * rs * rs).sum()
+        nsum = (np.pi * rs * rs) @ ns
+        node['degenerate'] = np.linalg.norm(nsum) <= 1e-6 * max(node['area'], 1e-30)
+        node['normal'] = (np.array([0.0, 0.0, 1.0]) if node['degenerate']
+                          else nsum / np.linalg.norm(nsum))
+        if node['is_leaf']:
+            node['cone'] = np.arccos(np.clip(ns @ node['normal'], -1, 1)).max()
+    children_of = {}
+    for node in nodes[1:]:
+        children_of.setdefault(node['parent'], []).append(node)
+    for index in reversed(range(len(nodes))):
+        node, children = nodes[index], children_of.get(index, [])
+        node['height'] = max([child['height'] + 1 for child in children], default=0)
+        if not node['is_leaf']:
+            node['cone'] = max(np.arccos(np.clip(child['normal'] @ node['normal'], -1, 1))
+                               + child['cone'] for child in children)
+    for node in nodes:
+        node['cone_angle'] = np.pi if node['degenerate'] else min(node['cone'], np.pi)
+    return np.array(order), {key: np.array([node[key] for node in nodes]) for key in nodes[0]}
+
+
+def flat_twins(n, seed=1):
+    """Surfels on the plane z = 0.3, each twice with opposite normals: a cloud without
+    extent along z whose nodes have no mean normal."""
+    rng = np.random.default_rng(seed)
+    p = np.column_stack([rng.random(n), rng.random(n), np.full(n, 0.3)])
+    nrm = rng.standard_normal((n, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    return np.concatenate([p, p]), np.concatenate([nrm, -nrm]), np.tile(rng.uniform(1e-3, 1e-2, n), 2)
+
+
+def with_coincident(cloud, copies=60):
+    """The cloud with copies of its first surfel (same position, other normals)."""
+    p, nrm, radii = cloud[:3]
+    rng = np.random.default_rng(2)
+    extra = rng.standard_normal((copies, 3))
+    extra /= np.linalg.norm(extra, axis=1, keepdims=True)
+    return (np.concatenate([p, np.repeat(p[:1], copies, axis=0)]), np.concatenate([nrm, extra]),
+            np.concatenate([radii, np.full(copies, radii[0])]))
+
+
+@pytest.mark.parametrize('cloud, leaf_size, max_depth', [
+    ('clustered', 8, MAX_DEPTH), ('clustered', 1, MAX_DEPTH), ('clustered', 20, 4),
+    ('flat twins', 8, MAX_DEPTH), ('flat twins', 3, 6), ('coincident', 5, 2)])
+def test10_matches_the_reference_build(cloud, leaf_size, max_depth):
+    p, nrm, radii = {'clustered': lambda: with_coincident(clustered_cloud(3000)),
+                     'flat twins': lambda: flat_twins(800),
+                     'coincident': lambda: (np.full((300, 3), 0.5), clustered_cloud(300)[1],
+                                            np.full(300, 0.01))}[cloud]()
+    t = build_octree(p, nrm, radii, None, leaf_size=leaf_size, max_depth=max_depth,
+                     harmonics=False)
+    order, ref = reference_octree(p, nrm, radii, leaf_size, max_depth)
+    assert np.array_equal(t.order, order)
+    for key in ('start', 'count', 'skip', 'parent', 'depth', 'is_leaf'):
+        assert np.array_equal(getattr(t, key), ref[key]), key
+    assert t.start.dtype == t.skip.dtype == t.parent.dtype == np.int64 and t.depth.dtype == np.int32
+    scale = np.abs(p).max()
+    for key, tolerance in (('bbox_min', 1e-6 * scale), ('bbox_max', 1e-6 * scale),
+                           ('radius_max', 0.0)):
+        assert np.allclose(getattr(t, key), ref[key], rtol=0, atol=tolerance), key
+    assert np.allclose(t.area, ref['area'], rtol=1e-5, atol=0)
+    assert np.array_equal(t.normal[ref['degenerate']], np.tile([0, 0, 1], (ref['degenerate'].sum(), 1)))
+    assert np.allclose(t.normal, ref['normal'], rtol=0, atol=1e-5)
+    # arccos near 0 turns the float32 rounding of a cosine (a few 6e-8) into up to 1e-3
+    # rad, at each level below the node (a chain of single children adds it up).
+    assert np.all(np.abs(t.cone_angle - ref['cone_angle']) <= 1e-3 * (ref['height'] + 1))
+    for key in ('bbox_min', 'bbox_max', 'area', 'radius_max', 'normal', 'cone_angle'):
+        assert getattr(t, key).dtype == np.float32, key
+    if cloud == 'flat twins':
+        assert ref['degenerate'].any()
