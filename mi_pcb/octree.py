@@ -32,14 +32,13 @@ MAX_DEPTH = MORTON_BITS
 #: Surfels per block of the per-surfel passes (their temporaries stay in cache).
 _BLOCK = 1 << 15
 
-# Spreading 21 bits to every third bit: v = (v | v << s) & mask for s = 32, 16, 8, 4, 2,
-# written as v * (2^s + 1) (the shifted copies never overlap, so no bit carries). The last
-# step also shifts x by 2 and y by 1, so that the code is the or of the three axes.
-_SPREAD = [((1 << 32) + 1, 0x1F00000000FFFF), ((1 << 16) + 1, 0x1F0000FF0000FF),
-           ((1 << 8) + 1, 0x100F00F00F00F00F), ((1 << 4) + 1, 0x10C30C30C30C30C3)]
-_SPREAD_LAST = (np.array([[5 << 2], [5 << 1], [5]], np.uint64),
-                np.array([[0x1249249249249249 << 2], [0x1249249249249249 << 1],
-                          [0x1249249249249249]], np.uint64))
+# Morton codes by table: _SPREAD[v] holds the 11 bits of v moved to every third bit;
+# the low 11 and high 10 bits of each axis's cell index are looked up and shifted into
+# place (x above y above z).
+_SPREAD = sum(((np.arange(2048, dtype=np.uint64) >> np.uint64(b)) & np.uint64(1))
+              << np.uint64(3 * b) for b in range(11))
+_SPREAD_LOW = [_SPREAD << np.uint64(2 - axis) for axis in range(3)]
+_SPREAD_HIGH = [_SPREAD << np.uint64(33 + 2 - axis) for axis in range(3)]
 
 # Depth of the Morton digit of a code's highest set bit b (21 - b // 3), by the exponent
 # field of the bit as a float64; MORTON_BITS + 1 for no bit (equal codes).
@@ -54,13 +53,15 @@ def morton_codes(positions, lo, extent):
     grid -= np.asarray(lo, np.float64)[:, None]
     grid *= (1 << MORTON_BITS) / extent
     np.clip(grid, 0, (1 << MORTON_BITS) - 1, out=grid)
-    bits = grid.astype(np.uint64)
-    for multiplier, mask in _SPREAD:
-        bits *= np.uint64(multiplier)
-        bits &= np.uint64(mask)
-    bits *= _SPREAD_LAST[0]
-    bits &= _SPREAD_LAST[1]
-    return np.bitwise_or.reduce(bits, axis=0)
+    cell = grid.astype(np.int64)
+    low = cell & 2047
+    cell >>= 11
+    codes = _SPREAD_LOW[0].take(low[0])
+    for axis in range(3):
+        if axis:
+            codes |= _SPREAD_LOW[axis].take(low[axis])
+        codes |= _SPREAD_HIGH[axis].take(cell[axis])
+    return codes
 
 
 @dataclass
@@ -113,13 +114,13 @@ def build_octree(positions, normals, radii, radiance, leaf_size=8, max_depth=MAX
         surfels = _Surfels(positions, normals, radii, radiance)
         order, codes = _morton_order(surfels.morton_codes())
         tree = _Topology(_boundary_depths(codes, max_depth, leaf_size), leaf_size, max_depth)
-        leaf = np.empty(n, np.int64)                    # leaf of each input surfel
-        leaf[order] = np.repeat(np.arange(len(tree.leaves)), tree.leaf_count)
+        leaf = np.empty(n, np.int32)                    # leaf of each input surfel
+        leaf[order] = np.repeat(np.arange(len(tree.leaves), dtype=np.int32), tree.leaf_count)
         area_sums = tree.reduce(surfels.leaf_sums(leaf, len(tree.leaves), _area_rows), np.add)
         normal, degenerate = _mean_normals(area_sums)
         # Bounds of the discs, largest radius and normal cone: one maximum per node.
         leaf_maxima = surfels.leaf_maxima(leaf, normal[tree.leaves])
-        leaf_maxima[7] = np.arccos(np.clip(-leaf_maxima[7], -1.0, 1.0))
+        leaf_maxima[7, :-1] = np.arccos(np.clip(-leaf_maxima[7, :-1], -1.0, 1.0))
         maxima = tree.reduce(leaf_maxima, np.maximum, _turn_angles(normal, tree.parent))
         cone = np.where(degenerate, np.float32(np.pi), np.minimum(maxima[7], np.float32(np.pi)))
     sh_area = sh_power = None
@@ -129,7 +130,7 @@ def build_octree(positions, normals, radii, radiance, leaf_size=8, max_depth=MAX
             sh_area, sh_power = sh[:9].T.copy(), sh[9:].T.reshape(-1, 3, 9).copy()
     return Octree(order=order, start=tree.start, count=tree.count, skip=tree.skip,
                   parent=tree.parent, depth=tree.depth, is_leaf=tree.is_leaf,
-                  bbox_min=np.ascontiguousarray(-maxima[:3].T),
+                  bbox_min=np.negative(maxima[:3].T, order='C'),
                   bbox_max=np.ascontiguousarray(maxima[3:6].T), area=area_sums[0].copy(),
                   radius_max=maxima[6].copy(), normal=normal, cone_angle=cone,
                   sh_area=sh_area, sh_power=sh_power)
@@ -151,71 +152,76 @@ class _Surfels:
 
     def morton_codes(self):
         """Morton codes over the bounding cube of the surfels (float64 grid maths)."""
-        columns = self.positions.T
-        lo = np.array([column.min() for column in columns], np.float64)
-        extent = float(max(column.max() - low for column, low in zip(columns, lo)))
+        lo, hi = self._bounds()
+        extent = float((hi - lo).max())
         extent = extent * (1.0 + 1e-6) if extent > 0 else 1.0
         codes = np.empty(len(self.positions), np.uint64)
         for block in _blocks(len(codes)):
             codes[block] = morton_codes(self.positions[block], lo, extent)
         return codes
 
+    def _bounds(self):
+        """Lower and upper corner (float64) of the surfel positions."""
+        # numpy reduces (N, 3) over its short rows slowly: fold 64 points into each row.
+        wide = len(self.positions) // 64 * 64
+        head = self.positions[:wide].reshape(-1, 3 * 64)
+        tail = self.positions[wide:]
+        lo = np.minimum(head.min(axis=0, initial=np.inf).reshape(-1, 3).min(axis=0),
+                        tail.min(axis=0, initial=np.inf))
+        hi = np.maximum(head.max(axis=0, initial=-np.inf).reshape(-1, 3).max(axis=0),
+                        tail.max(axis=0, initial=-np.inf))
+        return lo.astype(np.float64), hi.astype(np.float64)
+
     def leaf_sums(self, leaf, leaf_total, rows_of):
-        """Per-leaf sums (K, leaves) float32 of the rows (K, block) that rows_of gives."""
+        """Per-leaf sums (K, leaves + 1) float32 of the K value rows that rows_of gives for
+        a block of surfels (the last column, 0, is for _Topology.reduce)."""
         sums = None
         for block in _blocks(len(leaf)):
             rows = rows_of(self, block)
             if sums is None:
-                sums = np.zeros((len(rows), leaf_total), np.float32)
-            for row, total in zip(rows, sums):
-                np.add.at(total, leaf[block], row)
+                sums = np.zeros((len(rows), leaf_total + 1), np.float32)
+            for total, values in zip(sums, rows):
+                np.add.at(total, leaf[block], values)
         return sums
 
     def leaf_maxima(self, leaf, leaf_normal):
-        """Per-leaf maxima (8, leaves) float32 of the discs' -lower corner (0-2) and upper
-        corner (3-5), the radius (6) and -cos of the normal to `leaf_normal` (7)."""
-        maxima = np.full((8, len(leaf_normal)), -np.inf, np.float32)
-        rows = np.empty((8, _BLOCK), np.float32)
+        """Per-leaf maxima (8, leaves + 1) float32 of the discs' -lower corner (0-2) and
+        upper corner (3-5), the radius (6) and -cos of the normal to `leaf_normal` (7)
+        (the last column, -inf, is for _Topology.reduce)."""
+        maxima = np.full((8, len(leaf_normal) + 1), -np.inf, np.float32)
         for block in _blocks(len(leaf)):
-            position, normal = self.positions[block].T, self.normals[block].T
-            radius = self.radii[block]
-            rows_b = rows[:, :len(radius)]
+            position, normal = self.positions[block], self.normals[block]
+            radius, index = self.radii[block], leaf[block]
             # A disc of radius r and normal n reaches r sqrt(1 - n_a^2) along axis a.
             reach = normal * normal
             np.subtract(1.0, reach, out=reach)
             np.maximum(reach, 0.0, out=reach)
             np.sqrt(reach, out=reach)
-            reach *= radius
-            np.subtract(reach, position, out=rows_b[0:3])
-            np.add(position, reach, out=rows_b[3:6])
-            rows_b[6] = radius
-            axis = leaf_normal.take(leaf[block], axis=0).T
-            np.negative(normal[0] * axis[0] + normal[1] * axis[1] + normal[2] * axis[2],
-                        out=rows_b[7])
-            for row, best in zip(rows_b, maxima):
-                np.maximum.at(best, leaf[block], row)
+            reach *= radius[:, None]
+            lower = reach - position
+            upper = np.add(position, reach, out=reach)
+            cos = leaf_normal.take(index, axis=0)
+            cos *= normal
+            cos = cos[:, 0] + cos[:, 1] + cos[:, 2]
+            np.negative(cos, out=cos)
+            for best, values in zip(maxima, (*lower.T, *upper.T, radius, cos)):
+                np.maximum.at(best, index, values)
         return maxima
 
 
 def _area_rows(surfels, block):
-    """Rows summed per node: area (0) and area x normal (1-3)."""
+    """Values summed per node: area, and area x normal per axis."""
     radius = surfels.radii[block]
-    rows = np.empty((4, len(radius)), np.float32)
-    np.multiply(np.float32(np.pi) * radius, radius, out=rows[0])
-    np.multiply(rows[0], surfels.normals[block].T, out=rows[1:4])
-    return rows
+    area = np.float32(np.pi) * radius * radius
+    return (area, *(surfels.normals[block] * area[:, None]).T)
 
 
 def _harmonics_rows(surfels, block):
-    """Rows summed per node: SH of area x clamped cosine (0-8) and the same times
-    radiance, channel-major (9-35)."""
+    """Values summed per node: SH of area x clamped cosine (9) and the same times
+    radiance, channel-major (27)."""
     area = _area_rows(surfels, block)[0]
-    rows = np.empty((36, len(area)), np.float32)
-    for k, lobe_k in enumerate(clamped_cosine_sh(*surfels.normals[block].T)):
-        np.multiply(lobe_k, area, out=rows[k])
-    for c in range(3):
-        np.multiply(surfels.radiance[block, c], rows[:9], out=rows[9 + 9 * c:18 + 9 * c])
-    return rows
+    lobes = [lobe * area for lobe in clamped_cosine_sh(*surfels.normals[block].T)]
+    return lobes + [lobe * channel for channel in surfels.radiance[block].T for lobe in lobes]
 
 
 def _morton_order(codes):
@@ -283,6 +289,8 @@ class _Topology:
         self.leaves = chain_first + length - 1
         self.is_leaf = np.zeros(m, bool)
         self.is_leaf[self.leaves] = True
+        self.leaf_column = np.full(m, len(leaf_start))     # a node's leaf, or past them
+        self.leaf_column[self.leaves] = np.arange(len(leaf_start))
         self._levels(chain_first)
         self.count = np.append(self.start, n)[self.skip] - self.start
 
@@ -294,34 +302,32 @@ class _Topology:
         by_depth = np.argsort(depth, kind='stable')          # by depth, DFS order within
         # Within a chain each node is the first child of the one before it; a chain's
         # first node is a later child, of the parent of the node before it in its level.
-        first_child = np.ones(m, bool)
-        first_child[chain_first] = False
-        last_first_child = np.maximum.accumulate(np.where(first_child[by_depth],
-                                                          np.arange(m), 0))
+        later_child = np.zeros(m, bool)
+        later_child[chain_first] = True
+        last_first_child = np.arange(m)
+        last_first_child[later_child[by_depth]] = 0
+        np.maximum.accumulate(last_first_child, out=last_first_child)
+        parents = by_depth.take(last_first_child)
+        parents -= 1                                         # the root's: -1
         self.parent = np.empty(m, np.int64)
-        self.parent[by_depth] = by_depth[last_first_child] - 1     # the root's: -1
+        self.parent[by_depth] = parents
         # A subtree ends at the next node of its level, or where its parent's ends.
         self.skip = np.full(m, m, np.int64)
         bounds = np.searchsorted(depth[by_depth], np.arange(depth.max() + 2))
         self.levels = []
-        for d in range(1, len(bounds) - 1):
-            nodes = by_depth[bounds[d]:bounds[d + 1]]
-            parents = self.parent[nodes]
-            self.skip[nodes[:-1]] = nodes[1:]
-            self.skip[nodes] = np.minimum(self.skip[nodes], self.skip[parents])
-            self.levels.append((nodes, parents))
+        for first, end in zip(bounds[1:-1], bounds[2:]):
+            nodes, level_parents = by_depth[first:end], parents[first:end]
+            skip = np.append(nodes[1:], m)
+            np.minimum(skip, self.skip.take(level_parents), out=skip)
+            self.skip[nodes] = skip
+            self.levels.append((nodes, level_parents))
         self.levels.reverse()
 
     def reduce(self, leaf_values, ufunc, turn=None):
-        """Per-node values (K, M) float32: at a leaf its own (K, leaves), at an inner node
-        ufunc (np.add or np.maximum) over its children, the last row of a child
-        increased by turn (M,) first, when given."""
-        # Leaves take their column, inner nodes an extra one of ufunc's identity.
-        column = np.full(len(self.start), leaf_values.shape[1])
-        column[self.leaves] = np.arange(leaf_values.shape[1])
-        identity = 0.0 if ufunc is np.add else -np.inf
-        out = np.pad(leaf_values.astype(np.float32), ((0, 0), (0, 1)),
-                     constant_values=identity).take(column, axis=1)
+        """Per-node values (K, M) float32: at a leaf its own (K, leaves + 1, the last
+        column ufunc's identity), at an inner node ufunc (np.add or np.maximum) over its
+        children, the last row of a child increased by turn (M,) first, when given."""
+        out = leaf_values.take(self.leaf_column, axis=1)
         plain = out if turn is None else out[:-1]
         for nodes, parents in self.levels:
             for row in plain:

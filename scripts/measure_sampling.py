@@ -5,7 +5,9 @@
 area:   area-mode sampling of a scene of 71 shapes (rectangles, cubes, spheres), cold,
         then warm: the same scene again and a fresh load of it.
 camera: camera-mode sampling of scenes/large_scene.xml at 200 000 surfels, warm.
-octree: build_octree against one stable np.argsort of its Morton keys (2e5, 1e6).
+octree: build_octree (harmonics=False, as in the bake) against one stable np.argsort of its
+        Morton keys, at 2e5 and 1e6 surfels of the Cornell box, in the sampler's order and
+        shuffled.
 """
 
 import os
@@ -68,18 +70,24 @@ def camera():
 def octree():
     from mi_pcb.octree import build_octree, morton_codes
     scene = mi.load_file(os.path.join(ROOT, 'scenes', 'cornell_box.xml'), res=8)
+    rng = np.random.default_rng(0)
     for n in (200_000, 1_000_000):
         s = sample_surfels(scene, BakeSettings(surfels=n))
         p = np.ascontiguousarray(s.p.numpy().T, np.float32)
         nrm = np.ascontiguousarray(s.n.numpy().T, np.float32)
         r = np.sqrt(np.asarray(s.area.numpy(), np.float32) / np.pi)
-        radiance = np.random.default_rng(0).random((len(r), 3)).astype(np.float32)
-        lo = p.min(axis=0).astype(np.float64)
-        codes = morton_codes(p, lo, float((p.max(axis=0) - lo).max()) * (1 + 1e-6))
-        sort = timed(lambda: np.argsort(codes, kind='stable'), 5)
-        build = timed(lambda: build_octree(p, nrm, r, radiance, 8, harmonics=False), 5)
-        print(f'octree {len(r)} surfels: build {build * 1e3:.1f} ms, stable argsort of the '
-              f'keys {sort * 1e3:.1f} ms, ratio {build / sort:.2f}')
+        radiance = rng.random((len(r), 3)).astype(np.float32)
+        # The sampler's order (what the bake passes; its lattice gives the keys long
+        # sorted runs) and the same surfels shuffled (scattered keys).
+        for label, order in (('sampler order', np.arange(len(r))),
+                             ('shuffled', rng.permutation(len(r)))):
+            cloud = p[order], nrm[order], r[order], radiance[order]
+            lo = cloud[0].min(axis=0).astype(np.float64)
+            codes = morton_codes(cloud[0], lo, float((cloud[0].max(axis=0) - lo).max()) * (1 + 1e-6))
+            sort = timed(lambda: np.argsort(codes, kind='stable'), 5)
+            build = timed(lambda: build_octree(*cloud, 8, harmonics=False), 5)
+            print(f'octree {len(r)} surfels, {label}: build {build * 1e3:.1f} ms, stable '
+                  f'argsort of the keys {sort * 1e3:.1f} ms, ratio {build / sort:.2f}')
 
 
 if __name__ == '__main__':
