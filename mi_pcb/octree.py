@@ -9,10 +9,9 @@ leaf, and the chains in Morton order are the nodes in depth-first pre-order. Eac
 keeps ``skip``, the index just past its subtree, so that a traversal only moves forward.
 
 Per-surfel work runs over blocks of the input arrays and accumulates into the leaves
-(``ufunc.at``). Node sums (area, area-weighted normal, and optionally the spherical
-harmonics, which :mod:`mi_pcb.node_harmonics` sums faster on the device) are then
-differences of prefix sums over the leaves; node maxima (bounds, largest radius, normal
-cone) go up the tree level by level.
+(``ufunc.at``); sums (area, area-weighted normal, and optionally the spherical
+harmonics, which :mod:`mi_pcb.node_harmonics` sums faster on the device) and maxima
+(bounds, largest radius, normal cone) then go up the tree level by level.
 """
 
 from dataclasses import dataclass
@@ -56,11 +55,11 @@ def morton_codes(positions, lo, extent):
     cell = grid.astype(np.int64)
     low = cell & 2047
     cell >>= 11
-    codes = _SPREAD_LOW[0].take(low[0])
+    codes = _SPREAD_LOW[0].take(low[0], mode='clip')
     for axis in range(3):
         if axis:
-            codes |= _SPREAD_LOW[axis].take(low[axis])
-        codes |= _SPREAD_HIGH[axis].take(cell[axis])
+            codes |= _SPREAD_LOW[axis].take(low[axis], mode='clip')
+        codes |= _SPREAD_HIGH[axis].take(cell[axis], mode='clip')
     return codes
 
 
@@ -111,17 +110,22 @@ def build_octree(positions, normals, radii, radiance, leaf_size=8, max_depth=MAX
                          f"(got {max_depth})")
     watch = stopwatch if stopwatch is not None else Stopwatch()
     with watch.stage('octree'):
-        surfels = _Surfels(positions, normals, radii, radiance)
+        # One sort by Morton code, then the nodes from the codes alone.
+        surfels = _Surfels(positions, normals, radii, radiance if harmonics else None)
         order, codes = _morton_order(surfels.morton_codes())
         tree = _Topology(_boundary_depths(codes, max_depth, leaf_size), leaf_size, max_depth)
-        leaf = np.empty(n, np.int32)                    # leaf of each input surfel
-        leaf[order] = np.repeat(np.arange(len(tree.leaves), dtype=np.int32), tree.leaf_count)
+        leaf = np.empty(n, np.int32)                    # the leaf of each input surfel
+        leaf[order] = tree.leaf_of_sorted
+        # Area and area-weighted normal per node, hence the mean normals.
         area_sums = tree.reduce(surfels.leaf_sums(leaf, len(tree.leaves), _area_rows), np.add)
         normal, degenerate = _mean_normals(area_sums)
-        # Bounds of the discs, largest radius and normal cone: one maximum per node.
+        # Bounds of the discs, largest radius and normal cone: one maximum per node; a
+        # leaf's cone is its widest surfel normal, a parent's holds its children's cones
+        # turned by the angles between their normals and its own.
         leaf_maxima = surfels.leaf_maxima(leaf, normal[tree.leaves])
         leaf_maxima[7, :-1] = np.arccos(np.clip(-leaf_maxima[7, :-1], -1.0, 1.0))
         maxima = tree.reduce(leaf_maxima, np.maximum, _turn_angles(normal, tree.parent))
+        # A node without a mean normal has a cone of every direction.
         cone = np.where(degenerate, np.float32(np.pi), np.minimum(maxima[7], np.float32(np.pi)))
     sh_area = sh_power = None
     if harmonics:
@@ -173,8 +177,9 @@ class _Surfels:
         return lo.astype(np.float64), hi.astype(np.float64)
 
     def leaf_sums(self, leaf, leaf_total, rows_of):
-        """Per-leaf sums (K, leaves + 1) float32 of the K value rows that rows_of gives for
-        a block of surfels (the last column, 0, is for _Topology.reduce)."""
+        """Sums (K, leaf_total + 1) float32 over each leaf (`leaf` of each surfel) of the
+        K value rows that rows_of gives for a block of surfels (the last column, 0, is
+        for _Topology.reduce)."""
         sums = None
         for block in _blocks(len(leaf)):
             rows = rows_of(self, block)
@@ -252,7 +257,7 @@ def _boundary_depths(codes, max_depth, pad):
         np.invert(lead, out=lead)
         lead &= differ
         exponent = lead.astype(np.float64).view(np.int64) >> 52
-        np.minimum(_DIGIT_DEPTH.take(exponent), max_depth + 1,
+        np.minimum(_DIGIT_DEPTH.take(exponent, mode='clip'), max_depth + 1,
                    out=boundary[pad + 1 + block.start:pad + 1 + block.stop])
     return boundary
 
@@ -279,9 +284,11 @@ class _Topology:
             chain += too_full & ((index - node_start) % leaf_size == 0)
         # The chains in Morton order are the nodes in depth-first pre-order.
         leaf_start = np.flatnonzero(chain)
-        self.leaf_count = np.diff(leaf_start, append=n)
+        self.leaf_of_sorted = np.cumsum(chain != 0, dtype=np.int32)
+        self.leaf_of_sorted -= 1
         length = chain[leaf_start].astype(np.int64)
-        chain_first = np.cumsum(length) - length
+        chain_first = np.cumsum(length)
+        chain_first -= length
         m = int(chain_first[-1] + length[-1])
         self.start = np.repeat(leaf_start, length)
         self.depth = np.repeat((opens[leaf_start] - chain_first).astype(np.int32), length)

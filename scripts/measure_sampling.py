@@ -83,7 +83,8 @@ def octree():
                              ('shuffled', rng.permutation(len(r)))):
             cloud = p[order], nrm[order], r[order], radiance[order]
             lo = cloud[0].min(axis=0).astype(np.float64)
-            codes = morton_codes(cloud[0], lo, float((cloud[0].max(axis=0) - lo).max()) * (1 + 1e-6))
+            extent = float((cloud[0].max(axis=0) - lo).max()) * (1 + 1e-6)
+            codes = morton_codes(cloud[0], lo, extent)
             sort = timed(lambda: np.argsort(codes, kind='stable'), 5)
             build = timed(lambda: build_octree(*cloud, 8, harmonics=False), 5)
             print(f'octree {len(r)} surfels, {label}: build {build * 1e3:.1f} ms, stable '

@@ -200,7 +200,8 @@ def flat_twins(n, seed=1):
     p = np.column_stack([rng.random(n), rng.random(n), np.full(n, 0.3)])
     nrm = rng.standard_normal((n, 3))
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    return np.concatenate([p, p]), np.concatenate([nrm, -nrm]), np.tile(rng.uniform(1e-3, 1e-2, n), 2)
+    radii = rng.uniform(1e-3, 1e-2, n)
+    return np.concatenate([p, p]), np.concatenate([nrm, -nrm]), np.tile(radii, 2)
 
 
 def with_coincident(cloud, copies=60):
@@ -221,24 +222,25 @@ def test10_matches_the_reference_build(cloud, leaf_size, max_depth):
                      'flat twins': lambda: flat_twins(800),
                      'coincident': lambda: (np.full((300, 3), 0.5), clustered_cloud(300)[1],
                                             np.full(300, 0.01))}[cloud]()
-    t = build_octree(p, nrm, radii, None, leaf_size=leaf_size, max_depth=max_depth,
-                     harmonics=False)
+    tree = build_octree(p, nrm, radii, None, leaf_size=leaf_size, max_depth=max_depth,
+                        harmonics=False)
     order, ref = reference_octree(p, nrm, radii, leaf_size, max_depth)
-    assert np.array_equal(t.order, order)
+    assert np.array_equal(tree.order, order)
     for key in ('start', 'count', 'skip', 'parent', 'depth', 'is_leaf'):
-        assert np.array_equal(getattr(t, key), ref[key]), key
-    assert t.start.dtype == t.skip.dtype == t.parent.dtype == np.int64 and t.depth.dtype == np.int32
+        assert np.array_equal(getattr(tree, key), ref[key]), key
+    assert tree.start.dtype == tree.skip.dtype == tree.parent.dtype == np.int64
+    assert tree.depth.dtype == np.int32
     scale = np.abs(p).max()
     for key, tolerance in (('bbox_min', 1e-6 * scale), ('bbox_max', 1e-6 * scale),
                            ('radius_max', 0.0)):
-        assert np.allclose(getattr(t, key), ref[key], rtol=0, atol=tolerance), key
-    assert np.allclose(t.area, ref['area'], rtol=1e-5, atol=0)
-    assert np.array_equal(t.normal[ref['degenerate']], np.tile([0, 0, 1], (ref['degenerate'].sum(), 1)))
-    assert np.allclose(t.normal, ref['normal'], rtol=0, atol=1e-5)
+        assert np.allclose(getattr(tree, key), ref[key], rtol=0, atol=tolerance), key
+    assert np.allclose(tree.area, ref['area'], rtol=1e-5, atol=0)
+    assert np.all(tree.normal[ref['degenerate']] == (0, 0, 1))
+    assert np.allclose(tree.normal, ref['normal'], rtol=0, atol=1e-5)
     # arccos near 0 turns the float32 rounding of a cosine (a few 6e-8) into up to 1e-3
     # rad, at each level below the node (a chain of single children adds it up).
-    assert np.all(np.abs(t.cone_angle - ref['cone_angle']) <= 1e-3 * (ref['height'] + 1))
+    assert np.all(np.abs(tree.cone_angle - ref['cone_angle']) <= 1e-3 * (ref['height'] + 1))
     for key in ('bbox_min', 'bbox_max', 'area', 'radius_max', 'normal', 'cone_angle'):
-        assert getattr(t, key).dtype == np.float32, key
+        assert getattr(tree, key).dtype == np.float32, key
     if cloud == 'flat twins':
         assert ref['degenerate'].any()
