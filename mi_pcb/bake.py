@@ -50,8 +50,8 @@ def bake(scene, settings=None, **params):
         radii = dr.sqrt(placement.area * (1.0 / dr.pi))
         host = dict(positions=to_host(placement.p, 'positions'),
                     normals=to_host(placement.n, 'normals'), radii=to_host(radii, 'radii'))
-    octree = build_octree(host['positions'], host['normals'], host['radii'], None,
-                          settings.leaf_size, stopwatch=watch, harmonics=False)
+    octree = build_octree(host['positions'], host['normals'], host['radii'],
+                          settings.leaf_size, stopwatch=watch)
     # Its order and node arrays go up once; the surfels are sorted on the device.
     with watch.stage('upload', sync_device=True):
         order = to_device(mi.UInt32, octree.order.astype(np.uint32), 'order')

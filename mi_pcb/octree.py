@@ -9,16 +9,15 @@ leaf, and the chains in Morton order are the nodes in depth-first pre-order. Eac
 keeps ``skip``, the index just past its subtree, so that a traversal only moves forward.
 
 Per-surfel work runs over blocks of the input arrays and accumulates into the leaves
-(``ufunc.at``); sums (area, area-weighted normal, and optionally the spherical
-harmonics, which :mod:`mi_pcb.node_harmonics` sums faster on the device) and maxima
-(bounds, largest radius, normal cone) then go up the tree level by level.
+(``ufunc.at``); sums (area, area-weighted normal) and maxima (bounds, largest radius,
+normal cone) then go up the tree level by level. The nodes' spherical harmonics are
+summed on the device (:mod:`mi_pcb.node_harmonics`).
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from .sh import clamped_cosine_sh
 from .timing import Stopwatch
 
 #: Bits per axis of the Morton code (3 x 21 = 63 bits in a uint64).
@@ -81,7 +80,7 @@ class Octree:
     cone_angle: np.ndarray  # (M,) float32: half-angle bounding all normals around `normal`
     sh_area: np.ndarray     # (M, 9) float32: SH of projected area A max(0, n.w)
     sh_power: np.ndarray    # (M, 3, 9) float32: SH of A L_c max(0, n.w) per RGB channel
-    #                         (both None until summed, see build_octree's `harmonics`)
+    #                         (both None until summed on the device)
 
     @property
     def node_count(self):
@@ -91,14 +90,12 @@ class Octree:
               'bbox_max', 'area', 'radius_max', 'normal', 'cone_angle', 'sh_area', 'sh_power')
 
 
-def build_octree(positions, normals, radii, radiance, leaf_size=8, max_depth=MAX_DEPTH,
-                 stopwatch=None, harmonics=True):
-    """Builds the octree of N surfels (arrays of shape (N, 3), (N, 3), (N,), (N, 3)).
+def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, stopwatch=None):
+    """Builds the octree of N surfels (arrays of shape (N, 3), (N, 3), (N,)).
 
-    `stopwatch` (a :class:`~mi_pcb.timing.Stopwatch`) receives the stages 'octree'
-    (sort, topology, bounds, normal cones) and 'SH' (area and power harmonics). Without
-    `harmonics` the SH arrays are left as None, for :mod:`mi_pcb.node_harmonics` to
-    sum on the device.
+    `stopwatch` (a :class:`~mi_pcb.timing.Stopwatch`) receives the stage 'octree' (sort,
+    topology, bounds, normal cones). The spherical harmonics are left as None: the
+    device sums them (:mod:`mi_pcb.node_harmonics`).
     """
     n = len(positions)
     if n == 0:
@@ -111,7 +108,7 @@ def build_octree(positions, normals, radii, radiance, leaf_size=8, max_depth=MAX
     watch = stopwatch if stopwatch is not None else Stopwatch()
     with watch.stage('octree'):
         # One sort by Morton code, then the nodes from the codes alone.
-        surfels = _Surfels(positions, normals, radii, radiance if harmonics else None)
+        surfels = _Surfels(positions, normals, radii)
         order, codes = _morton_order(surfels.morton_codes())
         tree = _Topology(_boundary_depths(codes, max_depth, leaf_size), leaf_size, max_depth)
         leaf = np.empty(n, np.int32)                    # the leaf of each input surfel
@@ -127,17 +124,12 @@ def build_octree(positions, normals, radii, radiance, leaf_size=8, max_depth=MAX
         maxima = tree.reduce(leaf_maxima, np.maximum, _turn_angles(normal, tree.parent))
         # A node without a mean normal has a cone of every direction.
         cone = np.where(degenerate, np.float32(np.pi), np.minimum(maxima[7], np.float32(np.pi)))
-    sh_area = sh_power = None
-    if harmonics:
-        with watch.stage('SH'):
-            sh = tree.reduce(surfels.leaf_sums(leaf, len(tree.leaves), _harmonics_rows), np.add)
-            sh_area, sh_power = sh[:9].T.copy(), sh[9:].T.reshape(-1, 3, 9).copy()
     return Octree(order=order, start=tree.start, count=tree.count, skip=tree.skip,
                   parent=tree.parent, depth=tree.depth, is_leaf=tree.is_leaf,
                   bbox_min=np.negative(maxima[:3].T, order='C'),
                   bbox_max=np.ascontiguousarray(maxima[3:6].T), area=area_sums[0].copy(),
                   radius_max=maxima[6].copy(), normal=normal, cone_angle=cone,
-                  sh_area=sh_area, sh_power=sh_power)
+                  sh_area=None, sh_power=None)
 
 
 def _blocks(n):
@@ -148,11 +140,10 @@ def _blocks(n):
 class _Surfels:
     """The input surfels as float32 arrays, and the passes over them in blocks."""
 
-    def __init__(self, positions, normals, radii, radiance):
+    def __init__(self, positions, normals, radii):
         self.positions = np.asarray(positions, np.float32)
         self.normals = np.asarray(normals, np.float32)
         self.radii = np.asarray(radii, np.float32)
-        self.radiance = None if radiance is None else np.asarray(radiance, np.float32)
 
     def morton_codes(self):
         """Morton codes over the bounding cube of the surfels (float64 grid maths)."""
@@ -219,14 +210,6 @@ def _area_rows(surfels, block):
     radius = surfels.radii[block]
     area = np.float32(np.pi) * radius * radius
     return (area, *(surfels.normals[block] * area[:, None]).T)
-
-
-def _harmonics_rows(surfels, block):
-    """Values summed per node: SH of area x clamped cosine (9) and the same times
-    radiance, channel-major (27)."""
-    area = _area_rows(surfels, block)[0]
-    lobes = [lobe * area for lobe in clamped_cosine_sh(*surfels.normals[block].T)]
-    return lobes + [lobe * channel for channel in surfels.radiance[block].T for lobe in lobes]
 
 
 def _morton_order(codes):

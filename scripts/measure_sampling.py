@@ -96,17 +96,16 @@ def octree():
         p = np.ascontiguousarray(s.p.numpy().T, np.float32)
         nrm = np.ascontiguousarray(s.n.numpy().T, np.float32)
         r = np.sqrt(np.asarray(s.area.numpy(), np.float32) / np.pi)
-        radiance = rng.random((len(r), 3)).astype(np.float32)
         # The sampler's order (what the bake passes; its lattice gives the keys long
         # sorted runs) and the same surfels shuffled (scattered keys).
         for label, order in (('sampler order', np.arange(len(r))),
                              ('shuffled', rng.permutation(len(r)))):
-            cloud = p[order], nrm[order], r[order], radiance[order]
+            cloud = p[order], nrm[order], r[order]
             lo = cloud[0].min(axis=0).astype(np.float64)
             extent = float((cloud[0].max(axis=0) - lo).max()) * (1 + 1e-6)
             codes = morton_codes(cloud[0], lo, extent)
             sort = timed(lambda: np.argsort(codes, kind='stable'), 5)
-            build = timed(lambda: build_octree(*cloud, 8, harmonics=False), 5)
+            build = timed(lambda: build_octree(*cloud, 8), 5)
             print(f'octree {len(r)} surfels, {label}: build {build * 1e3:.1f} ms, stable '
                   f'argsort of the keys {sort * 1e3:.1f} ms, ratio {build / sort:.2f}')
 

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import mi_pcb
-from mi_pcb.octree import build_octree
 from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gather
 from mi_pcb.scenes import cornell_box
+
+from harmonics_reference import node_harmonics
 
 
 @pytest.fixture
@@ -113,20 +114,18 @@ def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variants_ad_rgb, radius_sca
     assert g.occlusion.numpy().mean() == pytest.approx(1.0, abs=2e-4)
 
 
-def test04_node_harmonics_on_device_match_host_build(variants_ad_rgb, cornell_cloud):
+def test04_node_harmonics_on_device_match_the_host_reference(variants_ad_rgb, cornell_cloud):
+    # The bake's node harmonics (summed on the device, level by level) against every
+    # node's float64 sum over its own surfels: equal to float32 rounding.
     host, _, _ = cornell_cloud
-    # The host build of the same (already Morton-ordered) surfels gives the same nodes.
-    tree = build_octree(host.positions, host.normals, host.radii, host.radiance)
-    assert np.array_equal(tree.order, np.arange(len(host)))
-    assert np.array_equal(tree.start, host.octree.start)
-    harmonics = host.node_harmonics()
-    area = harmonics.area().numpy().reshape(-1, 9)
-    power = harmonics.power(host.device().radiance).numpy().reshape(-1, 3, 9)
-    assert np.allclose(area, tree.sh_area, atol=1e-5 * np.abs(tree.sh_area).max())
-    assert np.allclose(power, tree.sh_power, atol=1e-5 * np.abs(tree.sh_power).max())
-    # The bake's harmonics are the device's.
-    assert np.allclose(host.device().sh_power.numpy().reshape(-1, 3, 9), power,
-                       atol=1e-6 * np.abs(power).max())
+    device = host.device()
+    # The cloud's surfels are in octree order already.
+    sh_area, sh_power = node_harmonics(host.octree, host.normals, host.radii, host.radiance,
+                                       order=np.arange(len(host)))
+    area = device.sh_area.numpy().reshape(-1, 9)
+    power = device.sh_power.numpy().reshape(-1, 3, 9)
+    assert np.allclose(area, sh_area, atol=1e-5 * np.abs(sh_area).max())
+    assert np.allclose(power, sh_power, atol=1e-5 * np.abs(sh_power).max())
 
 
 def test05_settings_are_validated():

@@ -19,8 +19,7 @@ def clustered_cloud(n, seed=0):
     cluster = rng.random(n) < 0.2
     p[cluster] = 0.5 + 1e-3 * rng.standard_normal((cluster.sum(), 3))
     radii = rng.uniform(0.001, 0.01, n)
-    radiance = rng.random((n, 3))
-    return p, nrm, radii, radiance
+    return p, nrm, radii
 
 
 @pytest.fixture(scope='module')
@@ -58,7 +57,7 @@ def test03_child_bounds_inside_parent(tree_and_cloud):
 
 
 def test04_leaf_bounds_hold_their_discs(tree_and_cloud):
-    t, (p, nrm, radii, _) = tree_and_cloud
+    t, (p, nrm, radii) = tree_and_cloud
     ps, ns, rs = p[t.order], nrm[t.order], radii[t.order]
     ext = rs[:, None] * np.sqrt(1 - ns ** 2)
     for i in np.flatnonzero(t.is_leaf):
@@ -86,7 +85,7 @@ def test05_skip_indices_consistent_with_dfs(tree_and_cloud):
 
 
 def test06_aggregates_match_surfels(tree_and_cloud):
-    t, (p, nrm, radii, _) = tree_and_cloud
+    t, (p, nrm, radii) = tree_and_cloud
     areas = np.pi * radii[t.order] ** 2
     ns = nrm[t.order]
     for i in range(0, t.node_count, 7):
@@ -100,7 +99,7 @@ def test07_coincident_surfels_terminate():
     n = 100_000
     p = np.full((n, 3), 0.25)
     nrm = np.tile([0.0, 0.0, 1.0], (n, 1))
-    t = build_octree(p, nrm, np.full(n, 1e-3), np.ones((n, 3)), leaf_size=8)
+    t = build_octree(p, nrm, np.full(n, 1e-3), leaf_size=8)
     assert np.all(t.count[t.is_leaf] <= 8)
     assert t.count[t.is_leaf].sum() == n
     assert t.depth.max() <= MAX_DEPTH + 1
@@ -110,21 +109,21 @@ def test07_coincident_surfels_terminate():
 def test08_coincident_surfels_keep_their_order():
     # Two-sided twins share a position: the order among them (which one a node index
     # names) must not depend on the run, so the sort keeps the input order.
-    p, nrm, radii, radiance = clustered_cloud(2000)
+    p, nrm, radii = clustered_cloud(2000)
     twins = np.concatenate([p, p]), np.concatenate([nrm, -nrm])
-    t = build_octree(twins[0], twins[1], np.tile(radii, 2), np.tile(radiance, (2, 1)))
+    t = build_octree(twins[0], twins[1], np.tile(radii, 2))
     rank = np.empty(len(t.order), np.int64)
     rank[t.order] = np.arange(len(t.order))
     assert np.all(rank[:2000] < rank[2000:])
 
 
 def test09_single_surfel_and_bad_input():
-    t = build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], [[1, 1, 1]])
+    t = build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1])
     assert t.node_count == 1 and t.is_leaf[0] and t.skip[0] == 1
     with pytest.raises(ValueError, match='zero surfels'):
-        build_octree(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)))
+        build_octree(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
     with pytest.raises(ValueError, match='leaf_size'):
-        build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], [[1, 1, 1]], leaf_size=0)
+        build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], leaf_size=0)
 
 
 def reference_octree(p, nrm, radii, leaf_size=8, max_depth=MAX_DEPTH):
@@ -222,8 +221,7 @@ def test10_matches_the_reference_build(cloud, leaf_size, max_depth):
                      'flat twins': lambda: flat_twins(800),
                      'coincident': lambda: (np.full((300, 3), 0.5), clustered_cloud(300)[1],
                                             np.full(300, 0.01))}[cloud]()
-    tree = build_octree(p, nrm, radii, None, leaf_size=leaf_size, max_depth=max_depth,
-                        harmonics=False)
+    tree = build_octree(p, nrm, radii, leaf_size=leaf_size, max_depth=max_depth)
     order, ref = reference_octree(p, nrm, radii, leaf_size, max_depth)
     assert np.array_equal(tree.order, order)
     for key in ('start', 'count', 'skip', 'parent', 'depth', 'is_leaf'):

@@ -2,9 +2,11 @@
 
 import math
 
+import mitsuba as mi
 import numpy as np
 import pytest
 
+from mi_pcb.node_harmonics import NodeHarmonics
 from mi_pcb.octree import build_octree
 from mi_pcb.sh import clamped_cosine_sh, sh_basis, sh_eval
 
@@ -54,7 +56,9 @@ def test03_clamped_cosine_matches_numeric_projection():
         assert np.array(clamped_cosine_sh(*n)) == pytest.approx(numeric, abs=2e-4)
 
 
-def test04_node_sh_matches_brute_force_integration():
+def test04_node_sh_matches_brute_force_integration(variants_ad_rgb):
+    # The device's node sums of one inner node against a quadrature of its surfels'
+    # clamped-cosine lobes (area, and area x radiance per channel) over the sphere.
     rng = np.random.default_rng(4)
     n = 400
     p = rng.random((n, 3))
@@ -62,7 +66,13 @@ def test04_node_sh_matches_brute_force_integration():
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     radii = rng.uniform(0.01, 0.05, n)
     radiance = rng.random((n, 3))
-    t = build_octree(p, nrm, radii, radiance, leaf_size=4)
+    t = build_octree(p, nrm, radii, leaf_size=4)
+    o = t.order
+    harmonics = NodeHarmonics(t, mi.Vector3f(nrm[o].T.astype(np.float32)),
+                              mi.Float(radii[o].astype(np.float32)))
+    sh_area = harmonics.area().numpy().reshape(-1, 9)
+    sh_power = harmonics.power(mi.Color3f(radiance[o].T.astype(np.float32))).numpy() \
+        .reshape(-1, 3, 9)
     node = int(rng.choice(np.flatnonzero(~t.is_leaf & (t.count < n))))
     idx = t.order[t.start[node]:t.start[node] + t.count[node]]
     quad = sphere_quadrature(192, 384)
@@ -77,7 +87,6 @@ def test04_node_sh_matches_brute_force_integration():
         return f
 
     scale = area.sum()
-    assert t.sh_area[node] == pytest.approx(project(power(None), quad), abs=1e-3 * scale)
+    assert sh_area[node] == pytest.approx(project(power(None), quad), abs=1e-3 * scale)
     for c in range(3):
-        assert t.sh_power[node, c] == pytest.approx(project(power(c), quad),
-                                                    abs=1e-3 * scale)
+        assert sh_power[node, c] == pytest.approx(project(power(c), quad), abs=1e-3 * scale)
