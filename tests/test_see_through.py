@@ -23,8 +23,10 @@ def yard(**extra):
 
 
 def _indirect(scene):
+    # The sky sampled in every render: its light then stays out of the indirect output
+    # (env_light 'auto' takes it through the raster without a pane, samples it with one).
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 6000, 'max_depth': -1, 'aovs': 'indirect',
-                        'light_samples': 8})
+                        'light_samples': 8, 'env_light': 'sample'})
     return np.array(mi.render(scene, integrator=pcb, spp=4))[..., 3:6]
 
 
