@@ -11,36 +11,24 @@ from mi_pcb.images import read_exr
 from mi_pcb.metrics import relmse
 from mi_pcb.scenes import cornell_box
 
+import enclosure
 from paths import REFERENCES, SCENES
 
 
 def furnace(rho):
-    """Camera at the centre of a closed diffuse sphere of albedo rho emitting 1 inwards."""
-    return mi.load_dict({
-        'type': 'scene',
-        'sensor': {'type': 'perspective', 'fov': 90,
-                   'film': {'type': 'hdrfilm', 'width': 16, 'height': 16}},
-        'sphere': {'type': 'sphere', 'radius': 2.0, 'flip_normals': True,
-                   'bsdf': {'type': 'diffuse', 'reflectance': rho},
-                   'emitter': {'type': 'area', 'radiance': 1.0}}})
+    """Camera at the centre of a closed diffuse enclosure of albedo rho emitting 1
+    inwards (tests/enclosure.py)."""
+    return enclosure.furnace({'type': 'diffuse', 'reflectance': rho})
 
 
 @pytest.mark.parametrize('rho, tolerance', [(0.5, 0.01), (0.9, 0.02), (0.99, 0.05)])
 def test01_furnace_converged(variants_ad_rgb, rho, tolerance):
     # Radiance Le / (1 - rho) everywhere; energy lost between discs is multiplied by
     # 1 / (1 - rho) here, and the bounces need the closed-form tail to finish.
-    # The camera pass's direct light is Mitsuba's emitter sampling, the same samples as
-    # path's at max_depth 2 (exactly 1 + rho in theory): what that departs from 1 + rho
-    # is Mitsuba's, not pcb's (+5.7 % on cuda_ad_rgb on an H100 for rho 0.5, +0.1 % on
-    # llvm_ad_rgb), and is taken out of the expected value.
-    scene = furnace(rho)
-    direct = np.array(mi.render(scene, integrator=mi.load_dict({'type': 'path',
-                                                                  'max_depth': 2}), spp=4))
-    mitsuba_bias = direct.mean() - (1.0 + rho)
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 5000, 'light_samples': 4})
-    image = np.array(mi.render(scene, integrator=integrator, spp=4))
+    image = np.array(mi.render(furnace(rho), integrator=integrator, spp=4))
     assert np.all(np.isfinite(image))
-    assert image.mean() - mitsuba_bias == pytest.approx(1.0 / (1.0 - rho), rel=tolerance)
+    assert image.mean() == pytest.approx(1.0 / (1.0 - rho), rel=tolerance)
     assert image.min() > 0
     solution = integrator.bounce_solution()
     assert solution.tail and solution.bounces < 20
@@ -185,15 +173,11 @@ def test08_pass_split_renders_the_same_image(variants_ad_rgb, gather_spacing):
 def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variants_ad_rgb, bsdf):
     # A furnace whose BSDF mixes a delta lobe (a perfect mirror blended with a diffuse
     # lobe; plastic's coat) with a diffuse one: the delta lobe reflects the cloud's
-    # light too. Without it pcb gives 4.69 for path's 8.41 (blend) and 6.95 for 7.36
-    # (plastic). Tolerance: the sphere furnace's energy loss at this albedo (about 0.88:
+    # light too. Without it pcb gave 4.69 for path's 8.41 (blend) and 6.95 for 7.36
+    # (plastic) in the analytic sphere; with it, in the icosphere, 8.25 for 8.39 and
+    # 7.18 for 7.33. Tolerance: the sphere furnace's energy loss at this albedo (about 0.88:
     # test01 allows 2 % at 0.9) plus path's noise at 256 spp (under 0.5 %): 3 %.
-    scene = mi.load_dict({
-        'type': 'scene',
-        'sensor': {'type': 'perspective', 'fov': 90,
-                   'film': {'type': 'hdrfilm', 'width': 16, 'height': 16}},
-        'sphere': {'type': 'sphere', 'radius': 2.0, 'flip_normals': True, 'bsdf': bsdf,
-                   'emitter': {'type': 'area', 'radiance': 1.0}}})
+    scene = enclosure.furnace(bsdf)
     image = np.array(mi.render(scene, integrator=mi.load_dict(
         {'type': 'pcb', 'surfels': 5000, 'light_samples': 8}), spp=16))
     path = np.array(mi.render(scene, integrator=mi.load_dict(
