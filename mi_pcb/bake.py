@@ -7,6 +7,7 @@ crosses between host and device once (:mod:`mi_pcb.transfers` counts them).
 
 import copy
 import dataclasses
+import warnings
 
 import drjit as dr
 import mitsuba as mi
@@ -43,6 +44,7 @@ def bake(scene, settings=None, **params):
         placement = sample_surfels(scene, settings)
     if placement is None:   # no shape has any area: no cloud
         return None
+    placement = _finite(placement)
     with watch.stage('direct light', sync_device=True):
         light = surfel_lighting(scene, placement, settings.light_samples, settings.seed)
         dr.eval(light.albedo, light.emission, light.radiance, light.mirror)
@@ -75,6 +77,24 @@ def bake(scene, settings=None, **params):
     # only relights it (see relight).
     cloud.placement, cloud.placement_order = placement, order
     return cloud
+
+
+def _finite(placement):
+    """The placement without surfels whose position, normal or area is not finite
+    (degenerate geometry), with one warning saying how many were left out."""
+    ok = dr.isfinite(placement.area) & (placement.area > 0)
+    for vector in (placement.p, placement.n):
+        ok &= dr.isfinite(vector.x) & dr.isfinite(vector.y) & dr.isfinite(vector.z)
+    if bool(dr.all(ok)):
+        return placement
+    kept = dr.compress(ok)
+    warnings.warn(f'mi_pcb: {len(placement) - dr.width(kept)} surfels of degenerate geometry '
+                  '(a position, normal or area that is not finite) were left out',
+                  stacklevel=3)
+    return dataclasses.replace(placement, **{
+        name: dr.gather(type(value), value, kept)
+        for name, value in ((field.name, getattr(placement, field.name))
+                            for field in dataclasses.fields(placement))})
 
 
 def _in_order(light, order):

@@ -105,6 +105,11 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, st
     if not 1 <= max_depth <= MORTON_BITS:
         raise ValueError(f"mi_pcb: octree depth cap must lie in [1, {MORTON_BITS}] "
                          f"(got {max_depth})")
+    finite = np.isfinite(positions).all(axis=1) & np.isfinite(normals).all(axis=1) & \
+        np.isfinite(radii)
+    if not finite.all():
+        raise ValueError(f'mi_pcb: cannot build an octree of {n - int(finite.sum())} surfels '
+                         'whose position, normal or radius is not finite (NaN or Inf)')
     watch = stopwatch if stopwatch is not None else Stopwatch()
     with watch.stage('octree'):
         # One sort by Morton code, then the nodes from the codes alone.

@@ -73,20 +73,19 @@ def device_cloud(surfels, octree, sh_area, sh_power):
     order), the octree's node arrays (uploaded here, once) and its node harmonics."""
     import drjit as dr
     import mitsuba as mi
-    t = octree
-    cone_angle = to_device(mi.Float, t.cone_angle, 'cone_angle')
+    cone_angle = to_device(mi.Float, octree.cone_angle, 'cone_angle')
     return DeviceCloud(
-        variant=mi.variant(), surfel_count=len(t.order), node_count=t.node_count,
-        extent=tuple(float(e) for e in t.bbox_max[0] - t.bbox_min[0]), **surfels,
-        bbox_min=to_device(mi.Point3f, t.bbox_min, 'bbox_min'),
-        bbox_max=to_device(mi.Point3f, t.bbox_max, 'bbox_max'),
-        skip=to_device(mi.UInt32, t.skip.astype(np.uint32), 'skip'),
-        start=to_device(mi.UInt32, t.start.astype(np.uint32), 'start'),
-        count=to_device(mi.UInt32, t.count.astype(np.uint32), 'count'),
-        is_leaf=to_device(mi.Bool, t.is_leaf, 'is_leaf'),
-        area=to_device(mi.Float, t.area, 'area'),
-        radius_max=to_device(mi.Float, t.radius_max, 'radius_max'),
-        normal=to_device(mi.Vector3f, t.normal, 'normal'),
+        variant=mi.variant(), surfel_count=len(octree.order), node_count=octree.node_count,
+        extent=tuple(float(e) for e in octree.bbox_max[0] - octree.bbox_min[0]), **surfels,
+        bbox_min=to_device(mi.Point3f, octree.bbox_min, 'bbox_min'),
+        bbox_max=to_device(mi.Point3f, octree.bbox_max, 'bbox_max'),
+        skip=to_device(mi.UInt32, octree.skip.astype(np.uint32), 'skip'),
+        start=to_device(mi.UInt32, octree.start.astype(np.uint32), 'start'),
+        count=to_device(mi.UInt32, octree.count.astype(np.uint32), 'count'),
+        is_leaf=to_device(mi.Bool, octree.is_leaf, 'is_leaf'),
+        area=to_device(mi.Float, octree.area, 'area'),
+        radius_max=to_device(mi.Float, octree.radius_max, 'radius_max'),
+        normal=to_device(mi.Vector3f, octree.normal, 'normal'),
         cone_cos=dr.cos(cone_angle), cone_sin=dr.sin(cone_angle),
         sh_area=sh_area, sh_power=sh_power)
 
@@ -121,20 +120,12 @@ class PointCloud:
     def __init__(self, positions, normals, radii, albedo, emission, radiance, octree,
                  settings=None, timings=None, mirror=None):
         radiance = np.asarray(radiance, np.float32)
-        self._host = dict(
+        self._setup(dict(
             positions=np.asarray(positions, np.float32), normals=np.asarray(normals, np.float32),
             radii=np.asarray(radii, np.float32), albedo=np.asarray(albedo, np.float32),
             emission=np.asarray(emission, np.float32), radiance=radiance,
-            mirror=np.zeros_like(radiance) if mirror is None else np.asarray(mirror, np.float32))
-        self.octree = octree
-        self.settings = dict(settings or {})
-        self.timings = dict(timings or {})
-        self.scene_key = None   # the content key of the scene it was baked from, if known
-        self._device = None
-        self._harmonics = None
-        # The surfels' placement on the device (a baked cloud only, not a loaded one) and
-        # the octree's order of it (mi.UInt32): what relighting after an edit starts from.
-        self.placement, self.placement_order = None, None
+            mirror=np.zeros_like(radiance) if mirror is None else np.asarray(mirror, np.float32)),
+            octree, settings, timings)
 
     @classmethod
     def on_device(cls, device, octree, settings, host=None, harmonics=None):
@@ -142,12 +133,23 @@ class PointCloud:
         `host` holds the host copies made on the way (name -> array), `harmonics` the
         NodeHarmonics that summed its node harmonics."""
         cloud = cls.__new__(cls)
-        cloud._host = {name: None for name in SURFEL_ARRAYS}
-        cloud._host.update(host or {})
-        cloud.octree, cloud.settings, cloud.timings = octree, dict(settings or {}), {}
-        cloud.scene_key, cloud._device, cloud._harmonics = None, device, harmonics
-        cloud.placement, cloud.placement_order = None, None
+        cloud._setup(dict({name: None for name in SURFEL_ARRAYS}, **(host or {})), octree,
+                     settings, None, device, harmonics)
         return cloud
+
+    def _setup(self, host, octree, settings, timings, device=None, harmonics=None):
+        """The one initializer: host copies (name -> array, or None where only the device
+        holds it), the octree, and the device arrays and harmonics where already made."""
+        self._host = host
+        self.octree = octree
+        self.settings = dict(settings or {})
+        self.timings = dict(timings or {})
+        self.scene_key = None   # the content key of the scene it was baked from, if known
+        self._device = device
+        self._harmonics = harmonics
+        # The surfels' placement on the device (a baked cloud only, not a loaded one) and
+        # the octree's order of it (mi.UInt32): what relighting after an edit starts from.
+        self.placement, self.placement_order = None, None
 
     def __len__(self):
         return len(self.octree.order)
@@ -156,9 +158,9 @@ class PointCloud:
         """The device's NodeHarmonics of this cloud (its surfels' lobes and the node
         levels), made once: the bake sums the cloud's harmonics with it and the bounces
         re-sum their power with the same one."""
+        device = self.device()      # first: a variant switch uploads anew, harmonics too
         if self._harmonics is None:
             from .node_harmonics import NodeHarmonics
-            device = self.device()
             self._harmonics = NodeHarmonics(self.octree, device.normals, device.radii)
         return self._harmonics
 

@@ -156,7 +156,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
             # Made again only when the scene or its lights change.
             fingerprint = self.clouds.fingerprint or scene_fingerprint(scene)
             camera_surfels = cloud.settings.get('surfel_mode') == 'camera'
-            key = (scene, fingerprint['light'], camera_surfels)
+            # The geometry too: the peaks' shadow rays leave from the scene's bounds.
+            key = (scene, fingerprint['light'], fingerprint['geometry'], camera_surfels)
             if key != self._environment_key:
                 light, level, how = environment_light(
                     scene, self.env_light, self.gather_settings.raster_res, camera_surfels)

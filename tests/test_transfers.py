@@ -6,6 +6,7 @@ import io
 import drjit as dr
 import mitsuba as mi
 import numpy as np
+import pytest
 
 import mi_pcb
 from mi_pcb import node_harmonics, transfers
@@ -82,3 +83,22 @@ def test04_one_node_harmonics_per_bake(variants_ad_rgb, monkeypatch):
     mi.render(cornell_box(8), integrator=pcb, spp=1)
     assert pcb.bounce_solution().bounces >= 2
     assert len(made) == 1
+
+
+def test05_surfels_of_degenerate_geometry_are_left_out(variants_ad_rgb):
+    # A surfel whose position, normal or area is not finite would spread NaN up the
+    # octree to its root (every ray through the cloud would miss): the bake leaves such
+    # surfels out with a warning, and the octree build refuses them outright.
+    from mi_pcb.bake import _finite
+    from mi_pcb.octree import build_octree
+    from mi_pcb.surfels import SurfelSamples
+    nan = float('nan')
+    placement = SurfelSamples(
+        p=mi.Point3f([0, nan, 2], [0, 0, 0], [0, 0, 0]), n=mi.Normal3f(0, 0, 1),
+        n_geo=mi.Normal3f(0, 0, 1), uv=mi.Point2f(0, 0), area=mi.Float([1, 1, float('inf')]),
+        shape=mi.UInt32(0))
+    with pytest.warns(UserWarning, match='2 surfels of degenerate geometry'):
+        kept = _finite(placement)
+    assert len(kept) == 1 and kept.p.numpy().T.tolist() == [[0.0, 0.0, 0.0]]
+    with pytest.raises(ValueError, match='1 surfels whose position, normal or radius'):
+        build_octree([[0, 0, 0], [nan, 0, 0]], [[0, 0, 1], [0, 0, 1]], [0.1, 0.1])
