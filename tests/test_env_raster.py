@@ -238,3 +238,34 @@ def test08_other_emitters_keep_their_samples_and_weights(variants_ad_rgb):
               for mode in ('auto', 'sample')]
     assert images[1].max() > 0.1
     assert np.allclose(images[0], images[1], rtol=1e-5, atol=1e-6)
+
+
+def test09_pixels_of_diffuse_and_glossy_samples_share_gathers_by_kind(variants_ad_rgb):
+    # A glossy ball on a diffuse floor under the sky: at the ball's silhouette a pixel's
+    # samples are of both kinds (diffuse ones take the sky through the raster, glossy
+    # ones sample it). A gather per sample, one shared per pixel, and a sparse grid must
+    # give the same image: the shared and sparse gathers differ from one per sample by
+    # 0.09 and 0.23 % (the raster turned per gather). Bound: 0.5 %. Lending a pixel's
+    # first gather to samples of the other kind (the per-pixel re-gather removed) moves
+    # the shared image's mean by -0.56 %: it fails. (The sparse path's split by kind is
+    # not seen at this level: its samples that gather alone are few.)
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene',
+        'sensor': {'type': 'perspective', 'fov': 40,
+                   'to_world': T().look_at([0, 2.5, 3], [0, 0.3, 0], [0, 1, 0]),
+                   'film': {'type': 'hdrfilm', 'width': 32, 'height': 32,
+                            'rfilter': {'type': 'box'}}},
+        'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
+                  'to_world': T().rotate([1, 0, 0], -90).scale(3)},
+        'ball': {'type': 'sphere', 'center': [0, 0.5, 0], 'radius': 0.5,
+                 'bsdf': {'type': 'roughconductor', 'alpha': 0.3}},
+        'sky': {'type': 'constant', 'radiance': 1.0}})
+    means = {}
+    for name, gathers in (('each', dict(gather_samples=4, gather_spacing=1)),
+                          ('shared', dict(gather_samples=1, gather_spacing=1)),
+                          ('sparse', dict(gather_samples=1, gather_spacing=4))):
+        image = mi.render(scene, integrator=pcb(surfels=4000, **gathers), spp=4, seed=3)
+        means[name] = np.array(image).mean()
+    assert means['shared'] == pytest.approx(means['each'], rel=0.005)
+    assert means['sparse'] == pytest.approx(means['each'], rel=0.005)
