@@ -12,6 +12,13 @@ import tempfile
 from contextlib import contextmanager
 
 
+def _umask():
+    """The process's file-creation mask (read by setting it, then set back)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_path(path):
     """Yields a temporary path beside `path` with the same extension (writers that pick
@@ -27,6 +34,8 @@ def atomic_path(path):
         yield tmp
         if not os.path.exists(tmp) or os.path.getsize(tmp) == 0:
             raise OSError(f"mi_pcb: nothing was written for '{path}'")
+        # The permissions a plain open() would give (mkstemp's are the owner's only).
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

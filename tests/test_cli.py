@@ -181,3 +181,19 @@ def test10_atomic_path_keeps_the_old_file_on_failure(tmp_path):
         with open(tmp, 'wb') as f:
             f.write(b'new')
     assert target.read_bytes() == b'new' and os.listdir(tmp_path) == ['a.exr']
+
+
+def test11_atomic_files_get_the_permissions_of_a_plain_open(tmp_path):
+    # mkstemp makes its temporary readable by its owner only; the renamed file has what
+    # open() would have given it under the process's umask (0644 under umask 022).
+    mask = os.umask(0o022)
+    try:
+        with atomic_path(tmp_path / 'a.exr') as tmp:
+            with open(tmp, 'wb') as f:
+                f.write(b'new')
+        with open(tmp_path / 'plain.exr', 'wb') as f:
+            f.write(b'new')
+    finally:
+        os.umask(mask)
+    mode = os.stat(tmp_path / 'a.exr').st_mode & 0o777
+    assert mode == 0o644 == os.stat(tmp_path / 'plain.exr').st_mode & 0o777
