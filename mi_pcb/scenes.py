@@ -1,6 +1,7 @@
 """Scenes that tests, benchmarks and demos share."""
 
 import mitsuba as mi
+import numpy as np
 
 
 def cornell_box(resolution, rfilter=None):
@@ -11,3 +12,31 @@ def cornell_box(resolution, rfilter=None):
     if rfilter is not None:
         d['sensor']['film']['rfilter'] = {'type': rfilter}
     return mi.load_dict(d)
+
+
+def icosphere(level):
+    """Unit-sphere vertices (V, 3) and faces (F, 3) of an icosahedron subdivided `level`
+    times, faces wound outwards."""
+    t = (1 + 5 ** 0.5) / 2
+    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t), (0, -1, -t),
+         (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
+    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
+         (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
+         (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    vertices = [np.array(p, float) / np.linalg.norm(p) for p in v]
+    faces = f
+    for _ in range(level):
+        cache, new_faces = {}, []
+
+        def mid(a, b):
+            key = (min(a, b), max(a, b))
+            if key not in cache:
+                m = vertices[a] + vertices[b]
+                vertices.append(m / np.linalg.norm(m))
+                cache[key] = len(vertices) - 1
+            return cache[key]
+        for a, b, c in faces:
+            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            new_faces += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+        faces = new_faces
+    return np.array(vertices), np.array(faces)

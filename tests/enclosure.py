@@ -13,39 +13,15 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-
-def _icosphere(subdivisions):
-    """Unit-sphere vertices and faces of a subdivided icosahedron, faces wound inwards."""
-    golden = (1 + 5 ** 0.5) / 2
-    vertices = [np.array(v, float) for v in (
-        [-1, golden, 0], [1, golden, 0], [-1, -golden, 0], [1, -golden, 0], [0, -1, golden],
-        [0, 1, golden], [0, -1, -golden], [0, 1, -golden], [golden, 0, -1], [golden, 0, 1],
-        [-golden, 0, -1], [-golden, 0, 1])]
-    vertices = [v / np.linalg.norm(v) for v in vertices]
-    faces = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-             [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-             [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
-    for _ in range(subdivisions):
-        midpoints, finer = {}, []
-
-        def midpoint(a, b):
-            edge = (min(a, b), max(a, b))
-            if edge not in midpoints:
-                m = vertices[a] + vertices[b]
-                vertices.append(m / np.linalg.norm(m))
-                midpoints[edge] = len(vertices) - 1
-            return midpoints[edge]
-        for a, b, c in faces:
-            ab, bc, ca = midpoint(a, b), midpoint(b, c), midpoint(c, a)
-            finer += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
-        faces = finer
-    return np.array(vertices), np.array(faces)[:, ::-1]
+from mi_pcb.scenes import icosphere
 
 
 def furnace(bsdf, radius=2.0, subdivisions=3, resolution=16):
     """A scene: a camera at the centre of a closed icosphere of `bsdf` (a dict) emitting
     radiance 1 inwards."""
-    vertices, faces = _icosphere(subdivisions)
+    # The icosphere's faces reversed: wound inwards, the normals face the camera.
+    vertices, faces = icosphere(subdivisions)
+    faces = faces[:, ::-1]
     props = mi.Properties()
     props['bsdf'] = mi.load_dict(bsdf)
     props['emitter'] = mi.load_dict({'type': 'area', 'radiance': 1.0})
