@@ -128,9 +128,8 @@ def box_filter(texels, width, height):
 def power(texels):
     """Luminous power of a (H, W, 3) latitude-longitude map (numpy): sum of luminance x
     solid angle."""
-    luminance = np.array(mi.luminance(mi.Color3f(texels.reshape(-1, 3).T)))
     rows, columns = texels.shape[:2]
-    return float(np.sum(luminance.reshape(rows, columns)
+    return float(np.sum(_luminance(texels)
                         * texel_solid_angles(columns, rows)[:, None]))
 
 
@@ -227,8 +226,12 @@ def environment_light(scene, mode, raster_res, camera_surfels=False):
 def split_peaks(texels, threshold):
     """The excess of (H, W, 3) `texels` (numpy) over the luminance `threshold`, keeping
     their colour, or None where no texel exceeds it."""
-    luminance = np.array(mi.luminance(mi.Color3f(texels.reshape(-1, 3).T)))
-    excess = np.maximum(0.0, 1.0 - threshold / np.maximum(luminance, 1e-30))
+    excess = np.maximum(0.0, 1.0 - threshold / np.maximum(_luminance(texels), 1e-30))
     if threshold <= 0 or not np.any(excess > 0):
         return None
-    return texels * excess.reshape(texels.shape[:2])[..., None]
+    return texels * excess[..., None]
+
+
+def _luminance(texels):
+    """(H, W) luminance of (H, W, 3) `texels` (numpy), by Mitsuba's weights."""
+    return np.array(mi.luminance(mi.Color3f(texels.reshape(-1, 3).T))).reshape(texels.shape[:2])

@@ -22,22 +22,21 @@ class NodeHarmonics:
     """
 
     def __init__(self, octree, normals, radii):
-        tree = octree
-        self.node_count = tree.node_count
+        self.node_count = octree.node_count
         self.surfel_count = dr.width(radii)
         # Each surfel's leaf; the nodes sorted by depth with their parents, and where
         # each depth's nodes start in that order (uploaded once, sliced on the device).
-        leaves = np.flatnonzero(tree.is_leaf)
-        self.leaf = to_device(mi.UInt32, np.repeat(leaves, tree.count[leaves]).astype(np.uint32),
+        leaves = np.flatnonzero(octree.is_leaf)
+        self.leaf = to_device(mi.UInt32, np.repeat(leaves, octree.count[leaves]).astype(np.uint32),
                               'leaf')
-        by_depth = np.argsort(tree.depth, kind='stable')
+        by_depth = np.argsort(octree.depth, kind='stable')
         self.level_nodes = to_device(mi.UInt32, by_depth.astype(np.uint32), 'level_nodes')
         self.level_parents = to_device(
-            mi.UInt32, np.maximum(tree.parent[by_depth], 0).astype(np.uint32), 'level_parents')
-        level_start = np.searchsorted(tree.depth[by_depth], np.arange(tree.depth.max() + 2))
+            mi.UInt32, np.maximum(octree.parent[by_depth], 0).astype(np.uint32), 'level_parents')
+        level_start = np.searchsorted(octree.depth[by_depth], np.arange(octree.depth.max() + 2))
         # (first slot, node count) per level, deepest first (children before parents).
         self.levels = [(int(level_start[depth]), int(level_start[depth + 1] - level_start[depth]))
-                       for depth in range(int(tree.depth.max()), 0, -1)]
+                       for depth in range(int(octree.depth.max()), 0, -1)]
         # The area-weighted lobe of each surfel, surfel-major (i * 9 + k).
         surfel_slot = dr.arange(mi.UInt32, self.surfel_count) * SH_COEFFS
         self.lobe = dr.zeros(mi.Float, self.surfel_count * SH_COEFFS)

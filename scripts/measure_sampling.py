@@ -6,8 +6,8 @@ area:   area-mode sampling of a scene of 71 shapes (rectangles, cubes, spheres),
         then warm: the same scene again and a fresh load of it; kernel launches and
         kernels not in Dr.Jit's memory of a warm run, and of a new scene of 50 shapes.
 camera: camera-mode sampling of scenes/large_scene.xml at 200 000 surfels, warm.
-octree: build_octree (harmonics=False, as in the bake) against one stable np.argsort of its
-        Morton keys, at 2e5 and 1e6 surfels of the Cornell box, in the sampler's order and
+octree: build_octree (as the bake calls it) against one stable np.argsort of its Morton
+        keys, at 2e5 and 1e6 surfels of the Cornell box, in the sampler's order and
         shuffled.
 """
 
