@@ -1,5 +1,6 @@
 """Scenes that tests, benchmarks and demos share."""
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 
@@ -40,3 +41,22 @@ def icosphere(level):
             new_faces += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
         faces = new_faces
     return np.array(vertices), np.array(faces)
+
+
+def icosphere_shell(bsdf, radius=2.0, subdivisions=3, emitter=None):
+    """A closed icosphere mesh of `radius` about the origin, wound inwards (its normals
+    face the centre), of `bsdf` and `emitter` (dicts or None): a furnace of triangles.
+    Any closed enclosure of albedo rho emitting Le uniformly holds radiance
+    Le / (1 - rho) inside, whatever its shape."""
+    vertices, faces = icosphere(subdivisions)
+    faces = faces[:, ::-1]
+    props = mi.Properties()
+    props['bsdf'] = mi.load_dict(bsdf)
+    if emitter is not None:
+        props['emitter'] = mi.load_dict(emitter)
+    mesh = mi.Mesh('icosphere_shell', len(vertices), len(faces), props)
+    params = mi.traverse(mesh)
+    params['vertex_positions'] = dr.ravel(mi.Point3f((vertices * radius).T.astype(np.float32)))
+    params['faces'] = dr.ravel(mi.Vector3u(faces.T.astype(np.uint32)))
+    params.update()
+    return mesh

@@ -44,6 +44,7 @@ import mi_pcb  # noqa: F401  (picks libLLVM before drjit loads it)
 import drjit as dr
 import mitsuba as mi
 
+from . import scenes
 from .cli import REFERENCE_DIR, SCENE_DIR, select_variant
 from .device_info import device_label
 from .errors import error_line, innermost
@@ -120,15 +121,21 @@ def _sensor(res, fov, to_world, near=0.01, far=1e4):
 
 def furnace(rho, shape='sphere', scale=1.0, offset=0.0, res=16):
     """Camera at the centre of a closed diffuse `shape` (half-size 2 x scale, at x = offset)
-    of albedo rho emitting 1 inwards: radiance 1 / (1 - rho) everywhere."""
+    of albedo rho emitting 1 inwards: radiance 1 / (1 - rho) everywhere. `shape` is a
+    Mitsuba shape type or 'icosphere' (a mesh about the origin: offset 0 only)."""
     centre = mi.ScalarTransform4f().translate([offset, 0.0, 0.0])
+    bsdf, emitter = {'type': 'diffuse', 'reflectance': rho}, {'type': 'area', 'radiance': 1.0}
+    if shape == 'icosphere':
+        if offset != 0.0:
+            raise ValueError('mi_pcb: the icosphere furnace lies about the origin')
+        shell = scenes.icosphere_shell(bsdf, 2.0 * scale, emitter=emitter)
+    else:
+        shell = {'type': shape, 'flip_normals': True, 'bsdf': bsdf, 'emitter': emitter,
+                 'to_world': centre @ mi.ScalarTransform4f().scale(2.0 * scale)}
     return mi.load_dict({
         'type': 'scene',
         'sensor': _sensor(res, 90, centre, near=1e-2 * scale, far=1e4 * scale),
-        'shell': {'type': shape, 'flip_normals': True,
-                  'to_world': centre @ mi.ScalarTransform4f().scale(2.0 * scale),
-                  'bsdf': {'type': 'diffuse', 'reflectance': rho},
-                  'emitter': {'type': 'area', 'radiance': 1.0}}})
+        'shell': shell})
 
 
 def room(res=32, light_radiance=1.0, light_size=None, emitter=True, **extra):
@@ -253,6 +260,11 @@ def cases():
             out.append(furnace_case(f'furnace_{shape}_rho{rho}',
                                     lambda shape=shape, rho=rho: furnace(rho, shape), rho,
                                     known='; '.join(known)))
+    out.append(furnace_case(
+        'furnace_icosphere_rho0.5', lambda: furnace(0.5, 'icosphere'), 0.5,
+        known="the sphere furnace as triangles: Mitsuba's analytic sphere is biased on its "
+              "CUDA backend (its path gives 1.528 for 1.5 at max_depth 2 on an H100, "
+              "mitsuba3 issue 1236), a closed mesh on both"))
     out.append(furnace_case(
         'furnace_sphere_rho0.9_camera_mode', lambda: furnace(0.9), 0.9,
         integrator=dict(FURNACE_PCB, surfel_mode='camera'),

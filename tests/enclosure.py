@@ -9,28 +9,16 @@ so that the tests measure pcb on both backends; the cube furnace (also a mesh) p
 there.
 """
 
-import drjit as dr
 import mitsuba as mi
-import numpy as np
 
-from mi_pcb.scenes import icosphere
+from mi_pcb.scenes import icosphere_shell
 
 
 def furnace(bsdf, radius=2.0, subdivisions=3, resolution=16):
     """A scene: a camera at the centre of a closed icosphere of `bsdf` (a dict) emitting
     radiance 1 inwards."""
-    # The icosphere's faces reversed: wound inwards, the normals face the camera.
-    vertices, faces = icosphere(subdivisions)
-    faces = faces[:, ::-1]
-    props = mi.Properties()
-    props['bsdf'] = mi.load_dict(bsdf)
-    props['emitter'] = mi.load_dict({'type': 'area', 'radiance': 1.0})
-    mesh = mi.Mesh('furnace', len(vertices), len(faces), props)
-    params = mi.traverse(mesh)
-    params['vertex_positions'] = dr.ravel(mi.Point3f((vertices * radius).T.astype(np.float32)))
-    params['faces'] = dr.ravel(mi.Vector3u(faces.T.astype(np.uint32)))
-    params.update()
+    shell = icosphere_shell(bsdf, radius, subdivisions, {'type': 'area', 'radiance': 1.0})
     return mi.load_dict({
-        'type': 'scene', 'enclosure': mesh,
+        'type': 'scene', 'enclosure': shell,
         'sensor': {'type': 'perspective', 'fov': 90,
                    'film': {'type': 'hdrfilm', 'width': resolution, 'height': resolution}}})

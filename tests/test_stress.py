@@ -17,8 +17,9 @@ def by_name(name):
 
 def test01_sphere_furnace_through_the_report(variants_ad_rgb):
     # Radiance 1 / (1 - 0.5) = 2 exactly; 1 %: the report's noise budget (surfel direct
-    # light of 5000 surfels x 4 light samples), float round-off being 1e-5 of that.
-    row = stress.run_case(by_name('furnace_sphere_rho0.5'))
+    # light of 5000 surfels x 4 light samples), float round-off being 1e-5 of that. The
+    # icosphere mesh: Mitsuba's analytic sphere is biased on CUDA (see tests/enclosure.py).
+    row = stress.run_case(by_name('furnace_icosphere_rho0.5'))
     assert row.verdict == 'pass' and row.note.startswith('leak ')  # and no warning
     assert np.all(np.abs(row.pcb - 2.0) <= 0.01 * 2.0)
     assert row.error == pytest.approx(np.max(np.abs(row.pcb - 2.0)) / 2.0)
