@@ -26,6 +26,12 @@ PILOT_RAYS = 64
 LINE_DIRECTIONS = 16
 PILOT_LINES = 16
 
+#: The bundle index of the camera's own rays (the lines' are 0 .. LINE_DIRECTIONS - 1).
+CAMERA = LINE_DIRECTIONS
+
+#: Slots a march writes crossings into (rays x an equal share, at most MAX_LAYERS each).
+CROSSING_SLOTS = 1 << 20
+
 
 @dataclass
 class SurfelSamples:
@@ -674,33 +680,75 @@ def _nearest_line(n):
     return best, best_cos
 
 
+def _march(scene, ray, bundle, keep, visit=None):
+    """Follows each ray through at most MAX_LAYERS surfaces in one symbolic loop (traced
+    and compiled once, whatever the depth: a Python loop over layers traced the scene's
+    intersection anew per layer, 40-60 ms each on an instanced scene, on any device).
+    At each surface crossed, keep(p, n, bundle) says whether the crossing stays and the
+    area it stands for; visit(si, area, slot, kept) sees the kept ones, slot counting the
+    ray's kept crossings so far. Returns each ray's count of kept crossings."""
+    width = dr.width(ray.o)
+
+    def body(ray, count, layer, active):
+        si = scene.ray_intersect(ray, active)
+        hit = active & si.is_valid()
+        kept, area = keep(si.p, si.n, bundle)
+        flags = si.bsdf().flags()
+        kept &= hit & (mi.has_flag(flags, mi.BSDFFlags.Smooth) | ~(   # see see_through_flags
+            mi.has_flag(flags, mi.BSDFFlags.Transmission) | mi.has_flag(flags, mi.BSDFFlags.Null)))
+        if visit is not None:
+            visit(si, area, count, kept)
+        return (si.spawn_ray(ray.d), count + dr.select(kept, 1, 0), layer + 1,
+                hit & (layer + 1 < MAX_LAYERS))
+
+    _, count, _, _ = dr.while_loop(
+        state=(mi.Ray3f(ray), dr.zeros(mi.UInt32, width), dr.zeros(mi.UInt32, width),
+               dr.full(mi.Bool, True, width)),
+        cond=lambda ray, count, layer, active: active, body=body,
+        labels=('ray', 'count', 'layer', 'active'), label='mi_pcb.surfel_march')
+    return count
+
+
+def _march_into(scene, ray, bundle, keep, offset, limit, size):
+    """One march writing ray i's first `limit` kept crossings at offset[i], offset[i] + 1,
+    ... of `size`-long arrays [p, n, uv, area, shape id, bundle]. Returns them and each
+    ray's count of kept crossings (all of them, also past `limit`)."""
+    out = [dr.zeros(mi.Point3f, size), dr.zeros(mi.Normal3f, size), dr.zeros(mi.Point2f, size),
+           dr.zeros(mi.Float, size), dr.zeros(mi.UInt32, size), dr.zeros(mi.UInt32, size)]
+    dr.eval(out)
+
+    def visit(si, area, slot, kept):
+        fields = (si.p, si.n, si.uv, area, dr.reinterpret_array(mi.UInt32, si.shape), bundle)
+        for target, value in zip(out, fields):
+            dr.scatter(target, value, offset + slot, kept & (slot < limit))
+    count = _march(scene, ray, bundle, keep, visit)
+    dr.eval(out, count)
+    return out, count
+
+
 def _crossings(scene, ray, bundle, keep):
     """Surfels where the rays cross surfaces (at most MAX_LAYERS per ray): keep(p, n,
     bundle) says which crossings stay and the area each stands for. Returns [p, n, uv,
-    area, shape id] of the kept crossings, or None."""
-    parts = []
-    for _ in range(MAX_LAYERS):
-        si = scene.ray_intersect(ray)
-        hit = si.is_valid()
-        kept, area = keep(si.p, si.n, bundle)
-        flags = si.bsdf().flags()
-        kept &= mi.has_flag(flags, mi.BSDFFlags.Smooth) | ~(   # see see_through_flags
-            mi.has_flag(flags, mi.BSDFFlags.Transmission) | mi.has_flag(flags, mi.BSDFFlags.Null))
-        part = [si.p, si.n, si.uv, area, dr.reinterpret_array(mi.UInt32, si.shape)]
-        dr.eval(part, hit, kept)   # one kernel for the layer, then its gathers
-        idx = dr.compress(hit & kept)
-        if dr.width(idx) > 0:
-            parts.append([dr.gather(type(v), v, idx) for v in part])
-        # Only the rays that hit go on, compacted: a layer costs what reaches it.
-        idx = dr.compress(hit)
-        if dr.width(idx) == 0:
-            break
-        ray = dr.gather(mi.Ray3f, si.spawn_ray(ray.d), idx)
-        bundle = dr.gather(mi.UInt32, bundle, idx)
-        dr.eval(parts[-1] if parts else (), ray, bundle)
-    if not parts:
+    area, shape id, bundle] of the kept crossings (ray by ray, front to back), or None."""
+    # One march into CROSSING_SLOTS slots, an equal share per ray; where a ray kept more
+    # than its share, a second march writes every ray's at its exact offset (an
+    # exclusive prefix sum of the counts). Either way deterministic.
+    width = dr.width(ray.o)
+    share = max(1, min(MAX_LAYERS, CROSSING_SLOTS // width))
+    out, count = _march_into(scene, ray, bundle, keep, dr.arange(mi.UInt32, width) * share,
+                             share, width * share)
+    if int(dr.max(count)[0]) > share:
+        rays = dr.compress(count > 0)   # only the rays that keep something march again
+        ray, bundle, count = (dr.gather(type(v), v, rays) for v in (ray, bundle, count))
+        out, _ = _march_into(scene, ray, bundle, keep, dr.prefix_sum(count), MAX_LAYERS,
+                             int(dr.sum(count)[0]))
+        return out
+    slot = dr.arange(mi.UInt32, width * share)
+    of_ray = slot // share
+    filled = dr.compress(slot - of_ray * share < dr.gather(mi.UInt32, count, of_ray))
+    if dr.width(filled) == 0:
         return None
-    return [concat([part[i] for part in parts]) for i in range(5)]
+    return [dr.gather(type(v), v, filled) for v in out]
 
 
 def _line_wins(p, n, pinhole, grid, frustum_scale, line_cell):
@@ -717,23 +765,33 @@ def _line_wins(p, n, pinhole, grid, frustum_scale, line_cell):
 def _camera_mode_surfels(scene, sensor, pinhole, grid, frustum_scale, line_rays,
                          line_cell=None):
     """The kept crossings of the camera's grid and of the line bundles, with areas
-    ([p, n, uv, area, shape id] each, or None). The lines win against a lattice of
-    cell line_cell (default: their own grid's)."""
+    ([p, n, uv, area, shape id, bundle] or None; bundle CAMERA for the camera's), in one
+    march of both kinds of rays. The lines win against a lattice of cell line_cell
+    (default: their own grid's)."""
     ray, bundle_of_ray, cell = line_rays
     line_cell = cell if line_cell is None else line_cell
+    # Opaque: a new scene's grid and cells reuse the compiled march.
+    grid_size = (dr.opaque(mi.Float, grid[0]), dr.opaque(mi.Float, grid[1]))
+    scale, cell, line_cell = (dr.opaque(mi.Float, v) for v in (frustum_scale, cell, line_cell))
 
-    def camera_keeps(p, n, _):
-        lines_win, rho, _, _ = _line_wins(p, n, pinhole, grid, frustum_scale, line_cell)
-        return ~lines_win, 1.0 / rho
-
-    def lines_keep(p, n, bundle):
-        lines_win, _, nearest, cos_line = _line_wins(p, n, pinhole, grid, frustum_scale,
-                                                     line_cell)
-        return lines_win & (bundle == nearest), cell / cos_line
+    def keep(p, n, bundle):
+        lines_win, rho, nearest, cos_line = _line_wins(p, n, pinhole, grid_size, scale,
+                                                       line_cell)
+        camera = bundle == CAMERA
+        return (dr.select(camera, ~lines_win, lines_win & (bundle == nearest)),
+                dr.select(camera, 1.0 / rho, cell / cos_line))
     camera_ray = _camera_rays(sensor, grid, frustum_scale)
-    return (_crossings(scene, camera_ray, dr.zeros(mi.UInt32, dr.width(camera_ray.o)),
-                       camera_keeps),
-            _crossings(scene, ray, bundle_of_ray, lines_keep))
+    both = mi.Ray3f(concat([camera_ray.o, ray.o]), concat([camera_ray.d, ray.d]))
+    bundle = concat([dr.full(mi.UInt32, CAMERA, dr.width(camera_ray.o)), bundle_of_ray])
+    return _crossings(scene, both, bundle, keep)
+
+
+def _from_camera(crossings):
+    """How many of the crossings came from the camera's rays and how many from the lines."""
+    if crossings is None:
+        return 0, 0
+    camera = int(dr.count(crossings[5] == CAMERA)[0])
+    return camera, dr.width(crossings[5]) - camera
 
 
 def sample_camera(scene, count, frustum_scale, seed=0):
@@ -770,12 +828,11 @@ def sample_camera(scene, count, frustum_scale, seed=0):
     if median is not None:
         rho, cos = pinhole.ray_density(median[0], median[1], pilot, frustum_scale)
         line_cell = 1.0 / float(np.median((rho / dr.maximum(cos, 1e-6)).numpy()))
-    camera, lines = _camera_mode_surfels(scene, sensor, pinhole, pilot, frustum_scale,
-                                         pilot_lines, line_cell)
+    camera, lines = _from_camera(_camera_mode_surfels(scene, sensor, pinhole, pilot,
+                                                      frustum_scale, pilot_lines, line_cell))
     # The pilot's line rays are spaced at their own cell, the lattice they stand for at
     # line_cell.
-    expected = (dr.width(camera[0]) if camera else 0) + \
-        (dr.width(lines[0]) * pilot_lines[2] / line_cell if lines else 0)
+    expected = camera + lines * pilot_lines[2] / line_cell
     if expected == 0:
         raise ValueError("mi_pcb: surfel_mode='camera' found no surface in the scene")
     scale = count / expected
@@ -784,9 +841,8 @@ def sample_camera(scene, count, frustum_scale, seed=0):
     bbox = scene.bbox()
     diameter = float(dr.norm(bbox.max - bbox.min)) * 1.01 + 2e-6
     per_axis = max(2, int(np.ceil(diameter / line_cell ** 0.5)))
-    fields = [f for f in _camera_mode_surfels(scene, sensor, pinhole, grid, frustum_scale,
-                                              _line_rays(scene, per_axis, seed)) if f]
-    p, n, uv, area, shape = (concat([f[i] for f in fields]) for i in range(5))
+    p, n, uv, area, shape, _ = _camera_mode_surfels(scene, sensor, pinhole, grid, frustum_scale,
+                                                    _line_rays(scene, per_axis, seed))
     s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=area, shape=shape)
     return _with_back_twins(s)
 
