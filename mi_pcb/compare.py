@@ -20,6 +20,7 @@ import tempfile
 import time
 
 import mitsuba as mi
+import numpy as np
 
 from . import denoise
 from .device_info import device_label
@@ -122,6 +123,15 @@ def load_scene(scene_file, res, pixel_filter):
     return mi.load_file(scene_file, res=res), 'scene'
 
 
+def evaluate(path, image, ref):
+    """Writes `image` to `path` as a half-float EXR to view (clipped to the largest half)
+    and returns its errors against `ref`, measured on the float32 image as rendered: the
+    half copy would turn fireflies above 65504 into inf."""
+    image = np.asarray(image, np.float32)
+    write_exr(path, image, half=True)
+    return all_metrics(image, ref)
+
+
 def _timed(render):
     """Runs render() once cold and once warm: (first seconds, warm seconds, image)."""
     first, _ = timed(render)
@@ -154,8 +164,7 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
 
     def record(method, run, setting, spp, seconds, bake, first, image, denoise=0.0):
         path = os.path.join(out, 'images', f'{name}_{method}_{run:02d}.exr')
-        write_exr(path, image, half=True)
-        errors = all_metrics(read_exr(path), ref)
+        errors = evaluate(path, image, ref)
         rows.append(dict(scene=name, method=method, run=run, setting=setting, spp=spp,
                          seconds=seconds, bake_seconds=bake,
                          render_seconds=seconds - bake - denoise, denoise_seconds=denoise,

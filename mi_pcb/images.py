@@ -8,11 +8,17 @@ import numpy as np
 
 from .atomic_write import atomic_path, write_text
 
+#: The largest finite half float: a half copy clips to it (beyond it a half is inf).
+HALF_MAX = 65504.0
+
 
 def write_exr(path, image, half=False, metadata=None):
-    """Writes an RGB image (H, W, 3) to an EXR that any viewer opens; optional JSON sidecar."""
-    bitmap = mi.Bitmap(np.ascontiguousarray(np.asarray(image, np.float32)),
-                       mi.Bitmap.PixelFormat.RGB)
+    """Writes an RGB image (H, W, 3) to an EXR that any viewer opens; optional JSON sidecar.
+    A `half` copy is clipped to +-HALF_MAX, so that fireflies stay finite in it."""
+    image = np.asarray(image, np.float32)
+    if half:
+        image = np.clip(image, -HALF_MAX, HALF_MAX)  # half floats overflow to inf above it
+    bitmap = mi.Bitmap(np.ascontiguousarray(image), mi.Bitmap.PixelFormat.RGB)
     if half:
         bitmap = bitmap.convert(component_format=mi.Struct.Type.Float16)
     with atomic_path(path) as tmp:

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from mi_pcb import denoise
-from mi_pcb.compare import CSV_COLUMNS, run_compare
-from mi_pcb.images import read_exr
-from mi_pcb.metrics import mae, psnr, relmse, smape
+from mi_pcb.compare import CSV_COLUMNS, evaluate, run_compare
+from mi_pcb.images import HALF_MAX, read_exr
+from mi_pcb.metrics import all_metrics, mae, psnr, relmse, smape
 
 from paths import SCENES
 
@@ -54,11 +54,13 @@ def test02_compare_end_to_end(variants_ad_rgb, tmp_path):
     assert {r['filter'] for r in rows} == {'box'}
     ref = read_exr(str(out / 'images' / 'cornell_box_reference.exr'))
     for row in rows:
+        # The saved images are half-float copies of the float renders the metrics are
+        # of (test05): they agree up to half rounding.
         image = read_exr(str(out / row['image']))
-        assert float(row['relmse']) == pytest.approx(relmse(image, ref), rel=1e-9)
-        assert float(row['mae']) == pytest.approx(mae(image, ref), rel=1e-9)
-        assert float(row['smape']) == pytest.approx(smape(image, ref), rel=1e-9)
-        assert float(row['psnr']) == pytest.approx(psnr(image, ref), rel=1e-9)
+        assert float(row['relmse']) == pytest.approx(relmse(image, ref), rel=1e-2)
+        assert float(row['mae']) == pytest.approx(mae(image, ref), rel=1e-2)
+        assert float(row['smape']) == pytest.approx(smape(image, ref), rel=1e-2)
+        assert float(row['psnr']) == pytest.approx(psnr(image, ref), rel=1e-2)
         assert float(row['seconds']) > 0 and float(row['first_seconds']) > 0
         if row['method'] == 'pcb':
             assert 0 < float(row['bake_seconds']) < float(row['seconds'])
@@ -98,3 +100,19 @@ def test04_denoiser_guides(variants_ad_rgb):
     noisy = mi.render(scene, integrator=path, spp=4)
     clean = denoise.Denoiser()(scene, noisy, 4)
     assert relmse(np.array(clean), ref) < 0.5 * relmse(np.array(noisy), ref)
+
+
+def test05_metrics_of_the_float_image_not_its_half_copy(variants_ad_rgb, tmp_path):
+    # A path firefly on the cube furnace (max 4e5 at 8192 spp) is inf in a half float:
+    # its relMSE was inf. The metrics are of the float image; the half copy is clipped.
+    ref = np.full((4, 4, 3), 100.0, np.float32)
+    image = ref.copy()
+    image[1, 2] = 4e5
+    path = str(tmp_path / 'firefly.exr')
+    errors = evaluate(path, image, ref)
+    assert np.isfinite(errors['relmse']) and errors['relmse'] == relmse(image, ref)
+    assert errors == all_metrics(image, ref)
+    saved = read_exr(path)
+    assert np.isfinite(saved).all() and saved[1, 2].tolist() == [HALF_MAX] * 3
+    assert saved[0, 0].tolist() == [100.0] * 3
+
