@@ -1,9 +1,10 @@
 <scene version="3.0.0">
     <!-- A closed cube furnace: the inside of a cube (flip_normals), diffuse of albedo a,
          every face an area emitter of radiance 1. Everywhere inside, the radiance is
-         exactly 1 / (1 - a) at max_depth -1 (100 at a = 0.99), and 1 + a + ... + a^(d-2)
-         at max_depth d. The camera looks into a corner: its edges and corners, where
-         a point cloud can leak, fill the view. -->
+         exactly 1 / (1 - a) at max_depth -1 (100 at a = 0.99), and 1 + a + ... + a^(d-1)
+         at max_depth d (Mitsuba's: d = 1 sees the emitter only; 2.9701 at d = 3). The
+         camera looks into a corner: its edges and corners, where a point cloud can leak,
+         fill the view. -->
     <default name="res" value="64"/>
     <default name="spp" value="16"/>
     <default name="surfels" value="200000"/>

@@ -1,9 +1,11 @@
-"""Renders the path-traced references under reference_renders/ (half-float EXR + JSON).
+"""Renders the path-traced references under reference_renders/ (half-float EXR + JSON),
+and writes the analytic ones (a constant float EXR + JSON) where a scene has a closed form.
 
-    python scripts/make_references.py [NAME ... | --suite]      (default: all)
+    python scripts/make_references.py [NAME ... | --suite | --analytic]   (default: all)
 
 Each EXR gets NAME.exr.json beside it with the scene, max_depth, spp, variant,
-device and render time.
+device and render time; an analytic one with integrator 'analytic', its radiance and
+the reason instead (nothing is rendered).
 """
 
 import os
@@ -13,6 +15,7 @@ import time
 import mi_pcb  # noqa: F401
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
 from mi_pcb.device_info import device_label
 from mi_pcb.images import write_exr
@@ -33,6 +36,20 @@ SUITE = ('cornell_box', 'bleeding_room', 'glossy', 'mirror_glass', 'env_constant
 for _name in SUITE:
     for _depth, _tag in ((3, 'depth3'), (-1, 'full')):
         REFERENCES[f'{_name}_{_tag}_256'] = (f'scenes/{_name}.xml', {'res': 256}, _depth, 32768)
+
+#: name -> (scene file, parameters, max_depth, RGB radiance everywhere, reason): scenes
+#: whose image is a closed form, under the names mi-pcb compare looks for (the cube
+#: furnace has its own box filter and no $rfilter: no _box suffix). Mitsuba's max_depth d
+#: sums 1 + a + ... + a^(d-1) (path measured 1.985 at d = 2, 2.964 at d = 3 on it).
+ANALYTIC = {}
+_FURNACE = 'closed cube furnace, albedo 0.99, emitting 1 inwards (scenes/cube_furnace.xml): '
+for _res in (256, 512):
+    ANALYTIC[f'cube_furnace_depth3_{_res}'] = (
+        'scenes/cube_furnace.xml', {'res': _res}, 3, (2.9701,) * 3,
+        _FURNACE + 'radiance 1 + a + a^2 = 2.9701 everywhere at max_depth 3')
+    ANALYTIC[f'cube_furnace_full_{_res}'] = (
+        'scenes/cube_furnace.xml', {'res': _res}, -1, (100.0,) * 3,
+        _FURNACE + 'radiance 1 / (1 - a) = 100 everywhere at max_depth -1')
 
 
 def render_reference(name, variant):
@@ -58,13 +75,30 @@ def render_reference(name, variant):
     print(f'{name}: {spp} spp, {seconds:.1f} s -> {path}')
 
 
+def write_analytic(name):
+    scene_file, params, max_depth, rgb, reason = ANALYTIC[name]
+    image = np.broadcast_to(np.asarray(rgb, np.float32), (params['res'], params['res'], 3))
+    path = os.path.join(ROOT, 'reference_renders', name + '.exr')
+    # Float, not half: 2.9701 has no half (2.9707); a constant EXR compresses to a few KB.
+    write_exr(path, image, metadata={
+        'scene': scene_file, 'parameters': params, 'integrator': 'analytic',
+        'max_depth': max_depth, 'radiance': list(rgb), 'reason': reason,
+        'date': time.strftime('%Y-%m-%d')})
+    print(f'{name}: analytic {rgb[0]:g} -> {path} ({os.path.getsize(path)} bytes)')
+
+
 def main(names):
     variant = 'cuda_ad_rgb' if dr.has_backend(dr.JitBackend.CUDA) else 'llvm_ad_rgb'
     mi.set_variant(variant)
     if names == ['--suite']:
         names = [n for n in REFERENCES if n.endswith('_256')]
-    for name in names or REFERENCES:
-        render_reference(name, variant)
+    elif names == ['--analytic']:
+        names = list(ANALYTIC)
+    for name in names or list(REFERENCES) + list(ANALYTIC):
+        if name in ANALYTIC:
+            write_analytic(name)
+        else:
+            render_reference(name, variant)
 
 
 if __name__ == '__main__':

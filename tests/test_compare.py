@@ -2,6 +2,7 @@
 
 import csv
 import os
+import re
 import subprocess
 import sys
 
@@ -9,11 +10,11 @@ import numpy as np
 import pytest
 
 from mi_pcb import denoise
-from mi_pcb.compare import CSV_COLUMNS, evaluate, run_compare
-from mi_pcb.images import HALF_MAX, read_exr
+from mi_pcb.compare import CSV_COLUMNS, evaluate, load_scene, reference_path, run_compare
+from mi_pcb.images import HALF_MAX, read_exr, read_metadata
 from mi_pcb.metrics import all_metrics, mae, psnr, relmse, smape
 
-from paths import SCENES
+from paths import REFERENCES, SCENES
 
 
 def test01_metrics_by_hand():
@@ -116,3 +117,28 @@ def test05_metrics_of_the_float_image_not_its_half_copy(variants_ad_rgb, tmp_pat
     assert np.isfinite(saved).all() and saved[1, 2].tolist() == [HALF_MAX] * 3
     assert saved[0, 0].tolist() == [100.0] * 3
 
+
+def furnace_closed_form(max_depth):
+    """The cube furnace's radiance from its albedo default: 1 + a + ... + a^(d-1)
+    (Mitsuba's max_depth d: d = 1 sees the emitter only), 1 / (1 - a) at d = -1."""
+    with open(os.path.join(SCENES, 'cube_furnace.xml')) as f:
+        albedo = float(re.search(r'<default name="albedo" value="([^"]+)"/>', f.read())[1])
+    return 1 / (1 - albedo) if max_depth == -1 else sum(albedo ** k for k in range(max_depth))
+
+
+@pytest.mark.parametrize('res', (256, 512))
+@pytest.mark.parametrize('max_depth', (3, -1))
+def test06_cube_furnace_reference_is_its_closed_form(variant_llvm_ad_rgb, res, max_depth):
+    # A path reference at 8192 spp was not converged on it (median 86, max 4e5 where 100
+    # is exact): compare must find the analytic one, under the filter it uses.
+    expected = furnace_closed_form(max_depth)
+    for pixel_filter in ('box', 'scene'):
+        _, used = load_scene(os.path.join(SCENES, 'cube_furnace.xml'), 8, pixel_filter)
+        ref_file = reference_path(REFERENCES, 'cube_furnace', max_depth, res, used)
+        assert os.path.exists(ref_file), ref_file
+    image = read_exr(ref_file)
+    assert image.shape == (res, res, 3)
+    assert np.all(image == np.float32(expected))
+    meta = read_metadata(ref_file)
+    assert meta['integrator'] == 'analytic' and meta['max_depth'] == max_depth
+    assert meta['radiance'] == pytest.approx([expected] * 3, rel=1e-12) and meta['reason']
