@@ -2,6 +2,7 @@
 
 import csv
 import os
+import re
 import subprocess
 import sys
 
@@ -9,11 +10,11 @@ import numpy as np
 import pytest
 
 from mi_pcb import denoise
-from mi_pcb.compare import CSV_COLUMNS, run_compare
-from mi_pcb.images import read_exr
-from mi_pcb.metrics import mae, psnr, relmse, smape
+from mi_pcb.compare import CSV_COLUMNS, evaluate, load_scene, reference_path, run_compare
+from mi_pcb.images import HALF_MAX, read_exr, read_metadata
+from mi_pcb.metrics import all_metrics, mae, psnr, relmse, smape
 
-from paths import SCENES
+from paths import REFERENCES, SCENES
 
 
 def test01_metrics_by_hand():
@@ -54,11 +55,13 @@ def test02_compare_end_to_end(variants_ad_rgb, tmp_path):
     assert {r['filter'] for r in rows} == {'box'}
     ref = read_exr(str(out / 'images' / 'cornell_box_reference.exr'))
     for row in rows:
+        # The saved images are half-float copies of the float renders the metrics are
+        # of (test05): they agree up to half rounding.
         image = read_exr(str(out / row['image']))
-        assert float(row['relmse']) == pytest.approx(relmse(image, ref), rel=1e-9)
-        assert float(row['mae']) == pytest.approx(mae(image, ref), rel=1e-9)
-        assert float(row['smape']) == pytest.approx(smape(image, ref), rel=1e-9)
-        assert float(row['psnr']) == pytest.approx(psnr(image, ref), rel=1e-9)
+        assert float(row['relmse']) == pytest.approx(relmse(image, ref), rel=1e-2)
+        assert float(row['mae']) == pytest.approx(mae(image, ref), rel=1e-2)
+        assert float(row['smape']) == pytest.approx(smape(image, ref), rel=1e-2)
+        assert float(row['psnr']) == pytest.approx(psnr(image, ref), rel=1e-2)
         assert float(row['seconds']) > 0 and float(row['first_seconds']) > 0
         if row['method'] == 'pcb':
             assert 0 < float(row['bake_seconds']) < float(row['seconds'])
@@ -98,3 +101,44 @@ def test04_denoiser_guides(variants_ad_rgb):
     noisy = mi.render(scene, integrator=path, spp=4)
     clean = denoise.Denoiser()(scene, noisy, 4)
     assert relmse(np.array(clean), ref) < 0.5 * relmse(np.array(noisy), ref)
+
+
+def test05_metrics_of_the_float_image_not_its_half_copy(variants_ad_rgb, tmp_path):
+    # A path firefly on the cube furnace (max 4e5 at 8192 spp) is inf in a half float:
+    # its relMSE was inf. The metrics are of the float image; the half copy is clipped.
+    ref = np.full((4, 4, 3), 100.0, np.float32)
+    image = ref.copy()
+    image[1, 2] = 4e5
+    path = str(tmp_path / 'firefly.exr')
+    errors = evaluate(path, image, ref)
+    assert np.isfinite(errors['relmse']) and errors['relmse'] == relmse(image, ref)
+    assert errors == all_metrics(image, ref)
+    saved = read_exr(path)
+    assert np.isfinite(saved).all() and saved[1, 2].tolist() == [HALF_MAX] * 3
+    assert saved[0, 0].tolist() == [100.0] * 3
+
+
+def furnace_closed_form(max_depth):
+    """The cube furnace's radiance from its albedo default: 1 + a + ... + a^(d-1)
+    (Mitsuba's max_depth d: d = 1 sees the emitter only), 1 / (1 - a) at d = -1."""
+    with open(os.path.join(SCENES, 'cube_furnace.xml')) as f:
+        albedo = float(re.search(r'<default name="albedo" value="([^"]+)"/>', f.read())[1])
+    return 1 / (1 - albedo) if max_depth == -1 else sum(albedo ** k for k in range(max_depth))
+
+
+@pytest.mark.parametrize('res', (256, 512))
+@pytest.mark.parametrize('max_depth', (3, -1))
+def test06_cube_furnace_reference_is_its_closed_form(variant_llvm_ad_rgb, res, max_depth):
+    # A path reference at 8192 spp was not converged on it (median 86, max 4e5 where 100
+    # is exact): compare must find the analytic one, under the filter it uses.
+    expected = furnace_closed_form(max_depth)
+    for pixel_filter in ('box', 'scene'):
+        _, used = load_scene(os.path.join(SCENES, 'cube_furnace.xml'), 8, pixel_filter)
+        ref_file = reference_path(REFERENCES, 'cube_furnace', max_depth, res, used)
+        assert os.path.exists(ref_file), ref_file
+    image = read_exr(ref_file)
+    assert image.shape == (res, res, 3)
+    assert np.all(image == np.float32(expected))
+    meta = read_metadata(ref_file)
+    assert meta['integrator'] == 'analytic' and meta['max_depth'] == max_depth
+    assert meta['radiance'] == pytest.approx([expected] * 3, rel=1e-12) and meta['reason']
