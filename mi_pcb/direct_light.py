@@ -93,15 +93,22 @@ def null_transmittance(scene, ref, ds, active):
     return dr.select(active, 0.0, transmittance)
 
 
-def delta_radiance(scene, si, d, rng, active):
-    """Emitted radiance that reaches the surfel `si` from direction `d` through delta bounces.
+def _uniform(rng, active):
+    """The next uniform number of `rng`: a mi.PCG32 or a Mitsuba sampler."""
+    return rng.next_1d(active) if isinstance(rng, mi.Sampler) else rng.next_float32(active)
+
+
+def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES):
+    """Emitted radiance that reaches the point `si` from direction `d` through delta bounces.
 
     Emitter sampling cannot find a light seen in a mirror or through glass (a shadow ray
     meets the mirror). This follows the ray through delta bounces (mirror, dielectric,
     sampled as Mitsuba's path does) and see-through surfaces, and counts the emitter it reaches only when at least one vertex reflected or
     refracted: the straight and see-through paths are emitter sampling's, so nothing is
     counted twice. A surface with a smooth (diffuse, glossy) lobe ends the path: that is
-    indirect light, the cloud's.
+    indirect light, the cloud's. An emitter is counted at the k-th surface along the
+    ray only for k <= `limit` (a path length that max_depth allows; per lane or one
+    number), at most MAX_DELTA_VERTICES. `rng`: a mi.PCG32 or a Mitsuba sampler.
     Returns the radiance and the advanced `rng`.
     """
     ctx = mi.BSDFContext()
@@ -117,8 +124,8 @@ def delta_radiance(scene, si, d, rng, active):
         # light twice (mirror blend furnace 14.2 for path's 8.4).
         bsdf = hit.bsdf(ray)
         active &= hit.is_valid() & ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
-        bs, weight = bsdf.sample(ctx, hit, rng.next_float32(active),
-                                 mi.Point2f(rng.next_float32(active), rng.next_float32(active)),
+        bs, weight = bsdf.sample(ctx, hit, _uniform(rng, active),
+                                 mi.Point2f(_uniform(rng, active), _uniform(rng, active)),
                                  active)
         active &= bs.pdf > 0
         bent |= active & bends(bs.sampled_type)
@@ -130,7 +137,7 @@ def delta_radiance(scene, si, d, rng, active):
         state=(si.spawn_ray(d), mi.Color3f(1.0), mi.Bool(False), mi.Bool(active),
                mi.UInt32(0), rng, mi.Color3f(0.0)),
         cond=lambda ray, throughput, bent, active, depth, rng, radiance:
-            active & (depth <= MAX_DELTA_VERTICES),
+            active & (depth <= dr.minimum(limit, MAX_DELTA_VERTICES)),
         body=body,
         labels=('ray', 'throughput', 'bent', 'active', 'depth', 'rng', 'radiance'),
         label='mi_pcb.delta_radiance')

@@ -9,6 +9,7 @@ from mi_pcb.env_light import environment_light
 from mi_pcb.gather import GatherSettings, gather, point_rotation
 from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
+from mi_pcb.direct_light import bends, delta_radiance, scene_bsdf_flags
 from mi_pcb.parameters import read as read_parameters
 from mi_pcb.parameters import to_string as parameters_string
 from mi_pcb.parameters import with_parameter_rows
@@ -241,8 +242,12 @@ class PcbIntegrator(mi.SamplingIntegrator):
         environment = self._environment
         gathered_env = None if environment is None else \
             environment.gathered_by(bsdf, wants_indirect)
+        # Caustics at the shaded hit: emitters seen through at most this many surfaces
+        # after it (the path length max_depth leaves), where the scene bends light.
+        caustic_limit = None if not bends(scene_bsdf_flags(scene)) else \
+            dr.select(depth + 1 < max_depth, mi.UInt32(max_depth) - depth - 1, 0)
         direct = self._direct_light(scene, sampler, si, bsdf, ctx, shade, environment,
-                                    gathered_env)
+                                    gathered_env, caustic_limit)
         if solution is not None and has_mixed_bsdf(scene):
             direct += self._delta_lobe_light(sampler, si, bsdf, cloud.device(), solution,
                                              wants_indirect)
@@ -270,11 +275,13 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return L, active, aovs
 
     def _direct_light(self, scene, sampler, si, bsdf, ctx, active, environment=None,
-                      gathered_env=None):
+                      gathered_env=None, caustic_limit=None):
         """Direct light by emitter and BSDF sampling with MIS. Where `gathered_env`
         (lanes whose environment light the gather takes from `environment`, an
         EnvironmentLight), a sample of the environment counts zero and its peaks are
-        sampled on their own instead (with MIS against the BSDF sample)."""
+        sampled on their own instead (with MIS against the BSDF sample). With
+        `caustic_limit`, a BSDF sample that meets a mirror or glass is followed through
+        at most that many surfaces to an emitter (see delta_radiance)."""
         # Emitter sampling; where the environment is the only emitter and the gather
         # takes it, there is nothing to sample.
         sampled = active if environment is None or not environment.alone else \
@@ -316,6 +323,16 @@ class PcbIntegrator(mi.SamplingIntegrator):
                                                                                   to_env)),
                                   mis_b)
         result += dr.select(valid, weight * emitted * mis_b, 0.0)
+        # A BSDF sample that meets a surface of delta lobes only (mirror, glass) goes on
+        # through it: light from an emitter that way (a caustic) has no other strategy
+        # (emitter sampling's shadow ray stops at that surface), so it counts in full.
+        # Path tracing finds it the same way; without it the floor under a glass sphere
+        # lost 69 % of its light (mirror_glass).
+        if caustic_limit is not None:
+            through = valid & si_e.is_valid() & ~mi.has_flag(si_e.bsdf(ray).flags(),
+                                                             mi.BSDFFlags.Smooth)
+            caustic, _ = delta_radiance(scene, si, ray.d, sampler, through, caustic_limit)
+            result += dr.select(through, weight * caustic, 0.0)
         return result
 
     def _peak_light(self, scene, sampler, si, bsdf, ctx, peaks, active):

@@ -144,14 +144,11 @@ def test03_thindielectric_pane_passes_its_transmittance(variants_ad_rgb):
     assert_unbiased(radiance, exact, relvar, 16)
 
 
-def test04_vertical_mirror_adds_the_lights_image(variants_ad_rgb):
-    # A floor [0, 2] x [-1, 1] beside a vertical mirror (x = 0, facing +x, 3 wide, 2
-    # high) under the square light centred at x = 1: the mirror adds the light's image
-    # centred at x = -1, both in closed form (test01's form factor); at the mirror's foot
-    # the irradiance doubles. Emitter sampling finds the light, the cosine rays its
-    # image: one cosine sample is pi or 0 (a Bernoulli of p = the image's form factor).
+def floor_beside_a_mirror():
+    """A floor [0, 2] x [-1, 1] beside a vertical mirror (x = 0, facing +x, 3 wide, 2
+    high) under the square light centred at x = 1 (a dict)."""
     T = mi.ScalarTransform4f
-    scene = mi.load_dict({
+    return {
         'type': 'scene',
         'floor': {'type': 'rectangle', 'to_world': T().translate([1, 0, 0]),
                   'bsdf': {'type': 'diffuse', 'reflectance': FLOOR_ALBEDO}},
@@ -161,13 +158,27 @@ def test04_vertical_mirror_adds_the_lights_image(variants_ad_rgb):
                   'emitter': {'type': 'area', 'radiance': LIGHT_RADIANCE}},
         'mirror': {'type': 'rectangle',
                    'to_world': T().translate([0, 0, 1]).rotate([0, 1, 0], 90).scale([1, 1.5, 1]),
-                   'bsdf': {'type': 'conductor', 'material': 'none'}}})
-    cloud = mi_pcb.bake(scene, surfels=12000, light_samples=16)
+                   'bsdf': {'type': 'conductor', 'material': 'none'}}}
+
+
+def light_and_its_image(p):
+    """Form factors from floor points `p` (N, 2 or 3) to the light of
+    floor_beside_a_mirror and to its image in the mirror (centred at x = -1)."""
+    return (rectangle_form_factor(p, 1 - LIGHT_HALF, 1 + LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF,
+                                  LIGHT_HEIGHT),
+            rectangle_form_factor(p, -1 - LIGHT_HALF, -1 + LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF,
+                                  LIGHT_HEIGHT))
+
+
+def test04_vertical_mirror_adds_the_lights_image(variants_ad_rgb):
+    # A floor [0, 2] x [-1, 1] beside a vertical mirror (x = 0, facing +x, 3 wide, 2
+    # high) under the square light centred at x = 1: the mirror adds the light's image
+    # centred at x = -1, both in closed form (test01's form factor); at the mirror's foot
+    # the irradiance doubles. Emitter sampling finds the light, the cosine rays its
+    # image: one cosine sample is pi or 0 (a Bernoulli of p = the image's form factor).
+    cloud = mi_pcb.bake(mi.load_dict(floor_beside_a_mirror()), surfels=12000, light_samples=16)
     p, radiance = floor_radiance(cloud)
-    direct = rectangle_form_factor(p, 1 - LIGHT_HALF, 1 + LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF,
-                                   LIGHT_HEIGHT)
-    image = rectangle_form_factor(p, -1 - LIGHT_HALF, -1 + LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF,
-                                  LIGHT_HEIGHT)
+    direct, image = light_and_its_image(p)
     relvar = np.interp(np.arange(len(p)), np.arange(0, len(p), 16),
                        light_quadrature(p[::16] - [1, 0, 0])[1])
     # Per-sample variance of irradiance / radiance: emitter sampling's plus the cosine
@@ -217,3 +228,35 @@ def test05_glass_slab_over_a_floor_against_path(variants_ad_rgb):
                                   irradiance.std(ddof=1) / np.sqrt(inside.sum()))
         assert abs(irradiance.mean() - reference.mean()) < 4 * standard_error, \
             (x, y, irradiance.mean(), reference.mean(), standard_error)
+
+
+def test06_camera_sees_the_light_a_mirror_throws_on_the_floor(variants_ad_rgb):
+    # The camera's own view of test04's floor, beside the mirror: its direct light (the
+    # `direct` AOV) is rho L (F_light + F_image), the image's part reachable only by a
+    # BSDF sample that meets the mirror (emitter sampling's shadow ray stops there; it
+    # was missing: 26 % of this patch's light). An orthographic camera below the light
+    # sees the patch x in [0.1, 0.5], |y| < 0.2; exact values at 4 x 4 points per pixel.
+    # Tolerance: 4 standard deviations of the mean over 16 x 16 pixels x 64 spp, each
+    # sample one emitter sample (relative variance below 1, test01) and one cosine
+    # sample of the image (rho L or 0: a Bernoulli of p = F_image), about 1.5 %.
+    res, spp = 16, 64
+    scene = floor_beside_a_mirror()
+    scene['sensor'] = {
+        'type': 'orthographic',
+        'to_world': mi.ScalarTransform4f().look_at([0.3, 0, 0.5], [0.3, 0, 0], [0, 1, 0])
+        @ mi.ScalarTransform4f().scale([0.2, 0.2, 1]),
+        'sampler': {'type': 'independent'},
+        'film': {'type': 'hdrfilm', 'width': res, 'height': res, 'rfilter': {'type': 'box'}}}
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 3000, 'aovs': 'direct'})
+    image = np.array(mi.render(mi.load_dict(scene), integrator=pcb, spp=spp, seed=1))
+    direct_aov = image[..., -3:].mean(axis=(0, 1))
+    # The points the pixels cover (any orientation: the exact mean is over the patch).
+    t = (np.arange(4 * res) + 0.5) / (4 * res) * 0.4 - 0.2
+    x, y = np.meshgrid(0.3 + t, t)
+    light, mirror_image = light_and_its_image(np.stack([x.ravel(), y.ravel()], 1))
+    exact = FLOOR_ALBEDO * LIGHT_RADIANCE * (light + mirror_image).mean()
+    n = res * res * spp
+    sigma = FLOOR_ALBEDO * LIGHT_RADIANCE * np.sqrt(
+        (light.mean() ** 2 + mirror_image.mean() * (1 - mirror_image.mean())) / n)
+    assert mirror_image.mean() > 0.3 * light.mean()   # the mirror's part is large here
+    assert np.all(np.abs(direct_aov - exact) < 4 * sigma), (direct_aov, exact, sigma)

@@ -30,6 +30,10 @@ SUITE = ('cornell_box', 'bleeding_room', 'glossy', 'mirror_glass', 'env_constant
 # mirror_glass 9.5e-3; channel biases up to 0.55 % (cornell_box), mirror_glass -6.0 %
 # (seeds 2, 3: -6.5 %; noise 0.34 %). Stopping at two indirect bounces (max_depth 4)
 # gave 9.3e-3 and -10.8 % in cornell_box, 8.2e-2 in thin_blind: the test fails there.
+# Since the camera pass follows BSDF samples through mirrors and glass to the lights
+# (caustics: the floor under the glass sphere had lost 69 % of its light), mirror_glass
+# measures 4.7e-4 +- 1.3e-3 and 1.7e-3 +- 1.9e-3, channel means -2.1 % and -3.3 % (seeds
+# 0, 1 and 2, 3; noise 0.6 %): its old limits stand until a new budget for it.
 BIAS_RELMSE = 3.3e-3
 MEAN_BIAS = 0.01
 KNOWN_LIMITS = {'mirror_glass': (1.03e-2, 0.055)}
