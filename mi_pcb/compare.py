@@ -145,7 +145,8 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
     :class:`~mi_pcb.denoise.Denoiser`) is given; returns the CSV rows."""
     name = os.path.splitext(os.path.basename(scene_file))[0]
     scene, used_filter = load_scene(scene_file, res, pixel_filter)
-    if used_filter != pixel_filter:
+    own_box = scene.sensors()[0].film().rfilter().class_name() == 'BoxFilter'
+    if used_filter != pixel_filter and not own_box:
         log(f'  {name}: the scene takes no $rfilter; every method keeps its own pixel '
             'filter' + (' (OIDN needs a box filter)' if denoiser else ''))
     ref_file = reference_path(references, name, max_depth, res, used_filter)
