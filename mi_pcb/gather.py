@@ -44,7 +44,8 @@ import numpy as np
 
 from .parameters import parameter
 from .raster import make_raster
-from .raycast import NO_HIT, PLANE_TOLERANCE, raycast_brute_force, raycast_octree
+from .raycast import (NO_HIT, PLANE_TOLERANCE, opaque_constant, raycast_brute_force,
+                      raycast_octree)
 from .sh import SH_COEFFS, sh_basis
 
 #: Element ids in the raster: surfel index, or node index with this bit set.
@@ -240,8 +241,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     width = dr.width(p)
     active = mi.Bool(active)
     scale = settings.disc_scale
-    node_count = dr.opaque(mi.UInt32, cloud.node_count)
-    max_solid_angle = dr.opaque(mi.Float, settings.max_solid_angle)
+    node_count = opaque_constant(mi.UInt32, cloud.node_count)
+    max_solid_angle = opaque_constant(mi.Float, settings.max_solid_angle)
     # Nodes holding mirror surfels are never one cluster: their pixels must meet the
     # mirror surfels themselves to follow them.
     holds_mirror = None if mirror_tint is None else \

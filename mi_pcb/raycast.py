@@ -22,6 +22,18 @@ BACKFACE_BIAS = 1e-3
 #: fraction of its (scaled) radius over it.
 PLANE_TOLERANCE = 1e-3
 
+_OPAQUE = {}
+
+
+def opaque_constant(dtype, value):
+    """`value` as an opaque width-1 array of `dtype`: a kernel input rather than a
+    literal compiled in, so that one kernel serves every cloud and setting. Made once per
+    variant and value, since each ``dr.opaque`` launches a memset."""
+    key = (mi.variant(), dtype, value)
+    if key not in _OPAQUE:
+        _OPAQUE[key] = dr.opaque(dtype, value)
+    return _OPAQUE[key]
+
 
 def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
     """Distance key of surfel j's disc along the ray, and whether it beats best_t.
@@ -66,7 +78,7 @@ def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True, plane
     """
     o, d = mi.Point3f(o), mi.Vector3f(d)
     inv_d = _safe_inverse(d)
-    node_count = dr.opaque(mi.UInt32, cloud.node_count)
+    node_count = opaque_constant(mi.UInt32, cloud.node_count)
     width = dr.width(o)
     state = (mi.UInt32(0), dr.zeros(mi.UInt32, width), dr.zeros(mi.UInt32, width),
              dr.zeros(mi.Float, width) + tmax, dr.full(mi.UInt32, NO_HIT, width), mi.UInt32(0))
