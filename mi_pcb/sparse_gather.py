@@ -30,8 +30,6 @@ MIN_WEIGHT = 0.5
 #: and their light differs by at most this contrast, (max - min) / (max + min).
 MAX_CONTRAST = 0.1
 
-NO_LANE = 0xFFFFFFFF
-
 
 def grid_size(width, height, spacing):
     """Grid columns and rows: every `spacing`-th pixel and the last one of each axis."""
@@ -96,15 +94,43 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     return total * inv, ao * inv, cost * inv, ok
 
 
-def sparse_indirect(si, active, film, spp, spacing, gather_at, light_kind=None):
+def _slot(lane, spp, pixels, kind=None):
+    """A lane's slot: its pixel (`spp` consecutive lanes each), and its kind (slots of
+    kind True follow the `pixels` of kind False)."""
+    pixel = lane // spp
+    return pixel if kind is None else pixel + mi.UInt32(kind) * pixels
+
+
+def _first_of_slot(alone, kind, spp):
+    """Per lane (`alone`, `kind`: evaluated mi.Bool per lane, `kind` None: one kind):
+    whether it is alone and no earlier lane of its pixel (`spp` consecutive lanes) is
+    alone with the same kind."""
+    lane = dr.arange(mi.UInt32, dr.width(alone))
+
+    def body(j, first):
+        earlier = dr.gather(mi.Bool, alone, j, first)
+        if kind is not None:
+            earlier &= dr.gather(mi.Bool, kind, j, first) == kind
+        return j + 1, first & ~earlier
+
+    _, first = dr.while_loop(state=(lane - lane % spp, mi.Bool(alone)),
+                             cond=lambda j, first: first & (j < lane), body=body,
+                             labels=('j', 'first'), label='mi_pcb.first_of_slot')
+    return first
+
+
+def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=None):
     """Indirect light, ambient occlusion and gather cost of every lane (an evaluated
     wavefront of `spp` consecutive samples per pixel of a `film` = (width, height)).
 
-    ``gather_at(si, active, unit_albedo)`` gathers (a GatherResult) at interactions;
-    with `unit_albedo` the diffuse lobe is weighted without its albedo.
-    ``light_kind(si, active)`` (mi.Bool per lane, or None: one kind) tells two kinds of
-    gathers apart (pcb: with the environment's light or without); a grid point lends
-    its light to lanes of its own kind only."""
+    ``gather_at(si, active, unit_albedo, kind)`` gathers (a GatherResult) at
+    interactions; with `unit_albedo` (asked at diffuse lanes only) the diffuse lobe is
+    weighted without its albedo; `kind` is that of the lanes (None: per their BSDF).
+    `diffuse` (mi.Bool per lane: the BSDF has no glossy lobe) and `kind` (mi.Bool per
+    lane, or None: one kind), evaluated with `si`, are facts of the lanes' BSDFs that no
+    kernel here looks up again. `kind` tells two kinds of gathers apart (pcb: with the
+    environment's light or without; False where not `active`); a grid point lends its
+    light to lanes of its own kind only."""
     width, height = film
     columns, rows = grid_size(width, height, spacing)
     lanes = dr.width(si.p)
@@ -116,48 +142,48 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, light_kind=None):
     grid_lane = (gy * width + gx) * spp
     g_active = dr.gather(mi.Bool, active, grid_lane)
     g_si = dr.gather(mi.SurfaceInteraction3f, si, grid_lane, g_active)
-    g_diffuse = ~mi.has_flag(g_si.bsdf().flags(), mi.BSDFFlags.Glossy)
-    g = gather_at(g_si, g_active & g_diffuse, True)
+    g_valid = g_active & dr.gather(mi.Bool, diffuse, grid_lane, g_active)
+    g_kind = None if kind is None else dr.gather(mi.Bool, kind, grid_lane, g_active)
+    g = gather_at(g_si, g_valid, True, g_kind)
     grid = dict(p=g_si.p, n=_arrival_normal(g_si), light=g.radiance, ao=1.0 - g.occlusion,
-                cost=mi.Float(g.cost), valid=g_active & g_diffuse)
-    if light_kind is not None:
-        grid['kind'] = light_kind(g_si, g_active)
+                cost=mi.Float(g.cost), valid=g_valid)
+    if kind is not None:
+        grid['kind'] = g_kind
     dr.eval(*grid.values())
 
     # 2. Every lane interpolates; a pixel whose samples cannot gathers at the first of them
     #    (at the first of each kind: a sample takes a gather of its own kind only).
     lane = dr.arange(mi.UInt32, lanes)
     pixel = lane // spp
-    diffuse = ~mi.has_flag(si.bsdf().flags(), mi.BSDFFlags.Glossy)
-    kind = None if light_kind is None else light_kind(si, active)
     irradiance, ao, cost, ok = interpolate(grid, film, spacing, pixel, si.p,
                                            _arrival_normal(si), active & diffuse, kind)
     alone = active & ~ok
     pixels = width * height
-    groups = [alone] if kind is None else [alone & ~kind, alone & kind]
-    first = [dr.block_reduce(dr.ReduceOp.Min, dr.select(members, lane, NO_LANE), spp)
-             for members in groups]
-    # Per slot (a pixel, and a kind: slots of kind True follow those of kind False).
-    slot = pixel if kind is None else pixel + mi.UInt32(kind) * pixels
-    first_alone = first[0]
-    if kind is not None:
-        k = dr.arange(mi.UInt32, 2 * pixels)
-        first_alone = dr.select(k < pixels, dr.gather(mi.UInt32, first[0], k, k < pixels),
-                                dr.gather(mi.UInt32, first[1], k - pixels, k >= pixels))
-    own = dr.compress(first_alone != NO_LANE)          # the slots that gather alone
+    # The lanes that gather for their slots: the first of each slot's lanes that gather
+    # alone, compacted straight from the lanes (a block reduction to the slots took two
+    # launches more).
+    if spp > 1:
+        dr.eval(alone)
+        own_lane = dr.compress(_first_of_slot(alone, kind, spp))
+    else:
+        own_lane = dr.compress(alone)
     # Their gathers, scattered into per-slot arrays for the samples of those pixels (left
     # unset elsewhere: only lanes that gather alone read them, from their own slots).
-    own_light = dr.empty(mi.Color3f, dr.width(first_alone))
-    own_ao, own_cost = (dr.empty(mi.Float, dr.width(first_alone)) for _ in range(2))
-    if dr.width(own) > 0:
-        own_lane = dr.gather(mi.UInt32, first_alone, own)
-        r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True, False)
+    slots = pixels if kind is None else 2 * pixels
+    own_light = dr.empty(mi.Color3f, slots)
+    own_ao, own_cost = (dr.empty(mi.Float, slots) for _ in range(2))
+    if dr.width(own_lane) > 0:
+        own_kind = None if kind is None else dr.gather(mi.Bool, kind, own_lane)
+        own = _slot(own_lane, spp, pixels, own_kind)
+        r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True, False,
+                      own_kind)
         dr.scatter(own_light, r.radiance, own)
         dr.scatter(own_ao, 1.0 - r.occlusion, own)
         dr.scatter(own_cost, mi.Float(r.cost), own)
     dr.eval(own_light, own_ao, own_cost)
 
     # 3. Interpolated irradiance times the lane's own albedo, or the pixel's own gather.
+    slot = _slot(lane, spp, pixels, kind)
     albedo = si.bsdf().eval_diffuse_reflectance(si, active)
     indirect = dr.select(alone, dr.gather(mi.Color3f, own_light, slot, alone),
                          albedo * irradiance)

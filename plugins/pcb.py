@@ -254,7 +254,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         cost = dr.zeros(mi.Float, width)
         if solution is not None:
             indirect, ao, cost = self._indirect(sampler, si, ctx, cloud.device(), solution,
-                                                wants_indirect, width, (L, beta, direct))
+                                                wants_indirect, width, (L, beta, direct),
+                                                gathered_env)
         L += beta * indirect
 
         aovs = []
@@ -349,7 +350,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return dr.select(seen, weight * dr.gather(mi.Color3f, solution.radiance, hit, seen),
                          0.0)
 
-    def _indirect(self, sampler, si, ctx, device, solution, active, width, carried):
+    def _indirect(self, sampler, si, ctx, device, solution, active, width, carried,
+                  gathered_env=None):
         spp = max(1, width // self._pixel_count)
         per_pixel = min(self.gather_samples, spp)
         if per_pixel == spp and self.gather_spacing == 1:
@@ -361,18 +363,20 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # samples of each pixel). The camera rays, the delta chain, the intersection and
         # the direct light are evaluated once (with the sampler state and the `carried`
         # values the rest of the sample goes on from), so that neither gathering their
-        # lanes nor finishing the sample recomputes them.
+        # lanes nor finishing the sample recomputes them. So are the BSDF facts that the
+        # gathers' lanes are sorted by, which later kernels then need not look up.
+        sparse = self.gather_spacing > 1
+        diffuse = ~mi.has_flag(si.bsdf().flags(), mi.BSDFFlags.Glossy) if sparse else None
         sampler.schedule_state()
-        dr.eval(si, active, carried)
-        if self.gather_spacing > 1:
+        dr.eval(si, active, carried, diffuse, gathered_env)
+        if sparse:
             # Gathers at a sparse grid of pixels, interpolated in between; those with the
             # environment's light lend it only to lanes that take it too.
-            environment = self._environment
             return sparse_indirect(
                 si, active, self._film_size, spp, self.gather_spacing,
-                lambda s, a, unit: self.gather_at(s, ctx, device, solution, a, unit),
-                None if environment is None else
-                lambda s, a: environment.gathered_by(s.bsdf(), a))
+                lambda s, a, unit, kind: self.gather_at(s, ctx, device, solution, a, unit,
+                                                        kind),
+                diffuse, gathered_env)
         pixels = width // spp
         compact = dr.arange(mi.UInt32, pixels * per_pixel)
         lane = (compact // per_pixel) * spp + compact % per_pixel
@@ -394,10 +398,14 @@ class PcbIntegrator(mi.SamplingIntegrator):
             # A sample that takes the environment's light from the gather while its
             # pixel's gather has none (of another kind, or missing), or the other way
             # round, gathers itself.
-            kind = self._environment.gathered_by(si.bsdf(), active)
+            kind = gathered_env
             source_lane = (own // spp) * spp + (own % spp) % per_pixel
             source_kind = dr.gather(mi.Bool, kind, source_lane)
-            alone = dr.compress(active & dr.select(shared, kind != source_kind, kind))
+            gathers_alone = active & dr.select(shared, kind != source_kind, kind)
+            # One kernel for the compaction's mask and the scatters' targets; the three
+            # scatters then run as one kernel, so their gather runs once.
+            dr.eval(gathers_alone, indirect, ao, cost)
+            alone = dr.compress(gathers_alone)
             if dr.width(alone) > 0:
                 r = self.gather_at(dr.gather(mi.SurfaceInteraction3f, si, alone), ctx, device,
                                    solution, True)
@@ -406,27 +414,40 @@ class PcbIntegrator(mi.SamplingIntegrator):
                 dr.scatter(cost, mi.Float(r.cost), alone)
         return indirect, ao, cost
 
-    def gather_at(self, si, ctx, device, solution, active, unit_albedo=False):
+    def gather_at(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
         """The point-based gather at `si`, on the side the ray arrived from, weighted by
-        the BSDF (exact cosine weights for purely diffuse BSDFs, with albedo 1 if
-        `unit_albedo`): a GatherResult, with the environment's light where it takes it
-        (``self._environment``). Every gather of a render goes through here (a subclass or
-        a test may replace it)."""
+        the BSDF (exact cosine weights for purely diffuse BSDFs), or with `unit_albedo`
+        by the cosine lobe of albedo 1 (the sparse grid's irradiance, asked at diffuse
+        lanes only): a GatherResult, with the environment's light where it takes it
+        (``self._environment``), in the lanes `kind` (mi.Bool), or by default where their
+        BSDF's lobes are diffuse only. With `unit_albedo` and `kind` no BSDF is looked up.
+        Every gather of a render goes through here (a subclass or a test may replace
+        it)."""
         bsdf = si.bsdf()
         side = dr.sign(si.wi.z)
         normal = si.sh_frame.n * side
-        diffuse_only = ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Glossy)
-        albedo = 1.0 if unit_albedo else bsdf.eval_diffuse_reflectance(si, active)
         frame = mi.Frame3f(normal)
+        if unit_albedo:
+            def lobe(local, cos_weight):
+                return mi.Color3f(cos_weight / dr.pi)
+        else:
+            diffuse_only = ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Glossy)
+            albedo = bsdf.eval_diffuse_reflectance(si, active)
 
-        def lobe(local, cos_weight):
-            wo = si.to_local(frame.to_world(local))
-            f_cos = bsdf.eval(ctx, si, wo, active & ~diffuse_only)
-            glossy = f_cos * (cos_weight / dr.maximum(local.z, 1e-6))
-            return dr.select(diffuse_only, albedo * (cos_weight / dr.pi), glossy)
+            def lobe(local, cos_weight):
+                wo = si.to_local(frame.to_world(local))
+                f_cos = bsdf.eval(ctx, si, wo, active & ~diffuse_only)
+                glossy = f_cos * (cos_weight / dr.maximum(local.z, 1e-6))
+                return dr.select(diffuse_only, albedo * (cos_weight / dr.pi), glossy)
 
         # Pixels open to the environment take its light on the surfaces it is gathered by.
-        sky = None if self._environment is None else self._environment.sky(bsdf, active)
+        environment = self._environment
+        if environment is None:
+            sky = None
+        elif kind is None:
+            sky = environment.sky(bsdf, active)
+        else:   # EnvironmentLight.sky's triple, with the lanes given
+            sky = (active & kind, environment.radiance, environment.cover_scale)
 
         # The raster turned by an angle hashed from the shading point (the compacted lanes
         # here have no sampler of their own): its error is noise, not stripes.

@@ -185,20 +185,44 @@ def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variants_ad_rgb, 
     assert image.mean() == pytest.approx(path.mean(), rel=0.03)
 
 
-@pytest.mark.parametrize('spp, gather_samples, gather_spacing, extra_kernels',
-                         [(4, 4, 1, 0), (4, 1, 1, 2), (4, 1, 4, 5)])
-def test10_kernel_launches(variants_ad_rgb, spp, gather_samples, gather_spacing,
-                           extra_kernels):
+@pytest.mark.parametrize('scene_name, spp, gather_samples, gather_spacing, extra_kernels, '
+                         'extra_launches',
+                         [('cornell', 4, 4, 1, 0, 0), ('cornell', 4, 1, 1, 2, 3),
+                          ('cornell', 4, 1, 4, 5, 8), ('cornell', 1, 1, 4, 4, 7),
+                          ('env_map', 4, 1, 1, 4, 7), ('env_map', 4, 1, 4, 5, 8)])
+def test10_kernel_launches(variants_ad_rgb, scene_name, spp, gather_samples, gather_spacing,
+                           extra_kernels, extra_launches):
     # With its cloud in hand, a render compiles what path's does (one kernel for the
     # samples, one to develop the film) and, when a pixel's samples share fewer gathers,
-    # two more: the per-lane state evaluated once, then the compacted gather. A sparse
-    # grid of gathers takes five: the per-lane state, the grid's gathers, the
-    # interpolation (deciding which pixels gather themselves), their compaction, and
-    # their own gathers. Nothing is evaluated once per field of an interaction.
-    scene = cornell_box(32)
+    # two more: the per-lane state evaluated once, then the compacted gather (with an
+    # environment two more: the samples whose gather is of another kind, and their
+    # gathers, once for the light, occlusion and cost they scatter). A sparse grid of
+    # gathers takes four: the per-lane state, the grid's gathers, the
+    # interpolation (deciding which pixels gather themselves) and their own gathers, and
+    # with several samples per pixel a fifth, which picks each pixel's first sample that
+    # gathers itself. Nothing is evaluated once per field of an interaction.
+    # Launches of every kind (memsets, vcall data 'Aggregate's, compactions, block
+    # reductions), against path's own (its memsets, one Aggregate, the film's block
+    # reduction): no memset of pcb's own (opaque sizes are made once, not per gather), and
+    # an Aggregate only before kernels that call BSDFs (the BSDF facts the sparse
+    # gathers sort lanes by are evaluated with the per-lane state). What remains:
+    # * one gather per sample: nothing more;
+    # * shared gathers: the per-lane state (Aggregate + JIT), the compacted gather
+    #   (Aggregate + JIT), and no Aggregate before the last kernel, which calls no BSDF
+    #   (-1); with an environment, the mask of the samples that gather alone with the
+    #   scatters' targets (JIT), its Compress, and their gathers (Aggregate + JIT);
+    # * a sparse grid: the per-lane state (Aggregate + JIT), the grid's gathers (JIT),
+    #   the interpolation (JIT), the Compress of the samples that gather alone, their
+    #   gathers (Aggregate + JIT), and with spp > 1 the first of each pixel's (JIT).
+    # At commit c066293 (llvm) these were 3, 6, 17, 17, 25 and 20 more than path's 12
+    # (the environment's shared gathers with 13 more JIT kernels, its gather run 4 times).
+    if scene_name == 'cornell':
+        scene = cornell_box(32)
+    else:
+        scene = mi.load_file(os.path.join(SCENES, 'env_map.xml'), res=16)
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'gather_samples': gather_samples,
                         'gather_spacing': gather_spacing, 'max_depth': 3})
-    counts = {}
+    kernels, launches = {}, {}
     for name, integrator in (('path', mi.load_dict({'type': 'path', 'max_depth': 3})),
                              ('pcb', pcb)):
         mi.render(scene, integrator=integrator, spp=spp)  # bake, compile
@@ -209,8 +233,11 @@ def test10_kernel_launches(variants_ad_rgb, spp, gather_samples, gather_spacing,
         dr.sync_thread()
         history = dr.kernel_history()
         dr.set_flag(dr.JitFlag.KernelHistory, False)
-        counts[name] = sum(k['type'] == dr.KernelType.JIT for k in history)
-    assert counts['pcb'] == counts['path'] + extra_kernels
+        kernels[name] = sum(k['type'] == dr.KernelType.JIT for k in history)
+        launches[name] = len(history)
+    assert kernels['pcb'] == kernels['path'] + extra_kernels
+    if mi.variant().startswith('llvm'):
+        assert launches['pcb'] <= launches['path'] + extra_launches
 
 
 @pytest.mark.parametrize('key, groups', [
@@ -267,7 +294,7 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     from mi_pcb.gather import GatherResult
     from mi_pcb.sparse_gather import MAX_CONTRAST
 
-    def linear_light(self, si, ctx, device, solution, active, unit_albedo=False):
+    def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
         albedo = 1.0 if unit_albedo else si.bsdf().eval_diffuse_reflectance(si, active)
         light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
         return GatherResult(radiance=dr.select(active, albedo * light, 0.0),
