@@ -111,7 +111,8 @@ def camera_pass_integrator(props):
     pcb_class = type(mi.load_dict({'type': 'pcb', 'max_depth': 2}))
 
     class CameraPass(pcb_class):
-        def _indirect(self, sampler, si, ctx, device, solution, active, width, carried):
+        def _indirect(self, sampler, si, ctx, device, solution, active, width, carried,
+                      gathered_env=None):
             nothing = dr.zeros(mi.Float, width)
             return dr.zeros(mi.Color3f, width), nothing, nothing
 
