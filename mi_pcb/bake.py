@@ -47,7 +47,7 @@ def bake(scene, settings=None, **params):
     placement = _finite(placement)
     with watch.stage('direct light', sync_device=True):
         light = surfel_lighting(scene, placement, settings.light_samples, settings.seed)
-        dr.eval(light.albedo, light.emission, light.radiance, light.mirror)
+        dr.eval(light.albedo, light.emission, light.radiance, light.mirror, light.caustic)
         # The octree is built on the host from the surfels' geometry, the one copy down.
         radii = dr.sqrt(placement.area * (1.0 / dr.pi))
         host = dict(positions=to_host(placement.p, 'positions'),
@@ -98,9 +98,10 @@ def _finite(placement):
 
 
 def _in_order(light, order):
-    """The surfels' light arrays (albedo, emission, radiance, mirror), in octree order."""
+    """The surfels' light arrays (albedo, emission, radiance, mirror, caustic), in octree
+    order."""
     return {name: dr.gather(mi.Color3f, getattr(light, name), order)
-            for name in ('albedo', 'emission', 'radiance', 'mirror')}
+            for name in ('albedo', 'emission', 'radiance', 'mirror', 'caustic')}
 
 
 def relight(cloud, scene, settings):

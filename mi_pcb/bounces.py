@@ -42,18 +42,25 @@ def _area_dot(area, a, b):
     return np.array([dr.sum(area * a[c] * b[c])[0] for c in range(3)], np.float64)
 
 
-def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64):
+def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
+                  caustics=True):
     """Surfel radiance after `bounces` gathers (-1: converged). `host_cloud` is a
-    :class:`~mi_pcb.PointCloud`; `settings` a :class:`~mi_pcb.gather.GatherSettings`."""
+    :class:`~mi_pcb.PointCloud`; `settings` a :class:`~mi_pcb.gather.GatherSettings`.
+    Without `caustics`, the surfels' direct light leaves out its part by way of mirrors
+    and glass (a path that way is longer than max_depth allows)."""
     cloud = host_cloud.device()
-    direct = cloud.radiance
+    direct, direct_power = cloud.radiance, cloud.sh_power
+    if not caustics and host_cloud.has_caustics:
+        direct = dr.maximum(cloud.radiance - cloud.caustic, 0.0)
+        direct_power = host_cloud.node_harmonics().power(direct)
+        dr.eval(direct, direct_power)
     if bounces == 0:
-        return BounceSolution(radiance=direct, sh_power=cloud.sh_power)
+        return BounceSolution(radiance=direct, sh_power=direct_power)
     # Only surfels that reflect need to gather; with none (black, mirror and glass
     # surfaces only) there is no bounce to compute.
     reflecting = dr.compress(dr.max(cloud.albedo) > 0)
     if dr.width(reflecting) == 0:
-        return BounceSolution(radiance=direct, sh_power=cloud.sh_power)
+        return BounceSolution(radiance=direct, sh_power=direct_power)
     harmonics = host_cloud.node_harmonics()
     position = dr.gather(mi.Point3f, cloud.positions, reflecting)
     normal = dr.gather(mi.Vector3f, cloud.normals, reflecting)
@@ -62,7 +69,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64)
     # light is then noise, not a pattern shared by neighbouring surfels.
     rotation = index_rotation(reflecting)
     area = dr.pi * dr.square(cloud.radii)
-    light, power = direct, cloud.sh_power
+    light, power = direct, direct_power
     previous, ratio = None, None
     limit = bounces if bounces > 0 else max_bounces
     solution = BounceSolution(radiance=light, sh_power=power)

@@ -22,7 +22,7 @@ import mitsuba as mi
 import numpy as np
 
 from .atomic_write import atomic_path
-from .point_cloud import PointCloud
+from .point_cloud import FILE_VERSION, PointCloud
 from .scene_fingerprint import _leaves
 
 _OBJECT_ID = re.compile(r'object_\d+')
@@ -66,10 +66,12 @@ def scene_key(scene, camera=False):
 
 def cloud_key(scene, settings, content=None):
     """Hex key of the cloud `settings` (a BakeSettings) bake from `scene` with this
-    version of the package; `content`: the scene's key (scene_key), if already known."""
+    version of the package and of its cloud files; `content`: the scene's key (scene_key),
+    if already known."""
     if content is None:
         content = scene_key(scene, settings.surfel_mode == 'camera')
-    text = f'mi_pcb {_package_version()} {sorted(settings.to_dict().items())} {content}'
+    text = (f'mi_pcb {_package_version()} file {FILE_VERSION} '
+            f'{sorted(settings.to_dict().items())} {content}')
     return hashlib.blake2b(text.encode(), digest_size=20).hexdigest()
 
 

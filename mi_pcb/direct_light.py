@@ -34,6 +34,7 @@ class SurfelLighting:
     emission: object   # mi.Color3f: emitted radiance along the normal (area emitters)
     radiance: object   # mi.Color3f: reflected direct light, leaving along the normal
     mirror: object     # mi.Color3f: reflectance of a mirror surfel (0 elsewhere)
+    caustic: object    # mi.Color3f: the part of `radiance` by way of mirrors and glass
 
 
 def surfel_interaction(s):
@@ -168,7 +169,7 @@ def surfel_lighting(scene, s, light_samples, seed=0):
 
     # Irradiance by emitter sampling (and cosine rays through delta bounces), and
     # directional albedo by BSDF sampling.
-    def body(k, irradiance, albedo, rng):
+    def body(k, irradiance, caustic, albedo, rng):
         u = mi.Point2f((mi.Float(k) + 0.5) / light_samples + shift.x,
                        mi.radical_inverse_2(k, mi.UInt32(0)) + shift.y)
         u = u - dr.floor(u)
@@ -181,7 +182,7 @@ def surfel_lighting(scene, s, light_samples, seed=0):
             # Cosine-distributed: irradiance = pi x mean radiance.
             d = frame.to_world(mi.warp.square_to_cosine_hemisphere(u))
             radiance, rng = delta_radiance(scene, si, d, rng, smooth)
-            irradiance += dr.pi * radiance
+            caustic += dr.pi * radiance
         bs, bsdf_weight = bsdf.sample(ctx, si, rng.next_float32(),
                                       mi.Point2f(rng.next_float32(), rng.next_float32()),
                                       smooth)
@@ -191,17 +192,21 @@ def surfel_lighting(scene, s, light_samples, seed=0):
         # energy-preserving stand-in the cloud's bounces need.
         albedo += dr.select(~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Null) & (bs.pdf > 0),
                             bsdf_weight, 0.0)
-        return k + 1, irradiance, albedo, rng
+        return k + 1, irradiance, caustic, albedo, rng
 
-    k, irradiance, albedo, rng = dr.while_loop(
-        state=(mi.UInt32(0), dr.zeros(mi.Color3f, n), dr.zeros(mi.Color3f, n), rng),
-        cond=lambda k, irradiance, albedo, rng: k < light_samples,
+    k, irradiance, caustic, albedo, rng = dr.while_loop(
+        state=(mi.UInt32(0), dr.zeros(mi.Color3f, n), dr.zeros(mi.Color3f, n),
+               dr.zeros(mi.Color3f, n), rng),
+        cond=lambda k, irradiance, caustic, albedo, rng: k < light_samples,
         body=body,
-        labels=('k', 'irradiance', 'albedo', 'rng'),
+        labels=('k', 'irradiance', 'caustic', 'albedo', 'rng'),
         label='mi_pcb.surfel_lighting')
     inv = 1.0 / light_samples
     albedo = dr.clip(albedo * inv, 0.0, 1.0)
-    radiance = albedo * irradiance * (inv / dr.pi)
+    # The caustic part is kept apart as well: a path by way of it is longer, and the
+    # integrator leaves it out where max_depth does not reach it.
+    caustic = albedo * caustic * (inv / dr.pi)
+    radiance = albedo * irradiance * (inv / dr.pi) + caustic
 
     emitter = si.emitter(scene)
     emission = emitter.eval(si)  # zero where the surfel's shape emits nothing
@@ -212,6 +217,7 @@ def surfel_lighting(scene, s, light_samples, seed=0):
         ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Transmission)
     bs, tint = bsdf.sample(ctx, si, 0.5, mi.Point2f(0.5), mirror_like)
     mirror = dr.select(mirror_like & (bs.pdf > 0), tint, 0.0)
-    dr.eval(albedo, radiance, emission, mirror)
+    dr.eval(albedo, radiance, emission, mirror, caustic)
     return SurfelLighting(albedo=mi.Color3f(albedo), emission=mi.Color3f(emission),
-                          radiance=mi.Color3f(radiance), mirror=mi.Color3f(mirror))
+                          radiance=mi.Color3f(radiance), mirror=mi.Color3f(mirror),
+                          caustic=mi.Color3f(caustic))

@@ -17,14 +17,15 @@ from .sh import SH_COEFFS
 from .transfers import to_device, to_host
 
 #: Surfel arrays, each (N, 3) float32 except radii (N,).
-SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance', 'mirror')
+SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance', 'mirror',
+                 'caustic')
 
 #: Their Mitsuba array types on the device.
 SURFEL_TYPES = dict(positions='Point3f', normals='Vector3f', radii='Float', albedo='Color3f',
-                    emission='Color3f', radiance='Color3f', mirror='Color3f')
+                    emission='Color3f', radiance='Color3f', mirror='Color3f', caustic='Color3f')
 
-#: 2: surfels hold their mirror reflectance.
-FILE_VERSION = 2
+#: 2: surfels hold their mirror reflectance. 3: and the caustic part of their light.
+FILE_VERSION = 3
 
 
 @dataclass
@@ -41,6 +42,7 @@ class DeviceCloud:
     emission: object     # mi.Color3f
     radiance: object     # mi.Color3f
     mirror: object       # mi.Color3f: reflectance of mirror surfels (0 elsewhere)
+    caustic: object      # mi.Color3f: the part of `radiance` that came by mirrors, glass
     bbox_min: object     # mi.Point3f
     bbox_max: object     # mi.Point3f
     skip: object         # mi.UInt32
@@ -107,7 +109,7 @@ class _HostCopy:
 
 class PointCloud:
     """Surfels (positions, normals, radii, albedo, emission, radiance, mirror
-    reflectance) and their octree.
+    reflectance, caustic part of the radiance) and their octree.
 
     Made from host arrays (a loaded file), uploaded once per variant by :meth:`device`,
     or by :meth:`on_device` from what a bake made on the device (each array then crosses
@@ -115,16 +117,19 @@ class PointCloud:
     """
 
     positions, normals, radii = _HostCopy(), _HostCopy(), _HostCopy()
-    albedo, emission, radiance, mirror = _HostCopy(), _HostCopy(), _HostCopy(), _HostCopy()
+    albedo, emission, radiance = _HostCopy(), _HostCopy(), _HostCopy()
+    mirror, caustic = _HostCopy(), _HostCopy()
 
     def __init__(self, positions, normals, radii, albedo, emission, radiance, octree,
-                 settings=None, timings=None, mirror=None):
+                 settings=None, timings=None, mirror=None, caustic=None):
         radiance = np.asarray(radiance, np.float32)
         self._setup(dict(
             positions=np.asarray(positions, np.float32), normals=np.asarray(normals, np.float32),
             radii=np.asarray(radii, np.float32), albedo=np.asarray(albedo, np.float32),
             emission=np.asarray(emission, np.float32), radiance=radiance,
-            mirror=np.zeros_like(radiance) if mirror is None else np.asarray(mirror, np.float32)),
+            mirror=np.zeros_like(radiance) if mirror is None else np.asarray(mirror, np.float32),
+            caustic=np.zeros_like(radiance) if caustic is None else
+            np.asarray(caustic, np.float32)),
             octree, settings, timings)
 
     @classmethod
@@ -171,6 +176,14 @@ class PointCloud:
             return bool(np.any(self._host['mirror'] > 0))
         import drjit as dr
         return bool(dr.any(dr.max(self._device.mirror) > 0))
+
+    @property
+    def has_caustics(self):
+        """Whether any surfel's light came partly by way of mirrors or glass."""
+        if self._host['caustic'] is not None:
+            return bool(np.any(self._host['caustic'] > 0))
+        import drjit as dr
+        return bool(dr.any(dr.max(self._device.caustic) > 0))
 
     @property
     def areas(self):
@@ -240,9 +253,9 @@ class PointCloud:
                              f"{meta.get('version')}, expected {FILE_VERSION}")
         check_cloud_arrays(path, arrays)
         octree = Octree(**{name: arrays['octree_' + name] for name in Octree.ARRAYS})
-        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:-1]), octree=octree,
+        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:-2]), octree=octree,
                     settings=meta.get('settings'), timings=meta.get('timings'),
-                    mirror=arrays['mirror'])
+                    mirror=arrays['mirror'], caustic=arrays['caustic'])
         cloud.scene_key = meta.get('scene_key')
         return cloud
 

@@ -134,8 +134,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
         if self.solution[0] is not cloud:
             watch = Stopwatch()
             with watch.stage('bounces', sync_device=True):
+                # A surfel's caustic light reaches the camera by a path of at least four
+                # vertices (camera hit, surfel, mirror or glass, emitter).
                 solution = solve_bounces(cloud, self.gather_settings, self.surfel_bounces(),
-                                         self.bounce_tolerance, self.max_bounces)
+                                         self.bounce_tolerance, self.max_bounces,
+                                         caustics=self.max_depth == -1 or self.max_depth >= 4)
             L = solution.radiance
             dark = dr.max(dr.maximum(dr.maximum(L.x, L.y), L.z))[0] <= 0.0
             if dark and 'ao' not in self.aovs and 'cost' not in self.aovs:

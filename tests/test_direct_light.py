@@ -260,3 +260,33 @@ def test06_camera_sees_the_light_a_mirror_throws_on_the_floor(variants_ad_rgb):
         (light.mean() ** 2 + mirror_image.mean() * (1 - mirror_image.mean())) / n)
     assert mirror_image.mean() > 0.3 * light.mean()   # the mirror's part is large here
     assert np.all(np.abs(direct_aov - exact) < 4 * sigma), (direct_aov, exact, sigma)
+
+
+def test07_the_mirrors_part_is_kept_apart_and_left_out_at_max_depth_3(variants_ad_rgb):
+    # test04's floor: the caustic part of each surfel's light (by way of the mirror) is
+    # rho L F_image, the rest rho L F_light (closed forms, unbiased within 4 standard
+    # errors). A path by way of a surfel's caustic light is camera hit, surfel, mirror,
+    # emitter: four vertices, so pcb at max_depth 3 leaves it out and keeps it at 4 and
+    # -1 (path's own rule for the longest path).
+    scene = mi.load_dict(floor_beside_a_mirror())
+    cloud = mi_pcb.bake(scene, surfels=12000, light_samples=16)
+    on_floor = (np.abs(cloud.positions[:, 2]) < 1e-4) & (cloud.normals[:, 2] > 0)
+    p, radiance, caustic = (a[on_floor] for a in (cloud.positions, cloud.radiance,
+                                                   cloud.caustic))
+    direct, image = light_and_its_image(p)
+    relvar = np.interp(np.arange(len(p)), np.arange(0, len(p), 16),
+                       light_quadrature(p[::16] - [1, 0, 0])[1])
+    seen = image > 0.02   # where the image is in view (a Bernoulli's relvar (1 - F) / F)
+    assert_unbiased(caustic[seen], FLOOR_ALBEDO * LIGHT_RADIANCE * image[seen],
+                    (1 - image[seen]) / image[seen], 16)
+    assert_unbiased(radiance - caustic, FLOOR_ALBEDO * LIGHT_RADIANCE * direct, relvar, 16)
+    for max_depth, keeps in ((3, False), (4, True), (-1, True)):
+        pcb = mi.load_dict({'type': 'pcb', 'surfels': 12000, 'max_depth': max_depth,
+                            'cache': ''})
+        cloud_of_pcb, solution = pcb.cloud_and_solution(scene)
+        device = cloud_of_pcb.device()
+        if max_depth == 3:   # no bounce at max_depth 3: the solution is the direct light
+            expected = device.radiance - (0.0 if keeps else device.caustic)
+            assert np.allclose(np.array(solution.radiance), np.array(expected), atol=1e-6)
+        else:
+            assert dr.all(dr.max(solution.radiance - device.radiance) >= -1e-6)
