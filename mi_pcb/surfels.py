@@ -376,9 +376,10 @@ def see_through_flags(flags):
     a null BSDF): no smooth lobe, a transmitting or null one. Such surfaces get no
     surfels: black discs there stopped every gather ray (the floor under a glass slab
     gathered nothing through it), while light mostly passes; their direct light reaches
-    the surfels behind them through direct_light's delta and null paths."""
-    return (not mi.has_flag(flags, mi.BSDFFlags.Smooth)) and (
-        mi.has_flag(flags, mi.BSDFFlags.Transmission) or mi.has_flag(flags, mi.BSDFFlags.Null))
+    the surfels behind them through direct_light's delta and null paths. `flags`: one
+    shape's (an int: a bool back) or per lane (mi.UInt32: a mi.Bool back)."""
+    passes = int(mi.BSDFFlags.Transmission) | int(mi.BSDFFlags.Null)
+    return ((flags & passes) != 0) & ((flags & int(mi.BSDFFlags.Smooth)) == 0)
 
 
 def _usable(shapes):
@@ -693,9 +694,7 @@ def _march(scene, ray, bundle, keep, visit=None):
         si = scene.ray_intersect(ray, active)
         hit = active & si.is_valid()
         kept, area = keep(si.p, si.n, bundle)
-        flags = si.bsdf().flags()
-        kept &= hit & (mi.has_flag(flags, mi.BSDFFlags.Smooth) | ~(   # see see_through_flags
-            mi.has_flag(flags, mi.BSDFFlags.Transmission) | mi.has_flag(flags, mi.BSDFFlags.Null)))
+        kept &= hit & ~see_through_flags(si.bsdf().flags())
         if visit is not None:
             visit(si, area, count, kept)
         return (si.spawn_ray(ray.d), count + dr.select(kept, 1, 0), layer + 1,

@@ -4,7 +4,7 @@ evaluated layer by layer (what mi_pcb.surfels did before its symbolic loop)."""
 import drjit as dr
 import mitsuba as mi
 
-from mi_pcb.surfels import MAX_LAYERS, concat
+from mi_pcb.surfels import MAX_LAYERS, concat, see_through_flags
 
 
 def crossings_by_layer(scene, ray, bundle, keep):
@@ -14,10 +14,7 @@ def crossings_by_layer(scene, ray, bundle, keep):
         si = scene.ray_intersect(ray)
         hit = si.is_valid()
         kept, area = keep(si.p, si.n, bundle)
-        flags = si.bsdf().flags()
-        # Kept unless see-through: transmissive or null and not smooth.
-        kept &= mi.has_flag(flags, mi.BSDFFlags.Smooth) | ~(
-            mi.has_flag(flags, mi.BSDFFlags.Transmission) | mi.has_flag(flags, mi.BSDFFlags.Null))
+        kept &= ~see_through_flags(si.bsdf().flags())
         part = [si.p, si.n, si.uv, area, dr.reinterpret_array(mi.UInt32, si.shape), bundle]
         idx = dr.compress(hit & kept)
         if dr.width(idx) > 0:
