@@ -21,6 +21,10 @@ import mitsuba as mi
 #: glass, see-through) before it is given up.
 MAX_DELTA_VERTICES = 8
 
+#: Most light samples per surfel that a scene's number of emitters raises
+#: ``light_samples`` to (a shadow ray each, per surfel).
+MAX_LIGHT_SAMPLES = 1024
+
 
 def bends(flags):
     """Whether `flags` hold a delta lobe that turns a ray (mi.BSDFFlags.Delta holds Null too)."""
@@ -145,9 +149,19 @@ def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES):
     return state[-1], state[-2]
 
 
+def light_sample_count(scene, light_samples):
+    """Light samples per surfel: `light_samples`, raised to the scene's number of emitters
+    (at most MAX_LIGHT_SAMPLES). The samples' first coordinate picks the emitter in
+    strata, so this many visit every emitter once: with fewer, each surfel saw a few of
+    many_lights' 64 small lights (its light 2.3x RMS off at 16 samples, 0.16 at 64)."""
+    return max(light_samples, min(len(scene.emitters()), MAX_LIGHT_SAMPLES))
+
+
 def surfel_lighting(scene, s, light_samples, seed=0):
-    """Albedo, emission and direct outgoing radiance of the surfels `s`."""
+    """Albedo, emission and direct outgoing radiance of the surfels `s`, from
+    light_sample_count(scene, light_samples) light samples each."""
     n = len(s)
+    light_samples = light_sample_count(scene, light_samples)
     si = surfel_interaction(s)
     bsdf = si.bsdf()
     smooth = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)

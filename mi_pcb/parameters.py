@@ -126,7 +126,9 @@ PARAMETERS = (
        ('bake',), choices=('area', 'camera')),
     _p('leaf_size', 'int', 8, 'Most surfels per octree leaf.', ('bake',), low=1, high=1024),
     _p('light_samples', 'int', 16, 'Emitter samples (with visibility) per surfel for its '
-       'direct light, stratified per surfel.', ('bake',), low=1),
+       'direct light, stratified per surfel; raised to the number of emitters where the '
+       'scene has more (at most 1024), so that every surfel samples each of them.',
+       ('bake',), low=1),
     _p('frustum_scale', 'float', 1.5, '``camera`` mode: enlargement of the sensor\'s '
        'frustum per image axis.', ('bake',), low=1.0),
     _p('seed', 'int', 0, "Seed of the surfels' light samples.", ('bake',), low=0),
@@ -164,6 +166,12 @@ PARAMETERS = (
     _p('gather_samples', 'int', 1, 'Samples per pixel that gather indirect light; every '
        'sample of the pixel shares one of these gathers, so more spp clean direct light '
        'and edges without more gathers.', ('pcb',), low=1),
+    _p('emitter_samples', 'int', 0, 'Emitter samples (each with its shadow ray) per '
+       'camera sample for the direct light at the shaded hit, stratified over the '
+       'emitters and weighted against its one BSDF sample; more clean the direct light of '
+       'many or small lights for far less than more spp (no more gathers, camera rays or '
+       'BSDF samples). 0: one per emitter of the scene, at most 64.', ('pcb',), low=0,
+       default_doc='0 (one per emitter, at most 64)'),
     _p('gather_spacing', 'int', 4, 'Pixels between the gathers of a sparse grid (each '
        'image axis); the pixels in between interpolate its irradiance with geometry-aware '
        'weights and gather themselves where the geometry or the gathered light changes '

@@ -19,6 +19,13 @@ from mi_pcb.sparse_gather import sparse_indirect
 from mi_pcb.settings import BakeSettings
 from mi_pcb.timing import Stopwatch
 
+#: The golden ratio's fraction: the second coordinate's shift between emitter samples.
+GOLDEN = 0.6180339887498949
+
+#: Most emitter samples per camera sample that ``emitter_samples=0`` takes (one per
+#: emitter up to this many; each is a shadow ray).
+MAX_AUTO_EMITTER_SAMPLES = 64
+
 #: Most delta (mirror, glass) bounces followed before the first diffuse or glossy hit.
 MAX_DELTA_BOUNCES = 16
 
@@ -88,6 +95,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
                                               radius_scale=values['radius_scale'])
         self.max_depth = values['max_depth']
         self.gather_samples = values['gather_samples']
+        self.emitter_samples = values['emitter_samples']
         self.gather_spacing = values['gather_spacing']
         self.bounce_tolerance = values['bounce_tolerance']
         self.max_bounces = values['max_bounces']
@@ -169,8 +177,17 @@ class PcbIntegrator(mi.SamplingIntegrator):
                 self._environment, self._environment_how = light, (level, how)
                 self._environment_key = key
             level, how = self._environment_how
-        mi.Log(level, f'mi_pcb: pcb: {how}')
+        count = self.emitter_sample_count(scene)
+        mi.Log(level, f'mi_pcb: pcb: {how}; {count} emitter sample{"s" * (count > 1)} per '
+                      f'camera sample')
         return cloud, solution
+
+    def emitter_sample_count(self, scene):
+        """Emitter samples per camera sample: ``emitter_samples``, or where it is 0 one per
+        emitter of `scene` (the stratified set then visits each once), at most
+        MAX_AUTO_EMITTER_SAMPLES."""
+        return self.emitter_samples or \
+            max(1, min(len(scene.emitters()), MAX_AUTO_EMITTER_SAMPLES))
 
     def bounce_solution(self):
         """The surfel bounces of the last render (a BounceSolution: radiance, sh_power,
@@ -287,19 +304,13 @@ class PcbIntegrator(mi.SamplingIntegrator):
         sampled on their own instead (with MIS against the BSDF sample). With
         `caustic_limit`, a BSDF sample that meets a mirror or glass is followed through
         at most that many surfaces to an emitter (see delta_radiance)."""
-        # Emitter sampling; where the environment is the only emitter and the gather
-        # takes it, there is nothing to sample.
+        # Emitter sampling, emitter_samples of them; where the environment is the only
+        # emitter and the gather takes it, there is nothing to sample.
         sampled = active if environment is None or not environment.alone else \
             active & ~gathered_env
-        ds, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(active), True,
-                                                       sampled)
-        wo = si.to_local(ds.d)
-        bsdf_value, bsdf_pdf = bsdf.eval_pdf(ctx, si, wo, sampled)
-        mis = dr.select(ds.delta, 1.0, mis_weight(ds.pdf, bsdf_pdf))
-        counted = sampled & (ds.pdf > 0)
-        if environment is not None:
-            counted &= ~(gathered_env & environment.is_emitter(ds.emitter))
-        result = dr.select(counted, em_weight * bsdf_value * mis, 0.0)
+        count = self.emitter_sample_count(scene)
+        result = self._emitter_light(scene, si, bsdf, ctx, sampler.next_2d(active), count,
+                                     sampled, environment, gathered_env)
         peaks = None if environment is None else environment.peaks
         if peaks is not None:
             result += self._peak_light(scene, sampler, si, bsdf, ctx, peaks, gathered_env)
@@ -317,7 +328,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         pdf_e = scene.pdf_emitter_direction(si, ds_e, valid & ~mi.has_flag(bs.sampled_type,
                                                                             mi.BSDFFlags.Delta))
         mis_b = dr.select(mi.has_flag(bs.sampled_type, mi.BSDFFlags.Delta), 1.0,
-                          mis_weight(bs.pdf, pdf_e))
+                          mis_weight(bs.pdf, count * pdf_e))
         emitted = emitter.eval(si_e, valid)
         if environment is not None:
             to_env = valid & gathered_env & environment.is_emitter(emitter)
@@ -339,6 +350,35 @@ class PcbIntegrator(mi.SamplingIntegrator):
             caustic, _ = delta_radiance(scene, si, ray.d, sampler, through, caustic_limit)
             result += dr.select(through, weight * caustic, 0.0)
         return result
+
+    @staticmethod
+    def _emitter_light(scene, si, bsdf, ctx, u, count, active, environment, gathered_env):
+        """Direct light by `count` emitter samples with shadow rays, weighted against one
+        BSDF sample (power heuristic with the sample counts), averaged. The samples are
+        one stratified set made from the 2D sample `u`: the first coordinate (which picks
+        the emitter) in `count` strata, the second shifted by the golden ratio per sample;
+        each is uniform, so the average stays unbiased and falls faster than 1 / count
+        where the emitters differ."""
+        # One sample per step; the sums stay per lane.
+        def body(k, result):
+            uk = mi.Point2f((mi.Float(k) + u.x) / count, u.y + mi.Float(k) * GOLDEN)
+            uk.y -= dr.floor(uk.y)
+            ds, em_weight = scene.sample_emitter_direction(si, uk, True, active)
+            bsdf_value, bsdf_pdf = bsdf.eval_pdf(ctx, si, si.to_local(ds.d), active)
+            mis = dr.select(ds.delta, 1.0, mis_weight(count * ds.pdf, bsdf_pdf))
+            counted = active & (ds.pdf > 0)
+            if environment is not None:
+                counted &= ~(gathered_env & environment.is_emitter(ds.emitter))
+            result += dr.select(counted, em_weight * bsdf_value * mis, 0.0)
+            return k + 1, result
+
+        if count == 1:
+            return body(mi.UInt32(0), dr.zeros(mi.Color3f, dr.width(si.p)))[1]
+        _, result = dr.while_loop(
+            state=(mi.UInt32(0), dr.zeros(mi.Color3f, dr.width(si.p))),
+            cond=lambda k, result: k < count, body=body, labels=('k', 'result'),
+            label='mi_pcb.emitter_light')
+        return result * (1.0 / count)
 
     def _peak_light(self, scene, sampler, si, bsdf, ctx, peaks, active):
         """Light of the environment's `peaks` (an emitter of their own) by one emitter

@@ -290,3 +290,112 @@ def test07_the_mirrors_part_is_kept_apart_and_left_out_at_max_depth_3(variants_a
             assert np.allclose(np.array(solution.radiance), np.array(expected), atol=1e-6)
         else:
             assert dr.all(dr.max(solution.radiance - device.radiance) >= -1e-6)
+
+
+#: test08-test10: point lights (x, y, z, intensity) over test01's floor, and a camera
+#: looking down on the patch |x|, |y| < POINT_PATCH of it.
+POINT_LIGHTS = ((-0.6, -0.5, 0.7, 1.0), (0.5, -0.4, 1.1, 3.0), (0.2, 0.6, 0.5, 0.5),
+                (-0.3, 0.3, 1.4, 6.0))
+POINT_PATCH = 0.5
+
+
+def floor_under_point_lights(lights=POINT_LIGHTS, res=None):
+    """test01's floor under point lights, seen from above by an orthographic camera of
+    res x res pixels (box filter) where `res` is given (a dict)."""
+    scene = {'type': 'scene',
+             'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse',
+                                                     'reflectance': FLOOR_ALBEDO}}}
+    for i, (x, y, z, intensity) in enumerate(lights):
+        scene[f'light{i}'] = {'type': 'point', 'position': [x, y, z], 'intensity': intensity}
+    if res is not None:
+        scene['sensor'] = orthographic_view(POINT_PATCH, res)
+    return scene
+
+
+def orthographic_view(half, res, centre=(0.0, 0.0)):
+    """An orthographic camera looking down on the floor square of half-side `half`."""
+    x, y = centre
+    return {'type': 'orthographic',
+            'to_world': mi.ScalarTransform4f().look_at([x, y, 0.5], [x, y, 0], [0, 1, 0])
+            @ mi.ScalarTransform4f().scale([half, half, 1]),
+            'sampler': {'type': 'independent'},
+            'film': {'type': 'hdrfilm', 'width': res, 'height': res,
+                     'rfilter': {'type': 'box'}}}
+
+
+def point_light_radiance(xy, lights=POINT_LIGHTS):
+    """Exact direct radiance of the floor at points `xy` (N, 2): rho / pi sum I cos / r^2."""
+    total = 0.0
+    for x, y, z, intensity in lights:
+        r2 = (xy[:, 0] - x) ** 2 + (xy[:, 1] - y) ** 2 + z * z
+        total = total + intensity * z / r2 ** 1.5
+    return FLOOR_ALBEDO / np.pi * total
+
+
+def pixel_points(res, half, sub=8, centre=(0.0, 0.0)):
+    """sub x sub points in each pixel of an orthographic view (res x res over the square
+    of half-side `half`), shaped (res, res, sub * sub, 2), rows from the top (+y)."""
+    t = (np.arange(res * sub) + 0.5) / (res * sub) * 2 * half - half
+    x, y = np.meshgrid(centre[0] + t, centre[1] - t)
+    points = np.stack([x, y], -1).reshape(res, sub, res, sub, 2)
+    return points.transpose(0, 2, 1, 3, 4).reshape(res, res, sub * sub, 2)
+
+
+def test08_every_surfel_samples_every_emitter(variants_ad_rgb):
+    # 20 point lights and light_samples 16: the count is raised to 20, so the stratified
+    # set picks each light once and every floor surfel's light is exact (float sums),
+    # rho / pi sum I cos / r^2. With 16 samples four lights went unsampled per surfel
+    # (many_lights' 64 lights: its surfels' light 2.3x RMS off).
+    rng = np.random.default_rng(3)
+    lights = [(x, y, z, i) for x, y, z, i in zip(rng.uniform(-1, 1, 20), rng.uniform(-1, 1, 20),
+                                                 rng.uniform(0.5, 1.5, 20),
+                                                 rng.uniform(0.5, 4, 20))]
+    scene = mi.load_dict(floor_under_point_lights(lights))
+    assert mi_pcb.direct_light.light_sample_count(scene, 16) == 20
+    p, radiance = floor_radiance(mi_pcb.bake(scene, surfels=4000, light_samples=16))
+    exact = point_light_radiance(p[:, :2], lights)
+    assert np.allclose(radiance[:, 0], exact, rtol=1e-4), \
+        np.abs(radiance[:, 0] / exact - 1).max()
+
+
+def test09_emitter_samples_stratify_over_the_emitters(variants_ad_rgb):
+    # The camera's view of the floor under four point lights: with emitter_samples 0 (one
+    # per emitter: four) each camera sample's direct light is exact at its point, so a
+    # pixel's `direct` AOV is the exact radiance averaged over the pixel's samples:
+    # within 5 standard errors of the exact radiance's spread over the pixel (8 x 8 points
+    # each), 1 / sqrt(spp) of it. With one emitter sample a sample picks one light (the
+    # estimate unbiased, but 50 % noisy), far outside that and right in the mean.
+    res, spp = 16, 64
+    exact = point_light_radiance(pixel_points(res, POINT_PATCH).reshape(-1, 2)) \
+        .reshape(res, res, -1)
+    tolerance = 5 * exact.std(axis=2) / np.sqrt(spp) + 1e-5 * exact.mean(axis=2)
+    scene = mi.load_dict(floor_under_point_lights(res=res))
+    for count in (0, 1):
+        pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'aovs': 'direct',
+                            'emitter_samples': count})
+        image = np.array(mi.render(scene, integrator=pcb, spp=spp, seed=1))[..., -3]
+        error = np.abs(image - exact.mean(axis=2))
+        if count == 0:
+            assert np.all(error < tolerance), (error / tolerance).max()
+        else:
+            assert np.mean(error > tolerance) > 0.9
+            ratio = image / exact.mean(axis=2)
+            assert abs(ratio.mean() - 1) < 4 * ratio.std() / res, ratio.mean()
+
+
+def test10_emitter_samples_weighted_against_the_bsdf_sample(variants_ad_rgb):
+    # The camera's view of test01's floor under its square light, emitter_samples 4: MIS
+    # weights the four emitter samples against the one BSDF sample with the counts (the
+    # weights sum to 1); without the count the BSDF sample's weight is too large (+8 % at
+    # this patch). Per pixel, the `direct` AOV over rho L F (closed form, 8 x 8 points a
+    # pixel): the ratios' mean within 4 standard errors of 1.
+    res, spp = 16, 16
+    scene = mi.load_dict(dict(floor_and_light(), sensor=orthographic_view(0.4, res)))
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'aovs': 'direct',
+                        'emitter_samples': 4})
+    image = np.array(mi.render(scene, integrator=pcb, spp=spp, seed=2))[..., -3]
+    points = pixel_points(res, 0.4).reshape(-1, 2)
+    exact = FLOOR_ALBEDO * LIGHT_RADIANCE * rectangle_form_factor(
+        points, -LIGHT_HALF, LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF, LIGHT_HEIGHT)
+    ratio = image / exact.reshape(res, res, -1).mean(axis=2)
+    assert abs(ratio.mean() - 1) < 4 * ratio.std() / res + 1e-4, (ratio.mean(), ratio.std())
