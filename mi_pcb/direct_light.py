@@ -4,9 +4,10 @@ A surfel reflects like a diffuse disc: outgoing radiance = albedo / pi x irradia
 where albedo is the BSDF's directional albedo for light leaving along the surfel's
 normal (exact for diffuse materials, the energy-preserving diffuse stand-in for
 glossy ones) and irradiance is estimated with ``light_samples`` emitter samples with
-visibility. Shadow rays pass see-through surfaces (``null``, ``thindielectric``,
-``mask``) with their null transmission; light that reaches a surfel by way of mirrors
-and glass is found by cosine-sampled rays that follow delta bounces. Delta (mirror,
+visibility, weighted against as many cosine-sampled rays (multiple importance sampling).
+Shadow rays pass see-through surfaces (``null``, ``thindielectric``, ``mask``) with
+their null transmission; the cosine rays follow them and delta bounces, and light that
+reaches a surfel by way of mirrors and glass is theirs alone. Delta (mirror,
 glass), see-through and black materials get albedo 0: their surfels occlude but do not
 bleed. Emission is stored apart and is not bled.
 """
@@ -98,37 +99,58 @@ def null_transmittance(scene, ref, ds, active):
     return dr.select(active, 0.0, transmittance)
 
 
+def mis_weight(pdf_a, pdf_b):
+    """Mitsuba's power heuristic (its module needs a variant set: imported on first use)."""
+    from mitsuba.ad.integrators.common import mis_weight as power_heuristic
+    return power_heuristic(pdf_a, pdf_b)
+
+
 def _uniform(rng, active):
     """The next uniform number of `rng`: a mi.PCG32 or a Mitsuba sampler."""
     return rng.next_1d(active) if isinstance(rng, mi.Sampler) else rng.next_float32(active)
 
 
-def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES):
+def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES, pdf=None):
     """Emitted radiance that reaches the point `si` from direction `d` through delta bounces.
 
     Emitter sampling cannot find a light seen in a mirror or through glass (a shadow ray
     meets the mirror). This follows the ray through delta bounces (mirror, dielectric,
-    sampled as Mitsuba's path does) and see-through surfaces, and counts the emitter it reaches only when at least one vertex reflected or
-    refracted: the straight and see-through paths are emitter sampling's, so nothing is
-    counted twice. A surface with a smooth (diffuse, glossy) lobe ends the path: that is
-    indirect light, the cloud's. An emitter is counted at the k-th surface along the
+    sampled as Mitsuba's path does) and see-through surfaces, and counts the emitter it
+    reaches when at least one vertex reflected or refracted (in full: no other strategy
+    finds it). The straight and see-through paths are emitter sampling's: where `pdf`
+    (the solid-angle density `d` was drawn with, per lane) is given, the emitter such a
+    path reaches is counted too, weighted against emitter sampling (power heuristic),
+    else not at all. A surface with a smooth (diffuse, glossy) lobe ends the path: that
+    is indirect light, the cloud's. An emitter is counted at the k-th surface along the
     ray only for k <= `limit` (a path length that max_depth allows; per lane or one
     number), at most MAX_DELTA_VERTICES. `rng`: a mi.PCG32 or a Mitsuba sampler.
-    Returns the radiance and the advanced `rng`.
+    Returns the radiance by way of bends, that of the straight path (0 without `pdf`)
+    and the advanced `rng`.
     """
     ctx = mi.BSDFContext()
 
-    # One surface per step: count its emission after a delta vertex, then sample on.
-    def body(ray, throughput, bent, active, depth, rng, radiance):
+    # One surface per step: count its emission (in full after a delta vertex, weighted on
+    # a straight path), then sample on.
+    def body(ray, throughput, bent, active, depth, rng, radiance, straight):
         hit = scene.ray_intersect(ray, active)
-        counted = active & bent
-        radiance += dr.select(counted, throughput * hit.emitter(scene, counted).eval(
-            hit, counted), 0.0)
+        emitter = hit.emitter(scene, active)
+        emitted = throughput * emitter.eval(hit, active)
+        radiance += dr.select(active & bent, emitted, 0.0)
+        if pdf is not None:
+            unbent = active & ~bent
+            pdf_emitter = scene.pdf_emitter_direction(si, mi.DirectionSample3f(scene, hit, si),
+                                                      unbent)
+            straight += dr.select(unbent, emitted * mis_weight(pdf, pdf_emitter), 0.0)
         # A surface with a smooth lobe ends the path: its surfels carry all its light,
         # its delta lobes included (albedo's stand-in); following its coat counted the
         # light twice (mirror blend furnace 14.2 for path's 8.4).
         bsdf = hit.bsdf(ray)
-        active &= hit.is_valid() & ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
+        smooth = active & hit.is_valid() & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
+        # A straight path passes such a surface's see-through part (a mask's) as a shadow
+        # ray does: stopping there lost 3 % of the light behind a mask of opacity 0.
+        passes = smooth & ~bent if pdf is not None else mi.Bool(False)
+        passed = bsdf.eval_null_transmission(hit, passes)
+        active &= hit.is_valid() & ~smooth
         bs, weight = bsdf.sample(ctx, hit, _uniform(rng, active),
                                  mi.Point2f(_uniform(rng, active), _uniform(rng, active)),
                                  active)
@@ -136,17 +158,22 @@ def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES):
         bent |= active & bends(bs.sampled_type)
         throughput[active] *= weight
         ray[active] = hit.spawn_ray(hit.to_world(bs.wo))
-        return ray, throughput, bent, active, depth + 1, rng, radiance
+        passes &= dr.any(passed > 0.0)
+        throughput[passes] *= passed
+        ray[passes] = hit.spawn_ray(ray.d)
+        active |= passes
+        return ray, throughput, bent, active, depth + 1, rng, radiance, straight
 
     state = dr.while_loop(
         state=(si.spawn_ray(d), mi.Color3f(1.0), mi.Bool(False), mi.Bool(active),
-               mi.UInt32(0), rng, mi.Color3f(0.0)),
-        cond=lambda ray, throughput, bent, active, depth, rng, radiance:
+               mi.UInt32(0), rng, mi.Color3f(0.0), mi.Color3f(0.0)),
+        cond=lambda ray, throughput, bent, active, depth, rng, radiance, straight:
             active & (depth <= dr.minimum(limit, MAX_DELTA_VERTICES)),
         body=body,
-        labels=('ray', 'throughput', 'bent', 'active', 'depth', 'rng', 'radiance'),
+        labels=('ray', 'throughput', 'bent', 'active', 'depth', 'rng', 'radiance',
+                'straight'),
         label='mi_pcb.delta_radiance')
-    return state[-1], state[-2]
+    return state[-2], state[-1], state[-3]
 
 
 def light_sample_count(scene, light_samples):
@@ -169,10 +196,8 @@ def surfel_lighting(scene, s, light_samples, seed=0):
     rng = mi.PCG32(size=n, initstate=mi.UInt64(seed) * 0x9E3779B97F4A7C15)
     flags = scene_bsdf_flags(scene)
     # Shadow rays follow see-through surfaces only where the scene has some (the plain
-    # visibility test is one ray); cosine rays look for light by way of mirrors and
-    # glass only where the scene has delta lobes.
+    # visibility test is one ray).
     see_through = bool(flags & int(mi.BSDFFlags.Null))
-    has_delta = bool(bends(flags))
     frame = mi.Frame3f(s.n)
     # Light samples: a Hammersley set of light_samples points, shifted per surfel
     # (Cranley-Patterson rotation, unbiased). Independent samples left the surfels'
@@ -181,8 +206,12 @@ def surfel_lighting(scene, s, light_samples, seed=0):
     # each emitter's surface the error falls faster than 1 / sqrt(samples).
     shift = mi.Point2f(rng.next_float32(), rng.next_float32())
 
-    # Irradiance by emitter sampling (and cosine rays through delta bounces), and
-    # directional albedo by BSDF sampling.
+    # Irradiance by emitter sampling and cosine-sampled rays, weighted against each
+    # other (power heuristic; the cosine rays also follow delta bounces), and
+    # directional albedo by BSDF sampling. Emitter sampling alone has no bound near an
+    # emitter's edge (1 / r^2): in a closed emitting cube its surfels' light was 1.8x RMS
+    # off at 16 samples (up to 160x at a corner) and 0.55x at 256; the cosine rays find
+    # a near emitter with low variance.
     def body(k, irradiance, caustic, albedo, rng):
         u = mi.Point2f((mi.Float(k) + 0.5) / light_samples + shift.x,
                        mi.radical_inverse_2(k, mi.UInt32(0)) + shift.y)
@@ -191,12 +220,14 @@ def surfel_lighting(scene, s, light_samples, seed=0):
         if see_through:
             weight *= null_transmittance(scene, si, ds, ds.pdf > 0)
         cos = dr.dot(ds.d, s.n)
-        irradiance += dr.select(cos > 0, weight * cos, 0.0)
-        if has_delta:
-            # Cosine-distributed: irradiance = pi x mean radiance.
-            d = frame.to_world(mi.warp.square_to_cosine_hemisphere(u))
-            radiance, rng = delta_radiance(scene, si, d, rng, smooth)
-            caustic += dr.pi * radiance
+        mis = dr.select(ds.delta, 1.0, mis_weight(ds.pdf, dr.maximum(cos, 0.0) / dr.pi))
+        irradiance += dr.select(cos > 0, weight * cos * mis, 0.0)
+        # Cosine-distributed: irradiance = pi x mean radiance.
+        local = mi.warp.square_to_cosine_hemisphere(u)
+        bent, straight, rng = delta_radiance(scene, si, frame.to_world(local), rng, smooth,
+                                             pdf=local.z / dr.pi)
+        irradiance += dr.pi * straight
+        caustic += dr.pi * bent
         bs, bsdf_weight = bsdf.sample(ctx, si, rng.next_float32(),
                                       mi.Point2f(rng.next_float32(), rng.next_float32()),
                                       smooth)

@@ -347,7 +347,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         if caustic_limit is not None:
             through = valid & si_e.is_valid() & ~mi.has_flag(si_e.bsdf(ray).flags(),
                                                              mi.BSDFFlags.Smooth)
-            caustic, _ = delta_radiance(scene, si, ray.d, sampler, through, caustic_limit)
+            caustic, _, _ = delta_radiance(scene, si, ray.d, sampler, through, caustic_limit)
             result += dr.select(through, weight * caustic, 0.0)
         return result
 
