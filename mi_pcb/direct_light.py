@@ -120,7 +120,9 @@ def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES, pdf=None
     finds it). The straight and see-through paths are emitter sampling's: where `pdf`
     (the solid-angle density `d` was drawn with, per lane) is given, the emitter such a
     path reaches is counted too, weighted against emitter sampling (power heuristic),
-    else not at all. A surface with a smooth (diffuse, glossy) lobe ends the path: that
+    else not at all; the ray then starts at `si.p` itself, which must lie off the
+    surface already (surfel_lighting's), so that the weight sees the direction `d` from
+    the point emitter sampling starts at. A surface with a smooth (diffuse, glossy) lobe ends the path: that
     is indirect light, the cloud's. An emitter is counted at the k-th surface along the
     ray only for k <= `limit` (a path length that max_depth allows; per lane or one
     number), at most MAX_DELTA_VERTICES. `rng`: a mi.PCG32 or a Mitsuba sampler.
@@ -165,7 +167,7 @@ def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES, pdf=None
         return ray, throughput, bent, active, depth + 1, rng, radiance, straight
 
     state = dr.while_loop(
-        state=(si.spawn_ray(d), mi.Color3f(1.0), mi.Bool(False), mi.Bool(active),
+        state=(si.spawn_ray(d) if pdf is None else mi.Ray3f(si.p, d), mi.Color3f(1.0), mi.Bool(False), mi.Bool(active),
                mi.UInt32(0), rng, mi.Color3f(0.0), mi.Color3f(0.0)),
         cond=lambda ray, throughput, bent, active, depth, rng, radiance, straight:
             active & (depth <= dr.minimum(limit, MAX_DELTA_VERTICES)),
@@ -190,6 +192,11 @@ def surfel_lighting(scene, s, light_samples, seed=0):
     n = len(s)
     light_samples = light_sample_count(scene, light_samples)
     si = surfel_interaction(s)
+    # Both strategies start at the point the rays leave from, just off the surfel on its
+    # side: the cosine ray's weight needs the direction from the point emitter sampling
+    # uses. Spawned from the surfel itself, it left at Mitsuba's offset, whose absolute
+    # floor is 3 % of the sphere furnace's radius at scale 1e-4 (its surfels 12 % dark).
+    si.p = si.spawn_ray(mi.Vector3f(s.n)).o
     bsdf = si.bsdf()
     smooth = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
     ctx = mi.BSDFContext()
@@ -220,7 +227,13 @@ def surfel_lighting(scene, s, light_samples, seed=0):
         if see_through:
             weight *= null_transmittance(scene, si, ds, ds.pdf > 0)
         cos = dr.dot(ds.d, s.n)
-        mis = dr.select(ds.delta, 1.0, mis_weight(ds.pdf, dr.maximum(cos, 0.0) / dr.pi))
+        # Both weights take the emitter's density from pdf_emitter_direction, so that they
+        # sum to 1 wherever it and the sampling's ds.pdf disagree in float: at a point on
+        # a sphere emitter they do (ds.pdf 0.225, the pdf 0.183 at scale 100), and
+        # weighting by ds.pdf put the sphere furnace 2.5 % high there and 11.6 % low at
+        # scale 1e-4.
+        pdf = scene.pdf_emitter_direction(si, ds, ~ds.delta)
+        mis = dr.select(ds.delta, 1.0, mis_weight(pdf, dr.maximum(cos, 0.0) / dr.pi))
         irradiance += dr.select(cos > 0, weight * cos * mis, 0.0)
         # Cosine-distributed: irradiance = pi x mean radiance.
         local = mi.warp.square_to_cosine_hemisphere(u)

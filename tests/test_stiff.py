@@ -35,3 +35,18 @@ def test02_instances_in_area_mode_are_skipped_with_one_warning(variants_ad_rgb):
         cloud = mi_pcb.bake(scene, surfels=500, light_samples=1)
     assert len(record) == 1
     assert cloud.areas.sum() == pytest.approx(4.0, rel=1e-5)
+
+
+@pytest.mark.parametrize('scale', [1e-4, 100.0])
+def test03_surfel_light_in_a_tiny_or_huge_furnace(variants_ad_rgb, scale):
+    # Inside a closed shell of triangles emitting 1 (mi_pcb.stress.furnace, half-size 2 x
+    # scale) every surfel's light over its albedo is 1. At scale 1e-4 Mitsuba's ray offset
+    # (an absolute floor, 3 % of the shell's radius there) put the cosine rays' start
+    # away from the point emitter sampling weighs them from: 0.880 instead of 1. Unbiased:
+    # the mean within 4 standard errors (of the surfels' spread) of 1.
+    import mi_pcb
+    from mi_pcb import stress
+    cloud = mi_pcb.bake(stress.furnace(0.9, shape='icosphere', scale=scale), surfels=5000,
+                        light_samples=16)
+    ratio = cloud.radiance[:, 0] / cloud.albedo[:, 0]
+    assert abs(ratio.mean() - 1) < 4 * ratio.std() / np.sqrt(ratio.size) + 1e-4, ratio.mean()
