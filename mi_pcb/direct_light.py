@@ -26,6 +26,10 @@ MAX_DELTA_VERTICES = 8
 #: ``light_samples`` to (a shadow ray each, per surfel).
 MAX_LIGHT_SAMPLES = 1024
 
+#: float32 spacings (ulps) of a surfel's largest coordinate that its rays start off its
+#: surface at the least (surfel_offset).
+OFFSET_SPACINGS = 64
+
 
 def bends(flags):
     """Whether `flags` hold a delta lobe that turns a ray (mi.BSDFFlags.Delta holds Null too)."""
@@ -178,6 +182,14 @@ def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES, pdf=None
     return state[-2], state[-1], state[-3]
 
 
+def surfel_offset(s):
+    """How far off its surface a surfel's rays start: 1e-4 of its radius, at least 64
+    float32 spacings of its largest coordinate (clear of its own surface's intersection
+    round-off)."""
+    reach = dr.maximum(dr.maximum(dr.abs(s.p.x), dr.abs(s.p.y)), dr.abs(s.p.z))
+    return dr.maximum(1e-4 * dr.sqrt(s.area / dr.pi), OFFSET_SPACINGS * 2.0 ** -23 * reach)
+
+
 def light_sample_count(scene, light_samples):
     """Light samples per surfel: `light_samples`, raised to the scene's number of emitters
     (at most MAX_LIGHT_SAMPLES). The samples' first coordinate picks the emitter in
@@ -192,11 +204,12 @@ def surfel_lighting(scene, s, light_samples, seed=0):
     n = len(s)
     light_samples = light_sample_count(scene, light_samples)
     si = surfel_interaction(s)
-    # Both strategies start at the point the rays leave from, just off the surfel on its
-    # side: the cosine ray's weight needs the direction from the point emitter sampling
-    # uses. Spawned from the surfel itself, it left at Mitsuba's offset, whose absolute
-    # floor is 3 % of the sphere furnace's radius at scale 1e-4 (its surfels 12 % dark).
-    si.p = si.spawn_ray(mi.Vector3f(s.n)).o
+    # Both strategies start at one point just off the surfel on its side, the cosine
+    # rays' origin: their weight needs the direction from the point emitter sampling
+    # uses. Mitsuba's own ray offset, (1 + max |p|) x 8.9e-5, is 45 % of the sphere
+    # furnace's radius at scale 1e-4 (its surfels were 12 % dark there) and 0.9 at
+    # x = 1e4; this one is relative to the surfel and to float32's spacing at p.
+    si.p = s.p + s.n * surfel_offset(s)
     bsdf = si.bsdf()
     smooth = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
     ctx = mi.BSDFContext()

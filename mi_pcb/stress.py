@@ -233,11 +233,11 @@ SPHERE_CAUSE = ("the cloud's density: flat discs on the curved shell lose 4.5e-5
                 "per bounce at 5 000 surfels (decay ratio 0.998955 for 0.999), which "
                 "1 / (1 - rho) = 1000 lifts to -4 %; at 20 000 surfels the loss is 3e-6 per "
                 "bounce and this case gives 997 (-0.3 %)")
-CUBE_CAUSE = ("the surfels' direct light at 4 light samples: emitter sampling near the cube's "
-              "edges is heavy-tailed (mean surfel light 0.972 for 0.999), so the first "
-              "updates are not yet the equilibrium's and the tail's decay ratio comes out "
-              "0.99912 for 0.999; with 64 light samples this case gives 993.6 (-0.6 %), with "
-              "20 000 surfels 991.9 (-0.8 %)")
+CUBE_CAUSE = ("the surfels' direct light at 4 light samples (emitter samples weighted "
+              "against cosine rays): its noise, 1000 times amplified, leaves the first "
+              "updates off the equilibrium's and the tail's decay ratio off 0.999; with 64 "
+              "light samples this case gives 1001 (+0.1 %), with 20 000 surfels 1008 "
+              "(+0.8 %)")
 
 
 def furnace_case(name, build, rho, tolerance=None, kind='furnace', known='', **extra):
