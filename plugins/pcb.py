@@ -50,8 +50,9 @@ class PcbIntegrator(mi.SamplingIntegrator):
     .. pluginparameters::
 
     The camera ray follows delta BSDFs as ``path`` does. At the first diffuse or
-    glossy hit it adds direct light by Mitsuba's emitter sampling and BSDF sampling
-    with multiple importance sampling (a BSDF sample that meets a mirror or glass goes
+    glossy hit it adds direct light by Mitsuba's emitter sampling (``emitter_samples``
+    of them, one stratified set) and one BSDF sample with multiple importance sampling
+    (a BSDF sample that meets a mirror or glass goes
     on to the emitter it reaches: caustics), and indirect light from the point cloud: the
     octree is rasterized into a per-lane raster and integrated with the BSDF (exact
     cosine weights for diffuse lobes, ``bsdf.eval`` per pixel direction otherwise).
