@@ -43,7 +43,7 @@ for _name in SUITE:
 #: sums 1 + a + ... + a^(d-1) (path measured 1.985 at d = 2, 2.964 at d = 3 on it).
 ANALYTIC = {}
 _FURNACE = 'closed cube furnace, albedo 0.99, emitting 1 inwards (scenes/cube_furnace.xml): '
-for _res in (256, 512):
+for _res in (64, 256, 512):
     ANALYTIC[f'cube_furnace_depth3_{_res}'] = (
         'scenes/cube_furnace.xml', {'res': _res}, 3, (2.9701,) * 3,
         _FURNACE + 'radiance 1 + a + a^2 = 2.9701 everywhere at max_depth 3')
