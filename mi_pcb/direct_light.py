@@ -126,12 +126,12 @@ def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES, pdf=None
     path reaches is counted too, weighted against emitter sampling (power heuristic),
     else not at all; the ray then starts at `si.p` itself, which must lie off the
     surface already (surfel_lighting's), so that the weight sees the direction `d` from
-    the point emitter sampling starts at. A surface with a smooth (diffuse, glossy) lobe ends the path: that
-    is indirect light, the cloud's. An emitter is counted at the k-th surface along the
-    ray only for k <= `limit` (a path length that max_depth allows; per lane or one
-    number), at most MAX_DELTA_VERTICES. `rng`: a mi.PCG32 or a Mitsuba sampler.
-    Returns the radiance by way of bends, that of the straight path (0 without `pdf`)
-    and the advanced `rng`.
+    the point emitter sampling starts at. A surface with a smooth (diffuse, glossy) lobe
+    ends the path: that is indirect light, the cloud's. An emitter is counted at the
+    k-th surface along the ray only for k <= `limit` (a path length that max_depth
+    allows; per lane or one number), at most MAX_DELTA_VERTICES. `rng`: a mi.PCG32 or
+    a Mitsuba sampler. Returns the radiance by way of bends, that of the straight path
+    (0 without `pdf`) and the advanced `rng`.
     """
     ctx = mi.BSDFContext()
 
@@ -171,8 +171,9 @@ def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES, pdf=None
         return ray, throughput, bent, active, depth + 1, rng, radiance, straight
 
     state = dr.while_loop(
-        state=(si.spawn_ray(d) if pdf is None else mi.Ray3f(si.p, d), mi.Color3f(1.0), mi.Bool(False), mi.Bool(active),
-               mi.UInt32(0), rng, mi.Color3f(0.0), mi.Color3f(0.0)),
+        state=(si.spawn_ray(d) if pdf is None else mi.Ray3f(si.p, d), mi.Color3f(1.0),
+               mi.Bool(False), mi.Bool(active), mi.UInt32(0), rng, mi.Color3f(0.0),
+               mi.Color3f(0.0)),
         cond=lambda ray, throughput, bent, active, depth, rng, radiance, straight:
             active & (depth <= dr.minimum(limit, MAX_DELTA_VERTICES)),
         body=body,

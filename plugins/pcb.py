@@ -52,8 +52,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
     The camera ray follows delta BSDFs as ``path`` does. At the first diffuse or
     glossy hit it adds direct light by Mitsuba's emitter sampling (``emitter_samples``
     of them, one stratified set) and one BSDF sample with multiple importance sampling
-    (a BSDF sample that meets a mirror or glass goes
-    on to the emitter it reaches: caustics), and indirect light from the point cloud: the
+    (a BSDF sample that meets a mirror or glass goes on to the emitter it reaches:
+    caustics), and indirect light from the point cloud: the
     octree is rasterized into a per-lane raster and integrated with the BSDF (exact
     cosine weights for diffuse lobes, ``bsdf.eval`` per pixel direction otherwise).
     Light of further bounces is computed in the point cloud (see ``mi_pcb.bounces``).
@@ -358,8 +358,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         BSDF sample (power heuristic with the sample counts), averaged. The samples are
         one stratified set made from the 2D sample `u`: the first coordinate (which picks
         the emitter) in `count` strata, the second shifted by the golden ratio per sample;
-        each is uniform, so the average stays unbiased and falls faster than 1 / count
-        where the emitters differ."""
+        each is uniform, so the average stays unbiased, and its variance falls as 1 /
+        count or faster (the strata take the choice of emitter's share out)."""
         # One sample per step; the sums stay per lane.
         def body(k, result):
             uk = mi.Point2f((mi.Float(k) + u.x) / count, u.y + mi.Float(k) * GOLDEN)
