@@ -139,8 +139,9 @@ def delta_radiance(scene, si, d, rng, active, limit=MAX_DELTA_VERTICES, pdf=None
     # a straight path), then sample on.
     def body(ray, throughput, bent, active, depth, rng, radiance, straight):
         hit = scene.ray_intersect(ray, active)
-        emitter = hit.emitter(scene, active)
-        emitted = throughput * emitter.eval(hit, active)
+        # Emission counts after a bend, and on the straight path only where it is weighed.
+        seen = active if pdf is not None else active & bent
+        emitted = throughput * hit.emitter(scene, seen).eval(hit, seen)
         radiance += dr.select(active & bent, emitted, 0.0)
         if pdf is not None:
             unbent = active & ~bent

@@ -169,21 +169,23 @@ class PointCloud:
             self._harmonics = NodeHarmonics(self.octree, device.normals, device.radii)
         return self._harmonics
 
+    def _any_positive(self, name):
+        """Whether any surfel's `name` array (mirror, caustic) holds a positive value,
+        read from the host copy where there is one, else on the device."""
+        if self._host[name] is not None:
+            return bool(np.any(self._host[name] > 0))
+        import drjit as dr
+        return bool(dr.any(dr.max(getattr(self._device, name)) > 0))
+
     @property
     def has_mirrors(self):
         """Whether any surfel is a mirror (the camera gather then follows them)."""
-        if self._host['mirror'] is not None:
-            return bool(np.any(self._host['mirror'] > 0))
-        import drjit as dr
-        return bool(dr.any(dr.max(self._device.mirror) > 0))
+        return self._any_positive('mirror')
 
     @property
     def has_caustics(self):
         """Whether any surfel's light came partly by way of mirrors or glass."""
-        if self._host['caustic'] is not None:
-            return bool(np.any(self._host['caustic'] > 0))
-        import drjit as dr
-        return bool(dr.any(dr.max(self._device.caustic) > 0))
+        return self._any_positive('caustic')
 
     @property
     def areas(self):

@@ -241,12 +241,7 @@ def test06_camera_sees_the_light_a_mirror_throws_on_the_floor(variants_ad_rgb):
     # sample of the image (rho L or 0: a Bernoulli of p = F_image), about 1.5 %.
     res, spp = 16, 64
     scene = floor_beside_a_mirror()
-    scene['sensor'] = {
-        'type': 'orthographic',
-        'to_world': mi.ScalarTransform4f().look_at([0.3, 0, 0.5], [0.3, 0, 0], [0, 1, 0])
-        @ mi.ScalarTransform4f().scale([0.2, 0.2, 1]),
-        'sampler': {'type': 'independent'},
-        'film': {'type': 'hdrfilm', 'width': res, 'height': res, 'rfilter': {'type': 'box'}}}
+    scene['sensor'] = orthographic_view(0.2, res, centre=(0.3, 0.0))
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 3000, 'aovs': 'direct'})
     image = np.array(mi.render(mi.load_dict(scene), integrator=pcb, spp=spp, seed=1))
     direct_aov = image[..., -3:].mean(axis=(0, 1))
