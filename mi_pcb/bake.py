@@ -47,7 +47,8 @@ def bake(scene, settings=None, **params):
     placement = _finite(placement)
     with watch.stage('direct light', sync_device=True):
         light = surfel_lighting(scene, placement, settings.light_samples, settings.seed)
-        dr.eval(light.albedo, light.emission, light.radiance, light.mirror, light.caustic)
+        dr.eval(light.albedo, light.emission, light.radiance, light.mirror, light.caustic,
+                light.ior)
         # The octree is built on the host from the surfels' geometry, the one copy down.
         radii = dr.sqrt(placement.area * (1.0 / dr.pi))
         host = dict(positions=to_host(placement.p, 'positions'),
@@ -98,10 +99,11 @@ def _finite(placement):
 
 
 def _in_order(light, order):
-    """The surfels' light arrays (albedo, emission, radiance, mirror, caustic), in octree
-    order."""
-    return {name: dr.gather(mi.Color3f, getattr(light, name), order)
-            for name in ('albedo', 'emission', 'radiance', 'mirror', 'caustic')}
+    """The surfels' light arrays (albedo, emission, radiance, mirror, caustic, ior), in
+    octree order."""
+    arrays = {name: dr.gather(mi.Color3f, getattr(light, name), order)
+              for name in ('albedo', 'emission', 'radiance', 'mirror', 'caustic')}
+    return dict(arrays, ior=dr.gather(mi.Float, light.ior, order))
 
 
 def relight(cloud, scene, settings):

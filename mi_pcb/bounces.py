@@ -43,11 +43,15 @@ def _area_dot(area, a, b):
 
 
 def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
-                  caustics=True):
+                  caustics=True, delta_surfels=True):
     """Surfel radiance after `bounces` gathers (-1: converged). `host_cloud` is a
     :class:`~mi_pcb.PointCloud`; `settings` a :class:`~mi_pcb.gather.GatherSettings`.
     Without `caustics`, the surfels' direct light leaves out its part by way of mirrors
-    and glass (a path that way is longer than max_depth allows)."""
+    and glass (a path that way is longer than max_depth allows). With `delta_surfels`,
+    the surfels' gathers follow mirror surfels and refract through glass ones (gather's
+    mirror_tint and glass_ior) where the cloud has any: a surfel facing a mirror sees
+    the light the mirror reflects, not a black disc (mirror_glass's ceiling was 5-15 %
+    dark at max_depth -1 without); without, those discs are black."""
     cloud = host_cloud.device()
     direct, direct_power = cloud.radiance, cloud.sh_power
     if not caustics and host_cloud.has_caustics:
@@ -69,6 +73,9 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
     # light is then noise, not a pattern shared by neighbouring surfels.
     rotation = index_rotation(reflecting)
     area = dr.pi * dr.square(cloud.radii)
+    mirror_tint = cloud.mirror if delta_surfels and host_cloud.has_mirrors else None
+    glass_ior = cloud.ior if delta_surfels and host_cloud.has_glass else None
+    tints = arrivals = None
     light, power = direct, direct_power
     previous, ratio = None, None
     limit = bounces if bounces > 0 else max_bounces
@@ -79,12 +86,14 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
         # others re-integrate that with the new radiance.
         if elements is None:
             first = gather(cloud, position, normal, settings, radiance=light, sh_power=power,
-                           record=True, rotation=rotation)
+                           record=True, rotation=rotation, mirror_tint=mirror_tint,
+                           glass_ior=glass_ior)
             gathered, elements = first.radiance, first.elements
-            dr.eval(gathered, elements)
+            tints, arrivals = first.tints, first.arrivals
+            dr.eval(gathered, elements, tints, arrivals)
         else:
             gathered = regather(cloud, normal, settings, elements, light, power,
-                                rotation=rotation)
+                                rotation=rotation, tints=tints, arrivals=arrivals)
         update = dr.zeros(mi.Color3f, cloud.surfel_count)
         dr.scatter(update, albedo * gathered * (1.0 / dr.pi), reflecting)
         new_light = direct + update

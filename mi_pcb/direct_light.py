@@ -9,7 +9,8 @@ Shadow rays pass see-through surfaces (``null``, ``thindielectric``, ``mask``) w
 their null transmission; the cosine rays follow them and delta bounces, and light that
 reaches a surfel by way of mirrors and glass is theirs alone. Delta (mirror,
 glass), see-through and black materials get albedo 0: their surfels occlude but do not
-bleed. Emission is stored apart and is not bled.
+bleed (mirror and glass surfels keep their reflectance and index of refraction, which
+the gathers follow). Emission is stored apart and is not bled.
 """
 
 from dataclasses import dataclass
@@ -44,6 +45,8 @@ class SurfelLighting:
     radiance: object   # mi.Color3f: reflected direct light, leaving along the normal
     mirror: object     # mi.Color3f: reflectance of a mirror surfel (0 elsewhere)
     caustic: object    # mi.Color3f: the part of `radiance` by way of mirrors and glass
+    ior: object        # mi.Float: a glass surfel's inside over outside index of refraction
+                       # (0 elsewhere)
 
 
 def surfel_interaction(s):
@@ -290,7 +293,14 @@ def surfel_lighting(scene, s, light_samples, seed=0):
         ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Transmission)
     bs, tint = bsdf.sample(ctx, si, 0.5, mi.Point2f(0.5), mirror_like)
     mirror = dr.select(mirror_like & (bs.pdf > 0), tint, 0.0)
-    dr.eval(albedo, radiance, emission, mirror, caustic)
+    # Glass (delta transmission, no smooth lobe) refracts the gathers that meet it: its
+    # relative index, read off the transmission a ray along the normal samples (Fresnel
+    # reflects 4 % there at index 1.5, so the sample 0.999 transmits).
+    glass = ~smooth & mi.has_flag(bsdf.flags(), mi.BSDFFlags.DeltaTransmission)
+    bs, _ = bsdf.sample(ctx, si, 0.999, mi.Point2f(0.5), glass)
+    ior = dr.select(glass & (bs.pdf > 0) &
+                    mi.has_flag(bs.sampled_type, mi.BSDFFlags.DeltaTransmission), bs.eta, 0.0)
+    dr.eval(albedo, radiance, emission, mirror, caustic, ior)
     return SurfelLighting(albedo=mi.Color3f(albedo), emission=mi.Color3f(emission),
                           radiance=mi.Color3f(radiance), mirror=mi.Color3f(mirror),
-                          caustic=mi.Color3f(caustic))
+                          caustic=mi.Color3f(caustic), ior=mi.Float(ior))

@@ -23,9 +23,10 @@ sum is the environment. The modes (parameter ``env_light``):
 * ``sample``: the environment is sampled like every other emitter;
 * ``raster``: all of it through the raster;
 * ``auto``: the raster with the peaks split off, where the cloud sees what the
-  environment's light passes: not in scenes with see-through surfaces (glass, ``null``:
-  they hold no surfels, so the raster would see the environment through them
-  unattenuated), nor for environment emitters other than ``envmap`` and uniform ones.
+  environment's light passes: not in scenes with see-through surfaces (``null`` ones
+  hold no surfels, so the raster would see the environment through them unattenuated;
+  glass surfels refract the raster's rays but leave out its reflection), nor for
+  environment emitters other than ``envmap`` and uniform ones.
 """
 
 from dataclasses import dataclass
@@ -63,7 +64,7 @@ ENVMAP_HALO_COLUMNS = 2
 
 #: BSDF lobes the raster does not weight exactly (see :meth:`EnvironmentLight.gathered_by`).
 SAMPLED_LOBES = int(mi.BSDFFlags.Glossy | mi.BSDFFlags.Delta)
-#: Surfaces that hold no surfels, which light passes (see ``auto`` above).
+#: Surfaces the environment's light passes (see ``auto`` above).
 SEE_THROUGH = int(mi.BSDFFlags.Null | mi.BSDFFlags.DeltaTransmission)
 
 
@@ -182,8 +183,9 @@ def environment_light(scene, mode, raster_res, camera_surfels=False):
     # What 'auto' leaves to sampling.
     doubt = None
     if scene_bsdf_flags(scene) & SEE_THROUGH:
-        doubt = ('the scene may have see-through surfaces (glass, null; or instances), '
-                 'which hold no surfels: the raster sees the environment through them')
+        doubt = ('the scene may have see-through surfaces (glass, null; or instances): '
+                 'the raster sees the environment through null ones unattenuated, and '
+                 'through glass refracted but without its reflection')
     elif not (uniform or is_envmap):
         doubt = 'the raster takes envmap and uniform environments exactly'
     if mode == 'auto' and doubt:

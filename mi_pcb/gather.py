@@ -65,8 +65,13 @@ BACK_FACE = 0xFFFFFFFE
 COVER_SCALE = 1.5
 
 
-#: Most mirror reflections a gather pixel follows (see :func:`_follow_mirrors`).
+#: Most mirror reflections and glass refractions a gather pixel follows (see
+#: :func:`_follow_mirrors`).
 MAX_MIRROR_BOUNCES = 4
+
+#: A ray refracted into glass skips the discs within this many (scaled) radii of its
+#: entry disc: the entry's neighbours on a convex surface lie just inside its plane.
+GLASS_SKIP_RADII = 3.0
 
 
 @dataclass(frozen=True)
@@ -119,6 +124,8 @@ class GatherResult:
     occlusion: object  # mi.Float: cosine-weighted covered fraction of the hemisphere
     cost: object       # mi.UInt32: loop iterations (nodes, surfels, pixels)
     elements: object = None  # mi.UInt32 (lane * pixel count + q): what each pixel saw
+    tints: object = None     # mi.Color3f (as elements): the mirrors' reflectance on the way
+    arrivals: object = None  # mi.Vector3f (as elements): the light's direction off the element
 
 
 def _cap_box(local, cos_alpha, res):
@@ -205,7 +212,8 @@ def cosine_lobe(direction, cos_weight):
 
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
-           active=True, record=False, rotation=None, mirror_tint=None, environment=None):
+           active=True, record=False, rotation=None, mirror_tint=None, environment=None,
+           mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
@@ -218,7 +226,10 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     (give it the same rotation).
     `mirror_tint` (mi.Color3f per surfel, or None): the delta reflectance of mirror
     surfels (0 elsewhere); a pixel that sees a mirror surfel follows its reflection
-    (:func:`_follow_mirrors`). Not with `record` (regather keeps no tints).
+    (:func:`_follow_mirrors`), and with `glass_ior` (mi.Float per surfel, 0 but on glass)
+    one that sees a glass surfel refracts through it; at most `mirror_bounces` of these
+    (a path length that max_depth allows; at most MAX_MIRROR_BOUNCES); with `record`,
+    the result keeps each pixel's tint and arrival direction too, for :func:`regather`.
     `environment` (or None): (lanes, radiance, cover_scale): in `lanes` (mi.Bool), the
     pixels that see no element take ``radiance(d, active)``, the radiance (mi.Color3f)
     arriving from world directions d (0 where not active); with a `cover_scale` above
@@ -226,12 +237,13 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     multiple of their radius, finds open too. Not with `record` (regather re-integrates
     the cloud's light alone).
     """
-    if record and mirror_tint is not None:
-        raise ValueError('mi_pcb: gather records no mirror reflections (record and '
-                         'mirror_tint together)')
     if record and environment is not None:
         raise ValueError('mi_pcb: gather records no environment light (record and '
                          'environment together)')
+    if mirror_bounces < 1 or (mirror_tint is None and glass_ior is None):
+        mirror_tint, glass_ior = None, None
+    elif mirror_tint is None:
+        mirror_tint = dr.zeros(mi.Color3f, cloud.surfel_count)
     radiance = cloud.radiance if radiance is None else radiance
     sh_power = cloud.sh_power if sh_power is None else sh_power
     raster = device_raster(settings.raster_res)
@@ -243,10 +255,10 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     scale = settings.disc_scale
     node_count = opaque_constant(mi.UInt32, cloud.node_count)
     max_solid_angle = opaque_constant(mi.Float, settings.max_solid_angle)
-    # Nodes holding mirror surfels are never one cluster: their pixels must meet the
-    # mirror surfels themselves to follow them.
+    # Nodes holding mirror or glass surfels are never one cluster: their pixels must
+    # meet those surfels themselves to follow them.
     holds_mirror = None if mirror_tint is None else \
-        _nodes_holding(cloud, dr.max(mi.Color3f(mirror_tint)) > 0)
+        _nodes_holding(cloud, _is_delta_surfel(mirror_tint, glass_ior))
 
     # Per pixel: nearest solid (core) depth and element, nearest rim depth.
     depth = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
@@ -287,6 +299,9 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # front-facing discs behind it: +2 % light against reference_gather).
         ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr)
         back_s = dr.dot(sm, sv) >= 0
+        if glass_ior is not None:
+            # Glass is refracted through from either side: its back is kept by id.
+            back_s &= dr.gather(mi.Float, glass_ior, js, take_s) <= 0
         s['j'] = dr.select(take_s, js + 1, js)
 
         # 2. or tests a node: cull, accept as one disc, or open.
@@ -410,7 +425,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     cost = values[names.index('cost')]
     depth, ids, rim = values[-3:]
     return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim,
-                    lobe, cost, active, record, mirror_tint, environment)
+                    lobe, cost, active, record, mirror_tint, environment,
+                    min(mirror_bounces, MAX_MIRROR_BOUNCES), glass_ior)
 
 
 def _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q, element, lobe,
@@ -432,10 +448,10 @@ def _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q, elemen
 
 
 def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
-             active=True, rotation=None):
-    """Re-integrates a recorded gather (``gather(..., record=True).elements``, made with
-    this `rotation`) for new surfel radiance and node power: the same pixels see the same
-    elements."""
+             active=True, rotation=None, tints=None, arrivals=None):
+    """Re-integrates a recorded gather (``gather(..., record=True)``'s elements, and its
+    tints and arrivals where it followed mirrors; made with this `rotation`) for new
+    surfel radiance and node power: the same pixels see the same elements."""
     raster = device_raster(settings.raster_res)
     frame = raster_frame(mi.Vector3f(n), rotation)
     lobe_frame = mi.Frame3f(frame.n)
@@ -444,9 +460,12 @@ def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
     count = raster.count
 
     def body(q, total):
-        element = dr.gather(mi.UInt32, elements, lane * count + q, active)
+        slot = lane * count + q
+        element = dr.gather(mi.UInt32, elements, slot, active)
+        tint = 1.0 if tints is None else dr.gather(mi.Color3f, tints, slot, active)
+        arrival = None if arrivals is None else dr.gather(mi.Vector3f, arrivals, slot, active)
         light, _ = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
-                                element, lobe, active)
+                                element, lobe, active, arrival, tint)
         return q + 1, total + light
 
     q, total = dr.while_loop(state=(mi.UInt32(0), dr.zeros(mi.Color3f, width)),
@@ -455,44 +474,82 @@ def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
     return total
 
 
-def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active):
+def _is_delta_surfel(mirror_tint, glass_ior, element=None, active=True):
+    """Whether surfels (all, or those of `element` where `active`) are mirrors or glass."""
+    if element is None:
+        delta = dr.max(mi.Color3f(mirror_tint)) > 0
+        return delta if glass_ior is None else delta | (glass_ior > 0)
+    surfel = active & (element < NODE_FLAG)
+    delta = dr.max(dr.gather(mi.Color3f, mirror_tint, element, surfel)) > 0
+    if glass_ior is not None:
+        delta |= dr.gather(mi.Float, glass_ior, element, surfel) > 0
+    return surfel & delta
+
+
+def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
+                    limit=MAX_MIRROR_BOUNCES, glass_ior=None):
     """Follows the pixels that see a mirror surfel (albedo 0: they sent nothing, so the
     light a mirror reflects onto a surface was missing): reflect about the surfel's
     normal at the hit o + t d and cast the reflected ray exactly through the octree
-    (discs above the mirror's plane), up to MAX_MIRROR_BOUNCES times.
-    Returns (element, direction of the last ray, product of the mirrors' tints, visits)."""
+    (discs above the mirror's plane); and those that see a glass surfel (`glass_ior`
+    > 0): refract through it (Snell's law about its normal, into or out of the glass by
+    the side the ray meets; unbent where it has no exit), the light passing in full
+    (Fresnel's reflected part stands for itself, as the surfels' gathers see the same
+    surroundings). Up to `limit` surfels in all; a pixel still on one after that sees
+    nothing. Returns (element, direction of the last ray, product of the mirrors'
+    tints, visits, whether the last ray left the cloud: it sees the environment)."""
     width = dr.width(t)
 
-    def is_mirror(e, going):
-        surfel = going & (e < NODE_FLAG)
-        tint = dr.gather(mi.Color3f, mirror_tint, e, surfel)
-        return surfel & (dr.max(tint) > 0)
-
-    def body(bounce, o, d, t, element, tint, visits):
+    def body(bounce, o, d, t, element, tint, visits, escaped):
         n_m = dr.gather(mi.Vector3f, cloud.normals, element)
-        tint *= dr.gather(mi.Color3f, mirror_tint, element)
+        ior = 0.0 if glass_ior is None else dr.gather(mi.Float, glass_ior, element)
+        glass = ior > 0
+        tint *= dr.select(glass, 1.0, dr.gather(mi.Color3f, mirror_tint, element))
         o = mi.Point3f(o + t * d)
-        d = mi.Vector3f(d - 2.0 * dr.dot(d, n_m) * n_m)
-        key, hit, v = raycast_octree(cloud, o, d, tmin, dr.inf, settings.disc_scale, True,
-                                     plane=n_m)
+        # Snell's law with the normal facing the ray: eta = n_from / n_to.
+        entering = dr.dot(d, n_m) < 0
+        facing_n = dr.select(entering, n_m, -n_m)
+        eta = dr.select(entering, dr.rcp(dr.maximum(ior, 1e-6)), ior)
+        cos_i = -dr.dot(d, facing_n)
+        k = 1.0 - dr.square(eta) * (1.0 - dr.square(cos_i))
+        refracted = eta * d + (eta * cos_i - dr.safe_sqrt(k)) * facing_n
+        reflected = d - 2.0 * dr.dot(d, n_m) * n_m
+        # Where Snell's law has no exit (the discs' normals tilt a grazing path past the
+        # critical angle; a true sphere has none), the ray leaves unbent: reflected, it
+        # circled inside the glass until it was given up.
+        d = dr.normalize(mi.Vector3f(dr.select(glass, dr.select(k > 0, refracted, d),
+                                               reflected)))
+        # The next cast sees the discs on the side the ray goes to; into glass it skips
+        # the entry disc's neighbours.
+        plane = dr.select(dr.dot(d, n_m) > 0, n_m, -n_m)
+        radius = dr.gather(mi.Float, cloud.radii, element) * settings.disc_scale
+        start = dr.select(glass & entering, dr.maximum(tmin, GLASS_SKIP_RADII * radius), tmin)
+        key, hit, v = raycast_octree(cloud, o, d, start, dr.inf, settings.disc_scale, True,
+                                     plane=plane)
         some = hit != NO_HIT
+        # A disc crossed from behind sends nothing this way, but glass passes either way.
         facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0
+        if glass_ior is not None:
+            facing |= dr.gather(mi.Float, glass_ior, hit, some) > 0
         element = dr.select(some & facing, hit, NO_ELEMENT)
-        return bounce + 1, o, d, key, element, tint, visits + v
+        return bounce + 1, o, d, key, element, tint, visits + v, ~some
 
     state = (mi.UInt32(0), mi.Point3f(o), mi.Vector3f(d), mi.Float(t), mi.UInt32(element),
-             dr.full(mi.Color3f, 1.0, width), dr.zeros(mi.UInt32, width))
-    bounce, o, d, t, element, tint, visits = dr.while_loop(
+             dr.full(mi.Color3f, 1.0, width), dr.zeros(mi.UInt32, width),
+             dr.zeros(mi.Bool, width))
+    bounce, o, d, t, element, tint, visits, escaped = dr.while_loop(
         state=state,
-        cond=lambda bounce, o, d, t, element, tint, visits:
-            is_mirror(element, active & (bounce < MAX_MIRROR_BOUNCES)),
-        body=body, labels=('bounce', 'o', 'd', 't', 'element', 'tint', 'visits'),
+        cond=lambda bounce, o, d, t, element, tint, visits, escaped:
+            _is_delta_surfel(mirror_tint, glass_ior, element, active & (bounce < limit)),
+        body=body, labels=('bounce', 'o', 'd', 't', 'element', 'tint', 'visits', 'escaped'),
         label='mi_pcb.gather_mirrors')
-    return element, d, tint, visits
+    # A mirror seen after the last bounce allowed sends nothing (its albedo is 0).
+    return element, d, tint, visits, escaped
 
 
 def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim, lobe,
-             cost, active, record, mirror_tint=None, environment=None):
+             cost, active, record, mirror_tint=None, environment=None,
+             mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None):
     """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
     covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
     silhouette): its ray is then cast exactly through the octree; one the cast finds
@@ -506,6 +563,9 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
 
     lane = dr.arange(mi.UInt32, width)
     elements = dr.full(mi.UInt32, NO_ELEMENT, width * count) if record else None
+    follows = mirror_tint is not None
+    tints = dr.full(mi.Color3f, 1.0, width * count) if record and follows else None
+    arrivals = dr.zeros(mi.Vector3f, width * count) if record and follows else None
     lobe_frame = mi.Frame3f(frame.n)
 
     def body(q, total, covered, cost, depth, ids, rim):
@@ -516,21 +576,29 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
         t_cast, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
                                              disputed, plane=frame.n)
-        # A disc crossed from behind occludes but sends nothing this way.
+        # A disc crossed from behind occludes but sends nothing this way (glass is
+        # refracted through from either side).
         facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
                         d) < 0
+        if follows and glass_ior is not None:
+            facing |= dr.gather(mi.Float, glass_ior, hit, disputed & (hit != NO_HIT)) > 0
         occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
         element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
                             dr.select(element == BACK_FACE, NO_ELEMENT, element))
-        if record:
-            dr.scatter(elements, element, lane * count + q, active)
-        arrival, tint = None, 1.0
-        if mirror_tint is not None:
+        arrival, tint, escaped = None, 1.0, None
+        if follows:
             t = dr.select(disputed, t_cast, depth.read(k, active))
-            element, last, tint, mirror_visits = _follow_mirrors(
-                cloud, mirror_tint, p, d, t, element, settings, tmin, active)
+            element, last, tint, mirror_visits, escaped = _follow_mirrors(
+                cloud, mirror_tint, p, d, t, element, settings, tmin, active, mirror_bounces,
+                glass_ior)
             arrival = -last
             cost += mirror_visits
+        if record:
+            slot = lane * count + q
+            dr.scatter(elements, element, slot, active)
+            if follows:
+                dr.scatter(tints, tint, slot, active)
+                dr.scatter(arrivals, arrival, slot, active)
         sky = None
         if environment is not None:
             # Open pixels see the environment (where a cast with larger discs finds them
@@ -543,6 +611,11 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                 cost += dr.select(open_sky, sky_visits, 0)
                 open_sky &= hit_sky == NO_HIT
             sky = sky_radiance(d, open_sky)
+            if escaped is not None:
+                # A pixel whose mirror or glass path leaves the cloud sees the environment
+                # along its last ray (the tint applies).
+                through = active & lanes & escaped
+                sky = dr.select(through, sky_radiance(last, through), sky)
         light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
                                 element, lobe, active, arrival, tint, sky)
         total += light
@@ -557,7 +630,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         body=body, labels=('q', 'total', 'covered', 'cost', 'depth', 'ids', 'rim'),
         label='mi_pcb.gather_resolve')
     return GatherResult(radiance=total, occlusion=covered / dr.pi, cost=cost,
-                        elements=elements)
+                        elements=elements, tints=tints, arrivals=arrivals)
 
 
 def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True,

@@ -16,16 +16,18 @@ from .octree import Octree
 from .sh import SH_COEFFS
 from .transfers import to_device, to_host
 
-#: Surfel arrays, each (N, 3) float32 except radii (N,).
+#: Surfel arrays, each (N, 3) float32 except radii and ior (N,).
 SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance', 'mirror',
-                 'caustic')
+                 'caustic', 'ior')
 
 #: Their Mitsuba array types on the device.
 SURFEL_TYPES = dict(positions='Point3f', normals='Vector3f', radii='Float', albedo='Color3f',
-                    emission='Color3f', radiance='Color3f', mirror='Color3f', caustic='Color3f')
+                    emission='Color3f', radiance='Color3f', mirror='Color3f', caustic='Color3f',
+                    ior='Float')
 
 #: 2: surfels hold their mirror reflectance. 3: and the caustic part of their light.
-FILE_VERSION = 3
+#: 4: glass surfaces get surfels, which hold their index of refraction.
+FILE_VERSION = 4
 
 
 @dataclass
@@ -43,6 +45,8 @@ class DeviceCloud:
     radiance: object     # mi.Color3f
     mirror: object       # mi.Color3f: reflectance of mirror surfels (0 elsewhere)
     caustic: object      # mi.Color3f: the part of `radiance` that came by mirrors, glass
+    ior: object          # mi.Float: inside over outside index of refraction of glass surfels
+                         # (0 elsewhere)
     bbox_min: object     # mi.Point3f
     bbox_max: object     # mi.Point3f
     skip: object         # mi.UInt32
@@ -109,7 +113,8 @@ class _HostCopy:
 
 class PointCloud:
     """Surfels (positions, normals, radii, albedo, emission, radiance, mirror
-    reflectance, caustic part of the radiance) and their octree.
+    reflectance, caustic part of the radiance, index of refraction of glass) and their
+    octree.
 
     Made from host arrays (a loaded file), uploaded once per variant by :meth:`device`,
     or by :meth:`on_device` from what a bake made on the device (each array then crosses
@@ -118,10 +123,10 @@ class PointCloud:
 
     positions, normals, radii = _HostCopy(), _HostCopy(), _HostCopy()
     albedo, emission, radiance = _HostCopy(), _HostCopy(), _HostCopy()
-    mirror, caustic = _HostCopy(), _HostCopy()
+    mirror, caustic, ior = _HostCopy(), _HostCopy(), _HostCopy()
 
     def __init__(self, positions, normals, radii, albedo, emission, radiance, octree,
-                 settings=None, timings=None, mirror=None, caustic=None):
+                 settings=None, timings=None, mirror=None, caustic=None, ior=None):
         radiance = np.asarray(radiance, np.float32)
         self._setup(dict(
             positions=np.asarray(positions, np.float32), normals=np.asarray(normals, np.float32),
@@ -129,7 +134,9 @@ class PointCloud:
             emission=np.asarray(emission, np.float32), radiance=radiance,
             mirror=np.zeros_like(radiance) if mirror is None else np.asarray(mirror, np.float32),
             caustic=np.zeros_like(radiance) if caustic is None else
-            np.asarray(caustic, np.float32)),
+            np.asarray(caustic, np.float32),
+            ior=np.zeros(len(radiance), np.float32) if ior is None else
+            np.asarray(ior, np.float32)),
             octree, settings, timings)
 
     @classmethod
@@ -170,17 +177,23 @@ class PointCloud:
         return self._harmonics
 
     def _any_positive(self, name):
-        """Whether any surfel's `name` array (mirror, caustic) holds a positive value,
+        """Whether any surfel's `name` array (mirror, caustic, ior) holds a positive value,
         read from the host copy where there is one, else on the device."""
         if self._host[name] is not None:
             return bool(np.any(self._host[name] > 0))
         import drjit as dr
-        return bool(dr.any(dr.max(getattr(self._device, name)) > 0))
+        values = getattr(self._device, name)
+        return bool(dr.any((dr.max(values) if dr.depth_v(values) > 1 else values) > 0))
 
     @property
     def has_mirrors(self):
         """Whether any surfel is a mirror (the camera gather then follows them)."""
         return self._any_positive('mirror')
+
+    @property
+    def has_glass(self):
+        """Whether any surfel is glass (gathers then refract through them)."""
+        return self._any_positive('ior')
 
     @property
     def has_caustics(self):
@@ -255,9 +268,9 @@ class PointCloud:
                              f"{meta.get('version')}, expected {FILE_VERSION}")
         check_cloud_arrays(path, arrays)
         octree = Octree(**{name: arrays['octree_' + name] for name in Octree.ARRAYS})
-        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:-2]), octree=octree,
+        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:-3]), octree=octree,
                     settings=meta.get('settings'), timings=meta.get('timings'),
-                    mirror=arrays['mirror'], caustic=arrays['caustic'])
+                    mirror=arrays['mirror'], caustic=arrays['caustic'], ior=arrays['ior'])
         cloud.scene_key = meta.get('scene_key')
         return cloud
 

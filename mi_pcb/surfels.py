@@ -372,14 +372,17 @@ def hammersley(counts):
 
 
 def see_through_flags(flags):
-    """Whether BSDF flags are those of a surface light passes (glass, a thin dielectric,
-    a null BSDF): no smooth lobe, a transmitting or null one. Such surfaces get no
-    surfels: black discs there stopped every gather ray (the floor under a glass slab
-    gathered nothing through it), while light mostly passes; their direct light reaches
-    the surfels behind them through direct_light's delta and null paths. `flags`: one
-    shape's (an int: a bool back) or per lane (mi.UInt32: a mi.Bool back)."""
-    passes = int(mi.BSDFFlags.Transmission) | int(mi.BSDFFlags.Null)
-    return ((flags & passes) != 0) & ((flags & int(mi.BSDFFlags.Smooth)) == 0)
+    """Whether BSDF flags are those of a surface light passes unbent (a thin dielectric,
+    a null BSDF): no smooth lobe, a null one, no delta transmission. Such surfaces get
+    no surfels, so gathers see through them (black discs there stopped every gather ray:
+    the floor under a thin pane gathered nothing through it); their direct light reaches
+    the surfels behind them through direct_light's null paths. Glass (delta
+    transmission) gets surfels that gathers refract through (their ``ior``). `flags`:
+    one shape's (an int: a bool back) or per lane (mi.UInt32: a mi.Bool back)."""
+    unbent = ((flags & int(mi.BSDFFlags.Null)) != 0) | \
+        ((flags & int(mi.BSDFFlags.Transmission)) != 0)
+    return unbent & ((flags & int(mi.BSDFFlags.Smooth)) == 0) & \
+        ((flags & int(mi.BSDFFlags.DeltaTransmission)) == 0)
 
 
 def _usable(shapes):

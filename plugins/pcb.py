@@ -6,7 +6,7 @@ from mitsuba.ad.integrators.common import mis_weight
 
 from mi_pcb.bounces import solve_bounces
 from mi_pcb.env_light import environment_light
-from mi_pcb.gather import GatherSettings, gather, point_rotation
+from mi_pcb.gather import MAX_MIRROR_BOUNCES, GatherSettings, gather, point_rotation
 from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
 from mi_pcb.direct_light import bends, delta_radiance, scene_bsdf_flags
@@ -63,9 +63,9 @@ class PcbIntegrator(mi.SamplingIntegrator):
     (a sample of it counts zero; the other emitters' MIS weights are unchanged), but
     for the bright peaks split off it, sampled on their own.
     Work a scene does not need is left out: no point cloud is baked for ``max_depth``
-    1 or 2 or a scene without shapes, and no gather runs when no surfel sends any
-    light (black, mirror and glass surfaces only, or no emitter reaching them) unless
-    the ``ao`` or ``cost`` output asks for it.
+    1 or 2, a scene without shapes or one without a diffuse or glossy surface (mirrors
+    and glass only), and no gather runs when no surfel sends any light (black surfaces,
+    or no emitter reaching them), unless the ``ao`` or ``cost`` output asks for it.
 
     .. tabs::
 
@@ -115,6 +115,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self._pixel_count = 1
         self._film_size = (1, 1)
         self._mirror_tint = None
+        self._glass_ior = None
         self._environment = None   # the EnvironmentLight the gather takes, or None,
         self._environment_how = None   # (log level, the line saying so),
         self._environment_key = None   # for this (scene, lights, camera-mode surfels)
@@ -145,17 +146,21 @@ class PcbIntegrator(mi.SamplingIntegrator):
             with watch.stage('bounces', sync_device=True):
                 # A surfel's caustic light reaches the camera by a path of at least four
                 # vertices (camera hit, surfel, mirror or glass, emitter).
+                # The surfels' gathers follow mirrors and glass where the bounces
+                # converge (each lengthens a path past a finite max_depth's count).
                 solution = solve_bounces(cloud, self.gather_settings, self.surfel_bounces(),
                                          self.bounce_tolerance, self.max_bounces,
-                                         caustics=self.max_depth == -1 or self.max_depth >= 4)
+                                         caustics=self.max_depth == -1 or self.max_depth >= 4,
+                                         delta_surfels=self.max_depth == -1)
             L = solution.radiance
             dark = dr.max(dr.maximum(dr.maximum(L.x, L.y), L.z))[0] <= 0.0
             if dark and 'ao' not in self.aovs and 'cost' not in self.aovs:
                 solution = None
             self.solution = (cloud, solution)
             self.timings = dict(cloud.timings, **watch.timings)
-            # The camera gather follows mirror surfels where the cloud has any.
+            # The camera gather follows mirror and glass surfels where the cloud has any.
             self._mirror_tint = cloud.device().mirror if cloud.has_mirrors else None
+            self._glass_ior = cloud.device().ior if cloud.has_glass else None
         return self.solution
 
     def _prepare_scene(self, scene):
@@ -190,14 +195,26 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return self.emitter_samples or \
             max(1, min(len(scene.emitters()), MAX_AUTO_EMITTER_SAMPLES))
 
+    def camera_mirror_bounces(self):
+        """Mirror reflections and glass refractions a camera gather pixel follows: each
+        lengthens the path (camera hit, k mirror or glass vertices, surfel, emitter:
+        3 + k), so max_depth 3 allows none (following mirrors there put mirror_glass's
+        ceiling 10 % above path's; seeing through glass, 5-14 %)."""
+        return MAX_MIRROR_BOUNCES if self.max_depth == -1 else max(0, self.max_depth - 3)
+
     def bounce_solution(self):
         """The surfel bounces of the last render (a BounceSolution: radiance, sh_power,
         bounces, tail), or None where no gather was needed."""
         return self.solution[1]
 
     def needs_gather(self, scene):
-        """Whether rendering `scene` can need the gather at all."""
-        return (self.max_depth == -1 or self.max_depth >= 3) and len(scene.shapes()) > 0
+        """Whether rendering `scene` can need the gather at all: a surface with a smooth
+        (diffuse, glossy) lobe to send the cloud's light, or the ``ao`` or ``cost``
+        output."""
+        if not (self.max_depth == -1 or self.max_depth >= 3) or len(scene.shapes()) == 0:
+            return False
+        smooth = scene_bsdf_flags(scene) & int(mi.BSDFFlags.Smooth)
+        return bool(smooth) or 'ao' in self.aovs or 'cost' in self.aovs
 
     def render(self, scene, sensor=0, seed=0, spp=0, develop=True, evaluate=True):
         # The cloud and the bounces are made ready once per render: Mitsuba's render
@@ -516,7 +533,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return gather(device, si.p, normal, self.gather_settings, radiance=solution.radiance,
                       sh_power=solution.sh_power, lobe=lobe, active=active,
                       rotation=point_rotation(si.p), mirror_tint=self._mirror_tint,
-                      environment=sky)
+                      environment=sky, mirror_bounces=self.camera_mirror_bounces(),
+                      glass_ior=self._glass_ior)
 
     def aov_names(self):
         return [c for name in self.aovs for c in AOV_CHANNELS[name]]

@@ -50,6 +50,16 @@ for _res in (64, 256, 512):
     ANALYTIC[f'cube_furnace_full_{_res}'] = (
         'scenes/cube_furnace.xml', {'res': _res}, -1, (100.0,) * 3,
         _FURNACE + 'radiance 1 / (1 - a) = 100 everywhere at max_depth -1')
+ANALYTIC['glass_furnace_full_256'] = (
+    'scenes/glass_furnace.xml', {'res': 256}, -1, (10.0,) * 3,
+    'glass furnace, the closed cube furnace at albedo 0.9 with a glass sphere inside '
+    '(scenes/glass_furnace.xml): glass neither absorbs nor emits, radiance 1 / (1 - a) = 10 '
+    'everywhere at max_depth -1')
+ANALYTIC['mirror_furnace_full_256'] = (
+    'scenes/mirror_furnace.xml', {'res': 256}, -1, (10.0,) * 3,
+    'mirror furnace, five walls of albedo 0.9 emitting 1 inwards and a perfect mirror '
+    '(scenes/mirror_furnace.xml): unfolded about the mirror a closed box, radiance '
+    '1 / (1 - a) = 10 on every wall at max_depth -1')
 
 
 def render_reference(name, variant):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import mi_pcb
-from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gather
+from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gather, regather
 from mi_pcb.scenes import cornell_box
 
 from harmonics_reference import node_harmonics
@@ -239,3 +239,43 @@ def test07_pixels_that_see_a_mirror_follow_it(variants_ad_rgb):
     # The image sends 12 % of the wall's light: beyond the 5 %, so the first assertion fails
     # without the reflection (gathered +1.9 % with it, the image's share -6 %).
     assert mirrored.mean() > 0.1 * direct.mean()
+    # No mirror bounce allowed (max_depth 3's camera gather): the mirror is black again.
+    allowed = gather(host.device(), p, n, GatherSettings(), radiance=radiance, sh_power=power,
+                     rotation=rotation, mirror_tint=tint, mirror_bounces=0)
+    assert np.array_equal(allowed.radiance.numpy()[0], gathered(None))
+
+
+def test08_a_recorded_gather_keeps_its_mirror_reflections(variants_ad_rgb):
+    # test07's floor and wall and its mirror, tinted (reflectance 0.5): a gather recorded
+    # through the mirror and re-integrated (the surfel bounces' regather) for new light
+    # sees what a fresh gather of that light sees, pixel for pixel: the same sums up to
+    # float32 round-off (1e-5).
+    T = mi.ScalarTransform4f
+    host, radiance, power, points, _ = wall_lit_floor(64, 30000, mirror={
+        'type': 'rectangle',
+        'bsdf': {'type': 'conductor', 'specular_reflectance': {'type': 'rgb', 'value': 0.5}},
+        'to_world': T().translate([1, 0, 0.5]) @ T().rotate([0, 1, 0], -90)
+        @ T().scale([0.5, 1, 1])})
+    count = len(points)
+    cloud = host.device()
+    tint = host.device().mirror
+    assert np.allclose(host.mirror[host.normals[:, 0] < -0.5], 0.5)
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, 1)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+    first = gather(cloud, p, n, GatherSettings(), radiance=radiance, sh_power=power,
+                   record=True, rotation=rotation, mirror_tint=tint)
+    # New light: the wall's, and the floor's own surfels (which the mirror shows) too.
+    rng = np.random.default_rng(1)
+    new = mi.Color3f(np.asarray(radiance.numpy()) + rng.random((3, len(host.radii)),
+                                                                 dtype=np.float32))
+    new_power = host.node_harmonics().power(new)
+    fresh = gather(cloud, p, n, GatherSettings(), radiance=new, sh_power=new_power,
+                   rotation=rotation, mirror_tint=tint).radiance.numpy()
+    again = regather(cloud, n, GatherSettings(), first.elements, new, new_power,
+                     rotation=rotation, tints=first.tints, arrivals=first.arrivals).numpy()
+    assert np.allclose(again, fresh, rtol=1e-5, atol=1e-6)
+    # Without the recorded tints the mirror's image is counted at full strength.
+    untinted = regather(cloud, n, GatherSettings(), first.elements, new, new_power,
+                        rotation=rotation).numpy()
+    assert not np.allclose(untinted, fresh, rtol=1e-2)

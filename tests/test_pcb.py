@@ -117,8 +117,9 @@ def test07_scenes_with_nothing_to_gather(variants_ad_rgb):
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
     image = np.array(mi.render(open_scene(), integrator=integrator, spp=4))
     assert np.allclose(image, 1.0, atol=1e-6) and integrator.cloud() is None
-    # A glass sphere: light passes glass, so it gets no surfels, no cloud and no gather;
-    # the camera rays follow the glass to the environment (no absorption: radiance 1).
+    # A glass sphere: no surface sends the cloud's light (glass has no smooth lobe), so no
+    # cloud is baked and no gather runs; the camera rays follow the glass to the
+    # environment (no absorption: radiance 1).
     integrator = mi.load_dict({'type': 'pcb', 'surfels': 2000})
     glass = {'type': 'sphere', 'bsdf': {'type': 'dielectric'}}
     image = np.array(mi.render(open_scene(ball=glass), integrator=integrator, spp=16))

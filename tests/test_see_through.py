@@ -34,12 +34,14 @@ def _indirect(scene):
 def test01_panes_light_passes_do_not_block_the_gather(variants_ad_rgb, pane):
     # A vertical pane between the wall and the camera's part of the floor: a null BSDF
     # passes all light, so the floor's indirect light stays as without it (mean within
-    # 3 %, the surfel light's sampling noise at 8 samples); a thick glass pane passes
-    # most of it (92 % at normal incidence per face pair): at least 80 % stays. With
-    # black surfels on the pane the floor lost the wall's light behind it.
-    bsdf = {'type': 'null'} if pane == 'null' else {'type': 'dielectric'}
-    pane_shape = {'type': 'rectangle', 'bsdf': bsdf,
-                  'to_world': mi.ScalarTransform4f().translate([0, 0.5, -0.6]).scale([2, 0.5, 1])}
+    # 3 %, the surfel light's sampling noise at 8 samples); a thick glass pane (a slab 4 cm
+    # thick: refracted in and out, a ray leaves parallel to itself) passes most of it
+    # (92 % at normal incidence per face pair): at least 80 % stays. With black surfels
+    # on the pane the floor lost the wall's light behind it.
+    place = mi.ScalarTransform4f().translate([0, 0.5, -0.6])
+    pane_shape = {'type': 'rectangle', 'bsdf': {'type': 'null'},
+                  'to_world': place.scale([2, 0.5, 1])} if pane == 'null' else \
+        {'type': 'cube', 'bsdf': {'type': 'dielectric'}, 'to_world': place.scale([2, 0.5, 0.02])}
     without = _indirect(yard())
     with_pane = _indirect(yard(pane=pane_shape))
     ratio = with_pane.sum() / without.sum()

@@ -38,7 +38,7 @@ def test01_a_bake_copies_each_array_once(variants_ad_rgb):
         cloud.save(io.BytesIO())
         assert set(copies.values()) == {1}
         assert {name for _, name in copies} == {'albedo', 'emission', 'radiance', 'mirror',
-                                                'caustic', 'sh_area', 'sh_power'}
+                                                'caustic', 'ior', 'sh_area', 'sh_power'}
         cloud.save(io.BytesIO())
         assert set(copies.values()) == {1}
 

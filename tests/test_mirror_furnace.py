@@ -1,0 +1,40 @@
+"""The mirror furnace (scenes/mirror_furnace.xml) against its analytic radiance and path."""
+
+import os
+import re
+
+import mitsuba as mi
+import mi_pcb
+import numpy as np
+import pytest
+
+from paths import SCENES
+
+SCENE = os.path.join(SCENES, 'mirror_furnace.xml')
+
+
+def test01_light_between_walls_passes_the_mirror(variants_ad_rgb):
+    # Five diffuse walls (albedo 0.9, radiance 1) and a perfect mirror: unfolded about the
+    # mirror a closed box, so 1 / (1 - 0.9) = 10 on every wall at max_depth -1. The
+    # cube furnace's error sources and 2 % bound (test_cube_furnace test01). A surfel
+    # gather that sees the mirror as a black disc (albedo 0) leaks a fifth of each
+    # hemisphere: 4.8 here.
+    scene = mi.load_file(SCENE, res=16, spp=16, surfels=20000, max_depth=-1)
+    assert np.array(mi.render(scene)).mean() == pytest.approx(10.0, rel=0.02)
+
+
+def test02_max_depth_3_follows_no_mirror_in_the_gather(variants_ad_rgb):
+    # At max_depth 3 the gather carries the surfels' direct light (camera hit, surfel,
+    # emitter): a mirror between them would make four vertices. Reference: path at
+    # max_depth 3, 4096 spp (its mean's noise < 0.1 %). pcb's error sources: the
+    # surfels' light from 16 light samples (~1 % of the gathered 40 % of the total) and
+    # the camera's emitter sampling over 16 x 256 samples (~0.3 %): 1.5 %. Following the
+    # mirror there put pcb 4.2 % above path.
+    scene = mi.load_file(SCENE, res=16, spp=16, surfels=20000, max_depth=3)
+    pcb = np.array(mi.render(scene)).mean()
+    text = re.sub(r'<integrator type="pcb">.*?</integrator>',
+                  '<integrator type="path"><integer name="max_depth" value="3"/></integrator>',
+                  open(SCENE).read(), flags=re.S)
+    path_scene = mi.load_string(text.replace('include/', SCENES + '/include/'), res=16)
+    path = np.array(mi.render(path_scene, spp=4096)).mean()
+    assert pcb == pytest.approx(path, rel=0.015)
