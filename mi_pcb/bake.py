@@ -107,10 +107,10 @@ def _in_order(light, order):
 
 
 def relight(cloud, scene, settings):
-    """Recomputes a baked cloud's light, albedo and mirror reflectance for `scene` (an
-    edit of its BSDFs or emitters), keeping its surfels and octree: the stages of a bake
-    that do not depend on materials and lights are not redone. Returns a new cloud, its
-    ``timings`` those of the stages run."""
+    """Recomputes a baked cloud's light, albedo, mirror reflectance and glass's index of
+    refraction for `scene` (an edit of its BSDFs or emitters), keeping its surfels and
+    octree: the stages of a bake that do not depend on materials and lights are not
+    redone. Returns a new cloud, its ``timings`` those of the stages run."""
     watch = Stopwatch()
     with watch.stage('direct light', sync_device=True):
         light = surfel_lighting(scene, cloud.placement, settings.light_samples, settings.seed)

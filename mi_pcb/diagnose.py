@@ -17,8 +17,8 @@ with the reference (relMSE, and the worst channel's mean bias):
   the converged camera pass): what every cloud approximation and the transport the
   cloud does not carry cost together;
 * ``transport``: from the ``cloud`` row's render to the ``indirect`` row's: what is
-  left with every cloud setting converged, the light the cloud does not carry (through
-  glass, off mirrors, ...).
+  left with every cloud setting converged, the light the cloud does not carry (glass's
+  reflection, mirrors and glass at a finite max_depth, ...).
 
 pcb's image is its camera pass C (emitters and direct light at the first non-delta
 hit, times the delta chain's throughput) plus the gathered light times that

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import drjit as dr
 import mitsuba as mi
 
+from .surfels import glass_flags
+
 
 #: Most surfaces a shadow ray passes (see-through) or a delta ray follows (mirror,
 #: glass, see-through) before it is given up.
@@ -296,7 +298,7 @@ def surfel_lighting(scene, s, light_samples, seed=0):
     # Glass (delta transmission, no smooth lobe) refracts the gathers that meet it: its
     # relative index, read off the transmission a ray along the normal samples (Fresnel
     # reflects 4 % there at index 1.5, so the sample 0.999 transmits).
-    glass = ~smooth & mi.has_flag(bsdf.flags(), mi.BSDFFlags.DeltaTransmission)
+    glass = glass_flags(bsdf.flags())
     bs, _ = bsdf.sample(ctx, si, 0.999, mi.Point2f(0.5), glass)
     ior = dr.select(glass & (bs.pdf > 0) &
                     mi.has_flag(bs.sampled_type, mi.BSDFFlags.DeltaTransmission), bs.eta, 0.0)

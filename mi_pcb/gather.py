@@ -66,12 +66,11 @@ COVER_SCALE = 1.5
 
 
 #: Most mirror reflections and glass refractions a gather pixel follows (see
-#: :func:`_follow_mirrors`).
+#: :func:`follow_mirrors`).
 MAX_MIRROR_BOUNCES = 4
 
-#: A ray refracted into glass skips the discs within this many (scaled) radii of its
-#: entry disc: the entry's neighbours on a convex surface lie just inside its plane.
-GLASS_SKIP_RADII = 3.0
+#: Most glass discs a ray inside glass passes unbent (see :func:`follow_mirrors`).
+MAX_GLASS_PASSES = 8
 
 
 @dataclass(frozen=True)
@@ -226,7 +225,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     (give it the same rotation).
     `mirror_tint` (mi.Color3f per surfel, or None): the delta reflectance of mirror
     surfels (0 elsewhere); a pixel that sees a mirror surfel follows its reflection
-    (:func:`_follow_mirrors`), and with `glass_ior` (mi.Float per surfel, 0 but on glass)
+    (:func:`follow_mirrors`), and with `glass_ior` (mi.Float per surfel, 0 but on glass)
     one that sees a glass surfel refracts through it; at most `mirror_bounces` of these
     (a path length that max_depth allows; at most MAX_MIRROR_BOUNCES); with `record`,
     the result keeps each pixel's tint and arrival direction too, for :func:`regather`.
@@ -486,7 +485,7 @@ def _is_delta_surfel(mirror_tint, glass_ior, element=None, active=True):
     return surfel & delta
 
 
-def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
+def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
                     limit=MAX_MIRROR_BOUNCES, glass_ior=None):
     """Follows the pixels that see a mirror surfel (albedo 0: they sent nothing, so the
     light a mirror reflects onto a surface was missing): reflect about the surfel's
@@ -495,21 +494,27 @@ def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active
     > 0): refract through it (Snell's law about its normal, into or out of the glass by
     the side the ray meets; unbent where it has no exit), the light passing in full
     (Fresnel's reflected part stands for itself, as the surfels' gathers see the same
-    surroundings). Up to `limit` surfels in all; a pixel still on one after that sees
-    nothing. Returns (element, direction of the last ray, product of the mirrors'
-    tints, visits, whether the last ray left the cloud: it sees the environment)."""
+    surroundings). Inside the glass, a glass disc met from the front is a neighbour of
+    the face the ray came in by (the discs of a convex surface lie just inside each
+    other's planes): the ray passes it unbent. Up to `limit` reflections and
+    refractions (and MAX_GLASS_PASSES such passes); a pixel still on a mirror or glass
+    surfel after that sees nothing. Returns (element, direction of the last ray, product
+    of the mirrors' tints, visits, whether the last ray left the cloud: it sees the
+    environment)."""
     width = dr.width(t)
 
-    def body(bounce, o, d, t, element, tint, visits, escaped):
+    def body(bounce, passes, o, d, t, element, tint, visits, escaped, inside):
         n_m = dr.gather(mi.Vector3f, cloud.normals, element)
         ior = 0.0 if glass_ior is None else dr.gather(mi.Float, glass_ior, element)
         glass = ior > 0
+        front = dr.dot(d, n_m) < 0
+        passed = glass & inside & front
+        bends = ~passed
         tint *= dr.select(glass, 1.0, dr.gather(mi.Color3f, mirror_tint, element))
         o = mi.Point3f(o + t * d)
         # Snell's law with the normal facing the ray: eta = n_from / n_to.
-        entering = dr.dot(d, n_m) < 0
-        facing_n = dr.select(entering, n_m, -n_m)
-        eta = dr.select(entering, dr.rcp(dr.maximum(ior, 1e-6)), ior)
+        facing_n = dr.select(front, n_m, -n_m)
+        eta = dr.select(front, dr.rcp(dr.maximum(ior, 1e-6)), ior)
         cos_i = -dr.dot(d, facing_n)
         k = 1.0 - dr.square(eta) * (1.0 - dr.square(cos_i))
         refracted = eta * d + (eta * cos_i - dr.safe_sqrt(k)) * facing_n
@@ -517,14 +522,12 @@ def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active
         # Where Snell's law has no exit (the discs' normals tilt a grazing path past the
         # critical angle; a true sphere has none), the ray leaves unbent: reflected, it
         # circled inside the glass until it was given up.
-        d = dr.normalize(mi.Vector3f(dr.select(glass, dr.select(k > 0, refracted, d),
-                                               reflected)))
-        # The next cast sees the discs on the side the ray goes to; into glass it skips
-        # the entry disc's neighbours.
+        turned = dr.select(glass, dr.select(k > 0, refracted, d), reflected)
+        d = dr.normalize(mi.Vector3f(dr.select(bends, turned, d)))
+        inside = dr.select(glass & bends, front, inside)
+        # The next cast sees the discs on the side the ray goes to.
         plane = dr.select(dr.dot(d, n_m) > 0, n_m, -n_m)
-        radius = dr.gather(mi.Float, cloud.radii, element) * settings.disc_scale
-        start = dr.select(glass & entering, dr.maximum(tmin, GLASS_SKIP_RADII * radius), tmin)
-        key, hit, v = raycast_octree(cloud, o, d, start, dr.inf, settings.disc_scale, True,
+        key, hit, v = raycast_octree(cloud, o, d, tmin, dr.inf, settings.disc_scale, True,
                                      plane=plane)
         some = hit != NO_HIT
         # A disc crossed from behind sends nothing this way, but glass passes either way.
@@ -532,18 +535,23 @@ def _follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active
         if glass_ior is not None:
             facing |= dr.gather(mi.Float, glass_ior, hit, some) > 0
         element = dr.select(some & facing, hit, NO_ELEMENT)
-        return bounce + 1, o, d, key, element, tint, visits + v, ~some
+        return (bounce + dr.select(bends, 1, 0), passes + dr.select(passed, 1, 0), o, d, key,
+                element, tint, visits + v, ~some, inside)
 
-    state = (mi.UInt32(0), mi.Point3f(o), mi.Vector3f(d), mi.Float(t), mi.UInt32(element),
-             dr.full(mi.Color3f, 1.0, width), dr.zeros(mi.UInt32, width),
-             dr.zeros(mi.Bool, width))
-    bounce, o, d, t, element, tint, visits, escaped = dr.while_loop(
+    zero = dr.zeros(mi.UInt32, width)
+    state = (zero, mi.UInt32(zero), mi.Point3f(o), mi.Vector3f(d), mi.Float(t),
+             mi.UInt32(element), dr.full(mi.Color3f, 1.0, width), mi.UInt32(zero),
+             dr.zeros(mi.Bool, width), dr.zeros(mi.Bool, width))
+    bounce, passes, o, d, t, element, tint, visits, escaped, inside = dr.while_loop(
         state=state,
-        cond=lambda bounce, o, d, t, element, tint, visits, escaped:
-            _is_delta_surfel(mirror_tint, glass_ior, element, active & (bounce < limit)),
-        body=body, labels=('bounce', 'o', 'd', 't', 'element', 'tint', 'visits', 'escaped'),
+        cond=lambda bounce, passes, o, d, t, element, tint, visits, escaped, inside:
+            _is_delta_surfel(mirror_tint, glass_ior, element,
+                             active & (bounce < limit) & (passes < MAX_GLASS_PASSES)),
+        body=body, labels=('bounce', 'passes', 'o', 'd', 't', 'element', 'tint', 'visits',
+                           'escaped', 'inside'),
         label='mi_pcb.gather_mirrors')
-    # A mirror seen after the last bounce allowed sends nothing (its albedo is 0).
+    # A mirror or glass surfel seen after the last bounce allowed sends nothing (its
+    # albedo is 0).
     return element, d, tint, visits, escaped
 
 
@@ -588,7 +596,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         arrival, tint, escaped = None, 1.0, None
         if follows:
             t = dr.select(disputed, t_cast, depth.read(k, active))
-            element, last, tint, mirror_visits, escaped = _follow_mirrors(
+            element, last, tint, mirror_visits, escaped = follow_mirrors(
                 cloud, mirror_tint, p, d, t, element, settings, tmin, active, mirror_bounces,
                 glass_ior)
             arrival = -last
@@ -613,7 +621,8 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
             sky = sky_radiance(d, open_sky)
             if escaped is not None:
                 # A pixel whose mirror or glass path leaves the cloud sees the environment
-                # along its last ray (the tint applies).
+                # along its last ray (the tint applies; the larger discs' second cast is
+                # not repeated there).
                 through = active & lanes & escaped
                 sky = dr.select(through, sky_radiance(last, through), sky)
         light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,

@@ -373,16 +373,25 @@ def hammersley(counts):
 
 def see_through_flags(flags):
     """Whether BSDF flags are those of a surface light passes unbent (a thin dielectric,
-    a null BSDF): no smooth lobe, a null one, no delta transmission. Such surfaces get
-    no surfels, so gathers see through them (black discs there stopped every gather ray:
-    the floor under a thin pane gathered nothing through it); their direct light reaches
-    the surfels behind them through direct_light's null paths. Glass (delta
-    transmission) gets surfels that gathers refract through (their ``ior``). `flags`:
-    one shape's (an int: a bool back) or per lane (mi.UInt32: a mi.Bool back)."""
-    unbent = ((flags & int(mi.BSDFFlags.Null)) != 0) | \
-        ((flags & int(mi.BSDFFlags.Transmission)) != 0)
-    return unbent & ((flags & int(mi.BSDFFlags.Smooth)) == 0) & \
+    a null BSDF, a mask of glass): no smooth lobe, and a null one or a transmission that
+    is not delta. Such surfaces get no surfels, so gathers see through them (black discs
+    there stopped every gather ray: the floor under a thin pane gathered nothing through
+    it); their direct light reaches the surfels behind them through direct_light's null
+    paths. Glass (delta transmission, no null lobe: glass_flags) gets surfels that
+    gathers refract through (their ``ior``). `flags`: one shape's (an int: a bool back)
+    or per lane (mi.UInt32: a mi.Bool back)."""
+    null = (flags & int(mi.BSDFFlags.Null)) != 0
+    diffuse_through = ((flags & int(mi.BSDFFlags.Transmission)) != 0) & \
         ((flags & int(mi.BSDFFlags.DeltaTransmission)) == 0)
+    return (null | diffuse_through) & ((flags & int(mi.BSDFFlags.Smooth)) == 0)
+
+
+def glass_flags(flags):
+    """Whether BSDF flags are glass's: a delta transmission, no null and no smooth lobe
+    (a ``dielectric``; a mask or blend of it with ``null`` passes light unbent instead).
+    `flags` as in see_through_flags."""
+    return ((flags & int(mi.BSDFFlags.DeltaTransmission)) != 0) & \
+        ((flags & int(mi.BSDFFlags.Null)) == 0) & ((flags & int(mi.BSDFFlags.Smooth)) == 0)
 
 
 def _usable(shapes):

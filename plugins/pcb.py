@@ -6,7 +6,8 @@ from mitsuba.ad.integrators.common import mis_weight
 
 from mi_pcb.bounces import solve_bounces
 from mi_pcb.env_light import environment_light
-from mi_pcb.gather import MAX_MIRROR_BOUNCES, GatherSettings, gather, point_rotation
+from mi_pcb.gather import (MAX_MIRROR_BOUNCES, GatherSettings, follow_mirrors, gather,
+                           point_rotation)
 from mi_pcb.raycast import NO_HIT, raycast_octree
 from mi_pcb.cloud_cache import default_folder as default_cache_folder
 from mi_pcb.direct_light import bends, delta_radiance, scene_bsdf_flags
@@ -197,10 +198,12 @@ class PcbIntegrator(mi.SamplingIntegrator):
 
     def camera_mirror_bounces(self):
         """Mirror reflections and glass refractions a camera gather pixel follows: each
-        lengthens the path (camera hit, k mirror or glass vertices, surfel, emitter:
-        3 + k), so max_depth 3 allows none (following mirrors there put mirror_glass's
-        ceiling 10 % above path's; seeing through glass, 5-14 %)."""
-        return MAX_MIRROR_BOUNCES if self.max_depth == -1 else max(0, self.max_depth - 3)
+        lengthens the path (camera hit, k mirror or glass vertices, then the surfels'
+        light, which holds max_depth - 3 bounces already), so a finite max_depth allows
+        none (following mirrors at 3 put mirror_glass's ceiling 10 % above path's, seeing
+        through glass 5-14 %; at 4 the mirror furnace +22 %), -1 up to
+        MAX_MIRROR_BOUNCES."""
+        return MAX_MIRROR_BOUNCES if self.max_depth == -1 else 0
 
     def bounce_solution(self):
         """The surfel bounces of the last render (a BounceSolution: radiance, sh_power,
@@ -421,13 +424,23 @@ class PcbIntegrator(mi.SamplingIntegrator):
                                  mixed)
         mixed &= bs.pdf > 0
         d = si.to_world(bs.wo)
-        _, hit, _ = raycast_octree(device, si.p, d, device.ray_tmin, dr.inf,
+        t, hit, _ = raycast_octree(device, si.p, d, device.ray_tmin, dr.inf,
                                    self.gather_settings.radius_scale, mixed)
-        hit_some = mixed & (hit != NO_HIT)
+        element = dr.select(mixed, hit, NO_HIT)
+        # Mirror and glass surfels are followed as in the gather, where max_depth allows.
+        bounces, tint = self.camera_mirror_bounces(), 1.0
+        if bounces > 0 and (self._mirror_tint is not None or self._glass_ior is not None):
+            mirror_tint = self._mirror_tint if self._mirror_tint is not None else \
+                dr.zeros(mi.Color3f, device.surfel_count)
+            element, d, tint, _, _ = follow_mirrors(
+                device, mirror_tint, si.p, d, t, element, self.gather_settings,
+                device.ray_tmin, mixed, bounces, self._glass_ior)
+        hit_some = mixed & (element != NO_HIT)
         # A disc met from behind occludes but sends nothing this way.
-        seen = hit_some & (dr.dot(dr.gather(mi.Vector3f, device.normals, hit, hit_some), d) < 0)
-        return dr.select(seen, weight * dr.gather(mi.Color3f, solution.radiance, hit, seen),
-                         0.0)
+        seen = hit_some & (dr.dot(dr.gather(mi.Vector3f, device.normals, element, hit_some),
+                                  d) < 0)
+        return dr.select(seen, weight * tint * dr.gather(mi.Color3f, solution.radiance,
+                                                         element, seen), 0.0)
 
     def _indirect(self, sampler, si, ctx, device, solution, active, width, carried,
                   gathered_env=None):

@@ -11,7 +11,7 @@ import mi_pcb
 import numpy as np
 import pytest
 
-from mi_pcb.gather import GatherSettings, NO_ELEMENT, _follow_mirrors
+from mi_pcb.gather import GatherSettings, NO_ELEMENT, follow_mirrors
 from mi_pcb.raycast import raycast_octree
 
 from paths import SCENES
@@ -81,7 +81,7 @@ def test03_a_gather_ray_refracts_through_a_ball_lens_as_the_scene_does(variants_
     o = mi.Point3f(np.tile(origin, (count, 1)).T.astype(np.float32))
     d = mi.Vector3f(d.T.astype(np.float32))
     t, hit, _ = raycast_octree(cloud, o, d, cloud.ray_tmin, dr.inf, settings.disc_scale, True)
-    element, leaving, _, _, _ = _follow_mirrors(
+    element, leaving, _, _, _ = follow_mirrors(
         cloud, dr.zeros(mi.Color3f, cloud.surfel_count), o, d, t, hit, settings,
         cloud.ray_tmin, mi.Bool(True), 4, cloud.ior)
     ray, ctx = mi.Ray3f(o, d), mi.BSDFContext()
@@ -127,3 +127,35 @@ def test04_a_gather_sees_the_sky_through_glass(variants_ad_rgb):
     blocks = pcb.reshape(4, 4, 4, 4, 3).mean(axis=(1, 3, 4)) / \
         path.reshape(4, 4, 4, 4, 3).mean(axis=(1, 3, 4))
     assert np.all(np.abs(blocks - 1) < 0.05)
+
+
+def test05_a_thin_glass_slab_passes_a_gather_ray_parallel_to_itself(variants_ad_rgb):
+    # A slab of glass 2 cm thick (less than its discs' radius at 20 000 surfels), rays at
+    # 30 degrees to its normal: refracted in at the front face and out at the back, a ray
+    # leaves parallel to itself. Its faces are planes, so the discs' normals are exact:
+    # the angle stays at float round-off (0.05 degrees bounds it). Skipping the discs
+    # near the entry by distance missed the back face of so thin a slab: 9.9 degrees.
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene',
+        'slab': {'type': 'cube', 'to_world': T().scale([1, 0.01, 1]),
+                 'bsdf': {'type': 'dielectric', 'int_ior': 1.5}},
+        'floor': {'type': 'rectangle', 'to_world': T().translate([0, -1, 0])
+                  @ T().rotate([1, 0, 0], -90) @ T().scale(3)},
+        'light': {'type': 'point', 'position': [0, 3, 0]}})
+    host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
+    cloud, settings = host.device(), GatherSettings()
+    count = 32
+    x = np.linspace(-0.4, 0.4, count)
+    d = np.array([np.sin(np.radians(30)), -np.cos(np.radians(30)), 0.0])
+    o = np.stack([x - 0.5 * d[0] / -d[1], np.full(count, 0.5), np.zeros(count)], 1)
+    o = mi.Point3f(o.T.astype(np.float32))
+    d = mi.Vector3f(np.tile(d, (count, 1)).T.astype(np.float32))
+    t, hit, _ = raycast_octree(cloud, o, d, cloud.ray_tmin, dr.inf, settings.disc_scale, True)
+    assert np.all(host.ior[np.array(hit)] > 0)
+    element, leaving, _, _, _ = follow_mirrors(
+        cloud, dr.zeros(mi.Color3f, cloud.surfel_count), o, d, t, hit, settings,
+        cloud.ray_tmin, mi.Bool(True), 4, cloud.ior)
+    cos = np.sum(np.array(leaving) * np.array(d), axis=0)
+    assert np.all(np.array(element) != NO_ELEMENT)
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 0.05

@@ -38,3 +38,33 @@ def test02_max_depth_3_follows_no_mirror_in_the_gather(variants_ad_rgb):
     path_scene = mi.load_string(text.replace('include/', SCENES + '/include/'), res=16)
     path = np.array(mi.render(path_scene, spp=4096)).mean()
     assert pcb == pytest.approx(path, rel=0.015)
+
+
+def test03_a_coat_that_sees_the_mirror_follows_it(variants_ad_rgb):
+    # The walls a blend of a diffuse (0.8) and a mirror lobe: the camera's sample of the
+    # delta lobes alone meets the cloud, here often its mirror. Against the closed cube
+    # furnace of the same walls (scenes/cube_furnace.xml: no mirror), the mirror changes
+    # path's mean by a factor 1.0055; pcb's factor must match it within the two renders'
+    # error sources (test01's, about 1 % each: 2 %). The blend's own bias cancels in the
+    # factor. A coat sample that took the mirror for a black disc gave 0.85.
+    wall = '<bsdf type="diffuse"{}><float name="reflectance" value="$albedo"/></bsdf>'
+    blend = ('<bsdf type="blendbsdf"{}><float name="weight" value="0.5"/>'
+             '<bsdf type="diffuse"><float name="reflectance" value="0.8"/></bsdf>'
+             '<bsdf type="conductor"><string name="material" value="none"/></bsdf></bsdf>')
+    texts = {}
+    for name, wall_id in (('mirror', ' id="wall"'), ('cube', '')):
+        text = open(os.path.join(SCENES, f'{name}_furnace.xml')).read()
+        assert wall.format(wall_id) in text
+        texts[name] = text.replace(wall.format(wall_id), blend.format(wall_id))
+
+    def mean(text, integrator):
+        if integrator == 'path':
+            text = re.sub(r'<integrator type="pcb">.*?</integrator>',
+                          '<integrator type="path"/>', text, flags=re.S)
+            return np.array(mi.render(mi.load_string(text, res=16), spp=1024)).mean()
+        scene = mi.load_string(text, res=16, spp=16, surfels=20000)
+        return np.array(mi.render(scene)).mean()
+
+    path = mean(texts['mirror'], 'path') / mean(texts['cube'], 'path')
+    pcb = mean(texts['mirror'], 'pcb') / mean(texts['cube'], 'pcb')
+    assert pcb == pytest.approx(path, rel=0.02)
