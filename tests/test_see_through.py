@@ -30,22 +30,26 @@ def _indirect(scene):
     return np.array(mi.render(scene, integrator=pcb, spp=4))[..., 3:6]
 
 
-@pytest.mark.parametrize('pane', ['null', 'dielectric'])
+@pytest.mark.parametrize('pane', ['null', 'masked glass', 'dielectric'])
 def test01_panes_light_passes_do_not_block_the_gather(variants_ad_rgb, pane):
     # A vertical pane between the wall and the camera's part of the floor: a null BSDF
-    # passes all light, so the floor's indirect light stays as without it (mean within
-    # 3 %, the surfel light's sampling noise at 8 samples); a thick glass pane (a slab 4 cm
-    # thick: refracted in and out, a ray leaves parallel to itself) passes most of it
-    # (92 % at normal incidence per face pair): at least 80 % stays. With black surfels
-    # on the pane the floor lost the wall's light behind it.
+    # passes all light, and so does a mask of glass as far as the cloud is concerned (no
+    # surfels: seen through, like null), so the floor's indirect light stays as without
+    # it (mean within 3 %, the surfel light's sampling noise at 8 samples); a thick glass
+    # pane (a slab 4 cm thick: refracted in and out, a ray leaves parallel to itself)
+    # passes most of it (92 % at normal incidence per face pair): at least 80 % stays.
+    # With black surfels on the pane the floor lost the wall's light behind it.
     place = mi.ScalarTransform4f().translate([0, 0.5, -0.6])
-    pane_shape = {'type': 'rectangle', 'bsdf': {'type': 'null'},
-                  'to_world': place.scale([2, 0.5, 1])} if pane == 'null' else \
+    pane_bsdf = {'null': {'type': 'null'},
+                 'masked glass': {'type': 'mask', 'opacity': 0.5,
+                                  'material': {'type': 'dielectric'}}}
+    pane_shape = {'type': 'rectangle', 'bsdf': pane_bsdf[pane],
+                  'to_world': place.scale([2, 0.5, 1])} if pane in pane_bsdf else \
         {'type': 'cube', 'bsdf': {'type': 'dielectric'}, 'to_world': place.scale([2, 0.5, 0.02])}
     without = _indirect(yard())
     with_pane = _indirect(yard(pane=pane_shape))
     ratio = with_pane.sum() / without.sum()
-    if pane == 'null':
+    if pane in pane_bsdf:
         assert ratio == pytest.approx(1.0, abs=0.03)
     else:
         assert 0.8 < ratio < 1.03
