@@ -3,7 +3,6 @@ against its analytic radiance, a ball lens against the scene's own dielectric), 
 occludes where max_depth leaves no path through it."""
 
 import os
-import re
 
 import drjit as dr
 import mitsuba as mi
@@ -14,17 +13,10 @@ import pytest
 from mi_pcb.gather import GatherSettings, NO_ELEMENT, follow_mirrors
 from mi_pcb.raycast import raycast_octree
 
+from furnace_renders import path_mean, pcb_mean
 from paths import SCENES
 
-SCENE = os.path.join(SCENES, 'glass_furnace.xml')
-
-
-def path_scene(max_depth, **params):
-    """scenes/glass_furnace.xml rendered by Mitsuba's path at `max_depth`."""
-    text = re.sub(r'<integrator type="pcb">.*?</integrator>',
-                  f'<integrator type="path"><integer name="max_depth" value="{max_depth}"/>'
-                  '</integrator>', open(SCENE).read(), flags=re.S)
-    return mi.load_string(text, **params)
+TEXT = open(os.path.join(SCENES, 'glass_furnace.xml')).read()
 
 
 def test01_glass_furnace_is_10(variants_ad_rgb):
@@ -35,8 +27,7 @@ def test01_glass_furnace_is_10(variants_ad_rgb):
     # 1 / (1 - a) gain: a ray circling inside by total internal reflection (disc normals
     # tilt grazing paths past the critical angle) put it at 9.77, a gather that sees
     # glass as black at 5.
-    scene = mi.load_file(SCENE, res=16, spp=16, surfels=20000, max_depth=-1)
-    assert np.array(mi.render(scene)).mean() == pytest.approx(10.0, rel=0.02)
+    assert pcb_mean(TEXT, -1) == pytest.approx(10.0, rel=0.02)
 
 
 def test02_glass_occludes_at_max_depth_3(variants_ad_rgb):
@@ -45,10 +36,7 @@ def test02_glass_occludes_at_max_depth_3(variants_ad_rgb):
     # to it. Reference: path at max_depth 3, 4096 spp (its mean's noise < 0.1 %); pcb's
     # error sources as in test_mirror_furnace test02: 1.5 %. Seeing through the sphere
     # (a cloud without glass surfels) put the walls behind it in its place: +3.3 %.
-    scene = mi.load_file(SCENE, res=16, spp=16, surfels=20000, max_depth=3)
-    pcb = np.array(mi.render(scene)).mean()
-    path = np.array(mi.render(path_scene(3, res=16), spp=4096)).mean()
-    assert pcb == pytest.approx(path, rel=0.015)
+    assert pcb_mean(TEXT, 3) == pytest.approx(path_mean(TEXT, 3), rel=0.015)
 
 
 def test03_a_gather_ray_refracts_through_a_ball_lens_as_the_scene_does(variants_ad_rgb):

@@ -1,16 +1,13 @@
 """The mirror furnace (scenes/mirror_furnace.xml) against its analytic radiance and path."""
 
 import os
-import re
 
-import mitsuba as mi
-import mi_pcb
-import numpy as np
 import pytest
 
+from furnace_renders import path_mean, pcb_mean
 from paths import SCENES
 
-SCENE = os.path.join(SCENES, 'mirror_furnace.xml')
+TEXT = open(os.path.join(SCENES, 'mirror_furnace.xml')).read()
 
 
 def test01_light_between_walls_passes_the_mirror(variants_ad_rgb):
@@ -19,8 +16,7 @@ def test01_light_between_walls_passes_the_mirror(variants_ad_rgb):
     # cube furnace's error sources and 2 % bound (test_cube_furnace test01). A surfel
     # gather that sees the mirror as a black disc (albedo 0) leaks a fifth of each
     # hemisphere: 4.8 here.
-    scene = mi.load_file(SCENE, res=16, spp=16, surfels=20000, max_depth=-1)
-    assert np.array(mi.render(scene)).mean() == pytest.approx(10.0, rel=0.02)
+    assert pcb_mean(TEXT, -1) == pytest.approx(10.0, rel=0.02)
 
 
 def test02_max_depth_3_follows_no_mirror_in_the_gather(variants_ad_rgb):
@@ -30,14 +26,7 @@ def test02_max_depth_3_follows_no_mirror_in_the_gather(variants_ad_rgb):
     # surfels' light from 16 light samples (~1 % of the gathered 40 % of the total) and
     # the camera's emitter sampling over 16 x 256 samples (~0.3 %): 1.5 %. Following the
     # mirror there put pcb 4.2 % above path.
-    scene = mi.load_file(SCENE, res=16, spp=16, surfels=20000, max_depth=3)
-    pcb = np.array(mi.render(scene)).mean()
-    text = re.sub(r'<integrator type="pcb">.*?</integrator>',
-                  '<integrator type="path"><integer name="max_depth" value="3"/></integrator>',
-                  open(SCENE).read(), flags=re.S)
-    path_scene = mi.load_string(text.replace('include/', SCENES + '/include/'), res=16)
-    path = np.array(mi.render(path_scene, spp=4096)).mean()
-    assert pcb == pytest.approx(path, rel=0.015)
+    assert pcb_mean(TEXT, 3) == pytest.approx(path_mean(TEXT, 3), rel=0.015)
 
 
 def test03_a_coat_that_sees_the_mirror_follows_it(variants_ad_rgb):
@@ -57,14 +46,6 @@ def test03_a_coat_that_sees_the_mirror_follows_it(variants_ad_rgb):
         assert wall.format(wall_id) in text
         texts[name] = text.replace(wall.format(wall_id), blend.format(wall_id))
 
-    def mean(text, integrator):
-        if integrator == 'path':
-            text = re.sub(r'<integrator type="pcb">.*?</integrator>',
-                          '<integrator type="path"/>', text, flags=re.S)
-            return np.array(mi.render(mi.load_string(text, res=16), spp=1024)).mean()
-        scene = mi.load_string(text, res=16, spp=16, surfels=20000)
-        return np.array(mi.render(scene)).mean()
-
-    path = mean(texts['mirror'], 'path') / mean(texts['cube'], 'path')
-    pcb = mean(texts['mirror'], 'pcb') / mean(texts['cube'], 'pcb')
+    path = path_mean(texts['mirror'], spp=1024) / path_mean(texts['cube'], spp=1024)
+    pcb = pcb_mean(texts['mirror']) / pcb_mean(texts['cube'])
     assert pcb == pytest.approx(path, rel=0.02)
