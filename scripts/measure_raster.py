@@ -1,7 +1,8 @@
 """Raster aliasing and accuracy at 64x64.
 
 1. relMSE and channel means against the stored path references
-   (reference_renders/*_64.exr), default settings, 64 spp, max_depth 3 and -1.
+   (reference_renders/*_64.exr, where a scene has them), default settings, 64 spp,
+   max_depth 3 and -1.
 2. The raster's pattern: the indirect light (aov) of the default gather against a fine
    one (raster_res 32, 4 gathers per pixel), max_depth 3, box filter, 4 spp. Its error
    e = mean over RGB of (default - fine) / (fine + 0.05) is the 8x8 raster's error
@@ -48,7 +49,11 @@ def main(scenes):
     mi.set_variant('llvm_ad_rgb')
     for name in scenes:
         for max_depth, tag in ((3, 'depth3'), (-1, 'full')):
-            ref = read_exr(os.path.join(ROOT, 'reference_renders', f'{name}_{tag}_64.exr'))
+            ref_file = os.path.join(ROOT, 'reference_renders', f'{name}_{tag}_64.exr')
+            if not os.path.exists(ref_file):
+                print(f'{name} {tag}: no {os.path.basename(ref_file)}')
+                continue
+            ref = read_exr(ref_file)
             scene = mi.load_file(os.path.join(ROOT, 'scenes', f'{name}.xml'), res=64)
             integrator = mi.load_dict({'type': 'pcb', 'max_depth': max_depth})
             start = time.perf_counter()
