@@ -10,7 +10,11 @@
    the overlapping pixels (mean removed), along x and y. Noise that is independent per
    pixel gives rho ~ 0 (+-1/64); a pattern shared by neighbouring shading points, large rho.
 
-    MI_PCB_CACHE= .venv/bin/python scripts/measure_raster.py [scene ...]
+    MI_PCB_CACHE= .venv/bin/python scripts/measure_raster.py [--gather-spacing N] [scene ...]
+
+With --gather-spacing (default: the parameter's own), both gathers of step 2 take that
+spacing: 1 gives every pixel its own gather, so that rho is the raster's alone (at the
+default spacing, neighbouring pixels share interpolated gathers, which rho shows too).
 """
 
 import os
@@ -45,8 +49,9 @@ def indirect(name, **props):
     return np.array(mi.render(scene, integrator=integrator, spp=4))[..., 3:6]
 
 
-def main(scenes):
+def main(scenes, spacing=None):
     mi.set_variant('llvm_ad_rgb')
+    shared = {} if spacing is None else {'gather_spacing': spacing}
     for name in scenes:
         for max_depth, tag in ((3, 'depth3'), (-1, 'full')):
             ref_file = os.path.join(ROOT, 'reference_renders', f'{name}_{tag}_64.exr')
@@ -62,13 +67,17 @@ def main(scenes):
             means = image.mean(axis=(0, 1)) / ref.mean(axis=(0, 1)) - 1
             print(f'{name} {tag}: relMSE {relmse(image, ref):.5f} means '
                   + ' '.join(f'{100 * m:+.2f}%' for m in means) + f' ({seconds:.1f} s)')
-        fine = indirect(name, raster_res=32, gather_samples=4)
-        coarse = indirect(name)
+        fine = indirect(name, raster_res=32, gather_samples=4, **shared)
+        coarse = indirect(name, **shared)
         err = ((coarse - fine) / (fine + 0.05)).mean(axis=2)
-        rho = autocorrelation(err)
+        rho = autocorrelation(err, lags=(1, 2, 3, 4, 8))
         print(f'{name} raster error: rms {np.sqrt(np.mean(err ** 2)):.4f} mean '
               f'{err.mean():+.4f}; rho ' + ' '.join(f'{k} {v:+.3f}' for k, v in rho.items()))
 
 
 if __name__ == '__main__':
-    main(sys.argv[1:] or ['cornell_box', 'bleeding_room'])
+    args = sys.argv[1:]
+    spacing = None
+    if args[:1] == ['--gather-spacing']:
+        spacing, args = int(args[1]), args[2:]
+    main(args or ['cornell_box', 'bleeding_room'], spacing)
