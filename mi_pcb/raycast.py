@@ -22,17 +22,26 @@ BACKFACE_BIAS = 1e-3
 #: fraction of its (scaled) radius over it.
 PLANE_TOLERANCE = 1e-3
 
+#: Most opaque constants kept (see opaque_constant): each new cloud's node count adds
+#: one, so a long run of re-bakes (an animation) would otherwise keep them all.
+MAX_OPAQUE_CONSTANTS = 64
+
 _OPAQUE = {}
 
 
 def opaque_constant(dtype, value):
     """`value` as an opaque width-1 array of `dtype`: a kernel input rather than a
     literal compiled in, so that one kernel serves every cloud and setting. Made once per
-    variant and value, since each ``dr.opaque`` launches a memset."""
+    variant and value (each ``dr.opaque`` launches a memset), the MAX_OPAQUE_CONSTANTS
+    used last kept."""
     key = (mi.variant(), dtype, value)
-    if key not in _OPAQUE:
-        _OPAQUE[key] = dr.opaque(dtype, value)
-    return _OPAQUE[key]
+    constant = _OPAQUE.pop(key, None)
+    if constant is None:
+        constant = dr.opaque(dtype, value)
+        if len(_OPAQUE) >= MAX_OPAQUE_CONSTANTS:
+            _OPAQUE.pop(next(iter(_OPAQUE)))   # the least recently used
+    _OPAQUE[key] = constant
+    return constant
 
 
 def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):

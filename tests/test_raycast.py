@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import mi_pcb
+from mi_pcb import raycast
 from mi_pcb.raycast import NO_HIT, raycast_brute_force, raycast_octree
 
 from mi_pcb.scenes import cornell_box
@@ -49,3 +50,15 @@ def test02_bounded_rays_and_misses(variants_ad_rgb):
     up = dr.zeros(mi.Vector3f, 500) + mi.Vector3f(0, 0, 1)
     _, i_away, _ = raycast_octree(cloud, above, up, 0.0, 1e30)
     assert np.all(i_away.numpy() == NO_HIT)
+
+
+def test03_opaque_constants_are_kept_for_the_clouds_in_use_only(variants_ad_rgb):
+    # One per value, the same array again while in use; a run of re-bakes (one node
+    # count each) keeps the last MAX_OPAQUE_CONSTANTS, not all of them.
+    first = raycast.opaque_constant(mi.UInt32, 7)
+    assert raycast.opaque_constant(mi.UInt32, 7) is first
+    for count in range(1000, 1000 + 3 * raycast.MAX_OPAQUE_CONSTANTS):
+        value = raycast.opaque_constant(mi.UInt32, count)
+        assert value[0] == count
+    assert len(raycast._OPAQUE) == raycast.MAX_OPAQUE_CONSTANTS
+    assert raycast.opaque_constant(mi.UInt32, 7)[0] == 7
