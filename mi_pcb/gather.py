@@ -239,10 +239,9 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     if record and environment is not None:
         raise ValueError('mi_pcb: gather records no environment light (record and '
                          'environment together)')
-    if mirror_bounces < 1 or (mirror_tint is None and glass_ior is None):
+    if mirror_bounces < 1:
         mirror_tint, glass_ior = None, None
-    elif mirror_tint is None:
-        mirror_tint = dr.zeros(mi.Color3f, cloud.surfel_count)
+    follows = mirror_tint is not None or glass_ior is not None
     radiance = cloud.radiance if radiance is None else radiance
     sh_power = cloud.sh_power if sh_power is None else sh_power
     raster = device_raster(settings.raster_res)
@@ -256,8 +255,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     max_solid_angle = opaque_constant(mi.Float, settings.max_solid_angle)
     # Nodes holding mirror or glass surfels are never one cluster: their pixels must
     # meet those surfels themselves to follow them.
-    holds_mirror = None if mirror_tint is None else \
-        _nodes_holding(cloud, _is_delta_surfel(mirror_tint, glass_ior))
+    holds_mirror = _nodes_holding(cloud, _is_delta_surfel(mirror_tint, glass_ior)) \
+        if follows else None
 
     # Per pixel: nearest solid (core) depth and element, nearest rim depth.
     depth = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
@@ -298,9 +297,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # front-facing discs behind it: +2 % light against reference_gather).
         ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr)
         back_s = dr.dot(sm, sv) >= 0
-        if glass_ior is not None:
-            # Glass is refracted through from either side: its back is kept by id.
-            back_s &= dr.gather(mi.Float, glass_ior, js, take_s) <= 0
+        # Glass is refracted through from either side: its back is kept by id.
+        back_s &= ~_is_glass(glass_ior, js, take_s)
         s['j'] = dr.select(take_s, js + 1, js)
 
         # 2. or tests a node: cull, accept as one disc, or open.
@@ -473,20 +471,35 @@ def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
     return total
 
 
+def _is_glass(glass_ior, element, active):
+    """Whether the surfels `element` (where `active`) are glass (False without
+    `glass_ior`)."""
+    if glass_ior is None:
+        return mi.Bool(False)
+    return dr.gather(mi.Float, glass_ior, element, active) > 0
+
+
+def _is_mirror(mirror_tint, element, active):
+    """Whether the surfels `element` (where `active`) are mirrors (False without
+    `mirror_tint`)."""
+    if mirror_tint is None:
+        return mi.Bool(False)
+    return dr.max(dr.gather(mi.Color3f, mirror_tint, element, active)) > 0
+
+
 def _is_delta_surfel(mirror_tint, glass_ior, element=None, active=True):
-    """Whether surfels (all, or those of `element` where `active`) are mirrors or glass."""
+    """Whether surfels (all, or those of `element` where `active`) are mirrors or glass;
+    either array may be None (none of that kind)."""
     if element is None:
-        delta = dr.max(mi.Color3f(mirror_tint)) > 0
-        return delta if glass_ior is None else delta | (glass_ior > 0)
+        some = mirror_tint if mirror_tint is not None else glass_ior
+        element = dr.arange(mi.UInt32, dr.width(some))
     surfel = active & (element < NODE_FLAG)
-    delta = dr.max(dr.gather(mi.Color3f, mirror_tint, element, surfel)) > 0
-    if glass_ior is not None:
-        delta |= dr.gather(mi.Float, glass_ior, element, surfel) > 0
-    return surfel & delta
+    return surfel & (_is_mirror(mirror_tint, element, surfel) |
+                     _is_glass(glass_ior, element, surfel))
 
 
 def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
-                    limit=MAX_MIRROR_BOUNCES, glass_ior=None):
+                   limit=MAX_MIRROR_BOUNCES, glass_ior=None):
     """Follows the pixels that see a mirror surfel (albedo 0: they sent nothing, so the
     light a mirror reflects onto a surface was missing): reflect about the surfel's
     normal at the hit o + t d and cast the reflected ray exactly through the octree
@@ -498,9 +511,9 @@ def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
     the face the ray came in by (the discs of a convex surface lie just inside each
     other's planes): the ray passes it unbent. Up to `limit` reflections and
     refractions (and MAX_GLASS_PASSES such passes); a pixel still on a mirror or glass
-    surfel after that sees nothing. Returns (element, direction of the last ray, product
-    of the mirrors' tints, visits, whether the last ray left the cloud: it sees the
-    environment)."""
+    surfel after that sees nothing. `mirror_tint` or `glass_ior` may be None (no surfel
+    of that kind). Returns (element, direction of the last ray, product of the mirrors'
+    tints, visits, whether the last ray left the cloud: it sees the environment)."""
     width = dr.width(t)
 
     def body(bounce, passes, o, d, t, element, tint, visits, escaped, inside):
@@ -510,7 +523,8 @@ def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
         front = dr.dot(d, n_m) < 0
         passed = glass & inside & front
         bends = ~passed
-        tint *= dr.select(glass, 1.0, dr.gather(mi.Color3f, mirror_tint, element))
+        if mirror_tint is not None:
+            tint *= dr.select(glass, 1.0, dr.gather(mi.Color3f, mirror_tint, element))
         o = mi.Point3f(o + t * d)
         # Snell's law with the normal facing the ray: eta = n_from / n_to.
         facing_n = dr.select(front, n_m, -n_m)
@@ -531,9 +545,8 @@ def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
                                      plane=plane)
         some = hit != NO_HIT
         # A disc crossed from behind sends nothing this way, but glass passes either way.
-        facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0
-        if glass_ior is not None:
-            facing |= dr.gather(mi.Float, glass_ior, hit, some) > 0
+        facing = (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0) | \
+            _is_glass(glass_ior, hit, some)
         element = dr.select(some & facing, hit, NO_ELEMENT)
         return (bounce + dr.select(bends, 1, 0), passes + dr.select(passed, 1, 0), o, d, key,
                 element, tint, visits + v, ~some, inside)
@@ -571,7 +584,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
 
     lane = dr.arange(mi.UInt32, width)
     elements = dr.full(mi.UInt32, NO_ELEMENT, width * count) if record else None
-    follows = mirror_tint is not None
+    follows = mirror_tint is not None or glass_ior is not None
     tints = dr.full(mi.Color3f, 1.0, width * count) if record and follows else None
     arrivals = dr.zeros(mi.Vector3f, width * count) if record and follows else None
     lobe_frame = mi.Frame3f(frame.n)
@@ -586,10 +599,9 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                                              disputed, plane=frame.n)
         # A disc crossed from behind occludes but sends nothing this way (glass is
         # refracted through from either side).
-        facing = dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, disputed & (hit != NO_HIT)),
-                        d) < 0
-        if follows and glass_ior is not None:
-            facing |= dr.gather(mi.Float, glass_ior, hit, disputed & (hit != NO_HIT)) > 0
+        cast_hit = disputed & (hit != NO_HIT)
+        facing = (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, cast_hit), d) < 0) | \
+            _is_glass(glass_ior, hit, cast_hit)
         occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
         element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
                             dr.select(element == BACK_FACE, NO_ELEMENT, element))

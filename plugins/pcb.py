@@ -430,10 +430,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # Mirror and glass surfels are followed as in the gather, where max_depth allows.
         bounces, tint = self.camera_mirror_bounces(), 1.0
         if bounces > 0 and (self._mirror_tint is not None or self._glass_ior is not None):
-            mirror_tint = self._mirror_tint if self._mirror_tint is not None else \
-                dr.zeros(mi.Color3f, device.surfel_count)
             element, d, tint, _, _ = follow_mirrors(
-                device, mirror_tint, si.p, d, t, element, self.gather_settings,
+                device, self._mirror_tint, si.p, d, t, element, self.gather_settings,
                 device.ray_tmin, mixed, bounces, self._glass_ior)
         hit_some = mixed & (element != NO_HIT)
         # A disc met from behind occludes but sends nothing this way.

@@ -70,7 +70,7 @@ def test03_a_gather_ray_refracts_through_a_ball_lens_as_the_scene_does(variants_
     d = mi.Vector3f(d.T.astype(np.float32))
     t, hit, _ = raycast_octree(cloud, o, d, cloud.ray_tmin, dr.inf, settings.disc_scale, True)
     element, leaving, _, _, _ = follow_mirrors(
-        cloud, dr.zeros(mi.Color3f, cloud.surfel_count), o, d, t, hit, settings,
+        cloud, None, o, d, t, hit, settings,
         cloud.ray_tmin, mi.Bool(True), 4, cloud.ior)
     ray, ctx = mi.Ray3f(o, d), mi.BSDFContext()
     for _ in range(2):
@@ -142,7 +142,7 @@ def test05_a_thin_glass_slab_passes_a_gather_ray_parallel_to_itself(variants_ad_
     t, hit, _ = raycast_octree(cloud, o, d, cloud.ray_tmin, dr.inf, settings.disc_scale, True)
     assert np.all(host.ior[np.array(hit)] > 0)
     element, leaving, _, _, _ = follow_mirrors(
-        cloud, dr.zeros(mi.Color3f, cloud.surfel_count), o, d, t, hit, settings,
+        cloud, None, o, d, t, hit, settings,
         cloud.ray_tmin, mi.Bool(True), 4, cloud.ior)
     cos = np.sum(np.array(leaving) * np.array(d), axis=0)
     assert np.all(np.array(element) != NO_ELEMENT)
