@@ -19,6 +19,7 @@ from .octree import build_octree
 from .point_cloud import PointCloud, device_arrays, device_cloud
 from .registry import check_variant
 from .settings import BakeSettings
+from .solids import inside_solids
 from .surfels import sample_surfels
 from .timing import Stopwatch
 from .transfers import to_device, to_host
@@ -42,9 +43,11 @@ def bake(scene, settings=None, **params):
 
     with watch.stage('sampling', sync_device=True):
         placement = sample_surfels(scene, settings)
+        if placement is not None:
+            # Surfels inside solids (where walls overlap) are never seen nor lit.
+            placement = _outside_solids(scene, _finite(placement))
     if placement is None:   # no shape has any area: no cloud
         return None
-    placement = _finite(placement)
     with watch.stage('direct light', sync_device=True):
         light = surfel_lighting(scene, placement, settings.light_samples, settings.seed)
         dr.eval(light.albedo, light.emission, light.radiance, light.mirror, light.caustic,
@@ -92,6 +95,20 @@ def _finite(placement):
     warnings.warn(f'mi_pcb: {len(placement) - dr.width(kept)} surfels of degenerate geometry '
                   '(a position, normal or area that is not finite) were left out',
                   stacklevel=3)
+    return _kept(placement, kept)
+
+
+def _outside_solids(scene, placement):
+    """The placement without its surfels inside closed solids (:mod:`mi_pcb.solids`),
+    or all of it where every surfel is inside one (nothing else to keep)."""
+    inside = inside_solids(scene, placement)
+    if not bool(dr.any(inside)) or bool(dr.all(inside)):
+        return placement
+    return _kept(placement, dr.compress(~inside))
+
+
+def _kept(placement, kept):
+    """The placement's surfels of indices `kept` (mi.UInt32)."""
     return dataclasses.replace(placement, **{
         name: dr.gather(type(value), value, kept)
         for name, value in ((field.name, getattr(placement, field.name))

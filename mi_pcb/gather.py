@@ -4,9 +4,10 @@ Per lane, one symbolic ``dr.while_loop`` walks the depth-first node array with s
 indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``; see
 :mod:`mi_pcb.raster`):
 
-* a node wholly below the tangent plane is culled, and so is one facing away by its
-  normal cone that would be accepted as one disc (a larger one is opened: discs seen
-  from behind occlude, as in the exact ray cast);
+* a node wholly below the tangent plane is culled, and so is one facing away (by its
+  normal cone, or with the lane behind every disc's plane) that would be accepted as
+  one disc (a larger one is opened: discs seen from behind occlude, as in the exact ray
+  cast);
 * a node the lane lies outside of, whose area subtends less than ``max_solid_angle``,
   is accepted as one disc: a cap of directions of its projected area towards the lane
   (from its area harmonics);
@@ -44,8 +45,8 @@ import numpy as np
 
 from .parameters import parameter
 from .raster import make_raster
-from .raycast import (NO_HIT, PLANE_TOLERANCE, opaque_constant, raycast_brute_force,
-                      raycast_octree)
+from .raycast import (BACKFACE_BIAS, NO_HIT, PLANE_TOLERANCE, opaque_constant,
+                      raycast_brute_force, raycast_octree)
 from .sh import SH_COEFFS, sh_basis
 
 #: Element ids in the raster: surfel index, or node index with this bit set.
@@ -324,6 +325,13 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         sum_cos = cone_cos * spread_cos - cone_sin * spread_sin
         view_cos = dr.dot(axis, -nv) / dr.maximum(dist_n, 1e-30)
         facing_away = outside & (sum_cos > 0) & (view_cos <= -sum_sin)
+        # Or behind the plane of every disc: n_i . (p - x_i) <= 0 for each surfel i, bound
+        # by the axis a, the box and the cone (|n_i - a| <= its chord). Exact for flat
+        # nodes, where the cone test leaves a band of spread on either side of the plane:
+        # a wall's outer face, seen from inside the room near the wall's own plane.
+        chord = dr.safe_sqrt(2.0 * (1.0 - cone_cos))
+        facing_away |= outside & (dr.dot(axis, -nv) + dr.dot(half, dr.abs(axis))
+                                  + chord * (dist_n + radius_n) <= 0)
         solid = dr.gather(mi.Float, cloud.area, node, take_n) / dr.maximum(dist_n * dist_n,
                                                                            1e-30)
         small = outside & (solid < max_solid_angle)
@@ -331,8 +339,12 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # back sends nothing, and clusters do not occlude by their back); a larger one is
         # opened so that its discs occlude what lies behind them, as they do in the ray cast.
         cull = take_n & (below | (facing_away & small))
-        # Clusters carry a bias (gather +1.5 % against reference_gather on the Cornell box at
-        # max_solid_angle 0.03, +0.65 % of it with uniform light, i.e. caps too large): the
+        # Clusters carry a bias (gather +2.1..2.4 % against reference_gather on the Cornell
+        # box at max_solid_angle 0.03). Most of it is the cull above: discs seen from behind
+        # occlude in the reference, a small cluster facing away does not (splatted as a
+        # black cap instead it fell to +0.2 %, but rooms at max_depth -1 went 1-5 % dark:
+        # not kept). Before the octree's normal classes (+1.5 % then, +0.65 % of it with
+        # uniform light, i.e. caps too large), the
         # node harmonics sum clamped cosines A max(0, n.w) truncated to order 2, 1/4 + cos/2
         # + 5/16 P2(cos) per unit area, 0.094 instead of 0 at grazing. A cluster straddling
         # a corner or a solid's edge, one face seen at grazing or from behind, so takes ~9 %
@@ -407,7 +419,12 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         valid = splat & (w_k > 0)
         core = valid & dr.select(is_node, core_n, core_s)
         in_rim = valid & ~core & dr.select(is_node, rim_n, rim_s)
-        t_hit = dr.select(is_node, s['e_dist'], t_s)
+        # A disc seen from behind is pushed back a little, as in the exact cast: the
+        # inward twin of a two-sided solid's surfel lies on it, and the first of the two
+        # splatted took the pixel (black where the twin came first: its order is the
+        # octree's, in which the twins are two normal classes apart).
+        t_hit = dr.select(is_node, s['e_dist'],
+                          t_s + dr.select(s['e_id'] == BACK_FACE, BACKFACE_BIAS * s['e_r'], 0.0))
         win = core & (t_hit < depth.read(k, core))
         depth.write(t_hit, k, win)
         ids.write(s['e_id'], k, win)

@@ -1,11 +1,17 @@
 """Flat surfel octree, built on the host with numpy (no per-node Python recursion).
 
-Surfels are sorted once by Morton code. Between two neighbours in that order lies a node
-boundary of every depth from the first Morton digit in which their codes differ; a
+Surfels are sorted once by a key whose first digit is their normal's class (the axis and
+sign of its largest component, :func:`normal_classes`) and whose others are the Morton
+code of their position: the root's children split the surfels by facing, and every
+node below holds surfels of one class. A node that held both faces of a thin wall had one
+clamped-cosine lobe sum for both, so its light leaked through the wall: a closed room
+of walls 2 cm thick under a sky of radiance 10 showed 0.15 inside, where nothing is right
+(tests/test_leaks.py). Between two neighbours in that order lies a node
+boundary of every depth from the first digit in which their keys differ; a
 surfel's leaf is its shallowest node of at most ``leaf_size`` surfels, which sliding
 minima and maxima of those boundary depths give for all surfels at once. A surfel that
 starts a leaf starts a chain of nodes, from the node its boundary opens down to that
-leaf, and the chains in Morton order are the nodes in depth-first pre-order. Each node
+leaf, and the chains in key order are the nodes in depth-first pre-order. Each node
 keeps ``skip``, the index just past its subtree, so that a traversal only moves forward.
 
 Per-surfel work runs over blocks of the input arrays and accumulates into the leaves
@@ -22,7 +28,6 @@ from .timing import Stopwatch
 
 #: Bits per axis of the Morton code (3 x 21 = 63 bits in a uint64).
 MORTON_BITS = 21
-
 #: Default cap on octree levels; deeper nodes that still hold more than ``leaf_size``
 #: surfels (coincident points) are cut into leaf-sized chunks instead.
 MAX_DEPTH = MORTON_BITS
@@ -43,6 +48,22 @@ _SPREAD_HIGH = [_SPREAD << np.uint64(33 + 2 - axis) for axis in range(3)]
 _EXPONENT = np.arange(2048) - 1023
 _DIGIT_DEPTH = np.where(_EXPONENT >= 0, MORTON_BITS - np.maximum(_EXPONENT, 0) // 3,
                         MORTON_BITS + 1).astype(np.int8)
+
+
+def normal_classes(normals):
+    """Class 0-5 of unit normals (N, 3): twice the axis of the largest component, plus
+    one where it is negative. A class spans at most 54.7 degrees about its axis, and the
+    two faces of a wall (n and -n) always fall in different classes."""
+    normals = np.asarray(normals)
+    axis = np.argmax(np.abs(normals), axis=1)
+    negative = np.take_along_axis(normals, axis[:, None], axis=1)[:, 0] < 0
+    return (2 * axis + negative).astype(np.uint64)
+
+
+def sort_keys(codes, classes):
+    """63-bit sort keys: the normal class as the first digit, then the Morton code's
+    first MORTON_BITS - 1 digits."""
+    return (classes << np.uint64(3 * (MORTON_BITS - 1))) | (codes >> np.uint64(3))
 
 
 def morton_codes(positions, lo, extent):
@@ -112,9 +133,10 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, st
                          'whose position, normal or radius is not finite (NaN or Inf)')
     watch = stopwatch if stopwatch is not None else Stopwatch()
     with watch.stage('octree'):
-        # One sort by Morton code, then the nodes from the codes alone.
+        # One sort by key, then the nodes from the keys alone.
         surfels = _Surfels(positions, normals, radii)
-        order, codes = _morton_order(surfels.morton_codes())
+        order, codes = _morton_order(sort_keys(surfels.morton_codes(),
+                                               normal_classes(surfels.normals)))
         tree = _Topology(_boundary_depths(codes, max_depth, leaf_size), leaf_size, max_depth)
         leaf = np.empty(n, np.int32)                    # the leaf of each input surfel
         leaf[order] = tree.leaf_of_sorted

@@ -27,7 +27,8 @@ SURFEL_TYPES = dict(positions='Point3f', normals='Vector3f', radii='Float', albe
 
 #: 2: surfels hold their mirror reflectance. 3: and the caustic part of their light.
 #: 4: glass surfaces get surfels, which hold their index of refraction.
-FILE_VERSION = 4
+#: 5: the octree's first level splits the surfels by normal class; none inside solids.
+FILE_VERSION = 5
 
 
 @dataclass

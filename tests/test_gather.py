@@ -7,6 +7,7 @@ import pytest
 
 import mi_pcb
 from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gather, regather
+from mi_pcb.raster import make_raster
 from mi_pcb.scenes import cornell_box
 
 from harmonics_reference import node_harmonics
@@ -53,12 +54,14 @@ def test01_octree_gather_converges_to_brute_force(variants_ad_rgb, cornell_cloud
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
                 ref_radiance.mean(axis=1), rel=5e-3)
         if max_solid_angle == 0.03:
-            # The default clusters' bias (see the comment at `accept` in gather.py): their
-            # order-2 harmonics give a corner or edge cluster's grazing or back-facing face
-            # ~9 % of its area: +1.3..+1.5 % measured on two bakes (-0.1 % with those
-            # clusters opened); 2 % bounds that plus the tie swaps' 0.5 % (above).
+            # The default clusters' bias (see the comment at `accept` in gather.py): a
+            # cluster facing away is culled, where its discs would occlude: +2.1..+2.4 %
+            # here with the octree's nodes of one normal class, whose faces seen from
+            # behind are clusters of their own (+1.3..+1.5 % when nodes mixed facings;
+            # +0.2 % with such clusters splatted as black caps instead, which darkened the
+            # rooms at max_depth -1: not kept); 3 % bounds that plus the tie swaps' 0.5 %.
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
-                ref_radiance.mean(axis=1), rel=0.02)
+                ref_radiance.mean(axis=1), rel=0.03)
     # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0;
     # at 0 only the tie swaps above remain (a fifth of the pixels, ~10 % apart: ~2 %).
     assert errors[0.1] < 0.12 and errors[0.03] < 0.09 and errors[0.0] < 0.03
@@ -108,9 +111,11 @@ def test03_cosine_lobe_of_uniform_closed_scene_is_pi(variants_ad_rgb, radius_sca
     g = gather(cloud, p, n, GatherSettings(radius_scale=radius_scale), radiance=ones,
                sh_power=power)
     # Energy lost between discs: at most 2e-4 on average (what albedo 0.99 tolerates)
-    # and 1 % anywhere.
+    # and one raster pixel (the largest pixel weight, 1.9 % of pi) anywhere: a gap
+    # between the discs that the exact cast against every disc sees too (reference_gather).
+    pixel = make_raster(GatherSettings().raster_res).cos_weight.max()
     assert g.radiance.numpy().mean() == pytest.approx(np.pi, rel=2e-4)
-    assert g.radiance.numpy().min() >= 0.99 * np.pi
+    assert g.radiance.numpy().min() >= np.pi - 1.01 * pixel
     assert g.occlusion.numpy().mean() == pytest.approx(1.0, abs=2e-4)
 
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mi_pcb.octree import MAX_DEPTH, build_octree
+from mi_pcb.octree import MAX_DEPTH, build_octree, normal_classes
 
 
 def clustered_cloud(n, seed=0):
@@ -107,10 +107,11 @@ def test07_coincident_surfels_terminate():
 
 
 def test08_coincident_surfels_keep_their_order():
-    # Two-sided twins share a position: the order among them (which one a node index
-    # names) must not depend on the run, so the sort keeps the input order.
+    # Coincident surfels of one normal class (copies; two-sided twins fall in two
+    # classes) share a key: the order among them (which one a node index names) must not
+    # depend on the run, so the sort keeps the input order.
     p, nrm, radii = clustered_cloud(2000)
-    twins = np.concatenate([p, p]), np.concatenate([nrm, -nrm])
+    twins = np.concatenate([p, p]), np.concatenate([nrm, nrm])
     t = build_octree(twins[0], twins[1], np.tile(radii, 2))
     rank = np.empty(len(t.order), np.int64)
     rank[t.order] = np.arange(len(t.order))
@@ -127,7 +128,7 @@ def test09_single_surfel_and_bad_input():
 
 
 def reference_octree(p, nrm, radii, leaf_size=8, max_depth=MAX_DEPTH):
-    """The slow, obvious build: Morton codes bit by bit, a stable sort, a recursion that
+    """The slow, obvious build: sort keys (normal class, Morton code) bit by bit, a stable sort, a recursion that
     splits a node of more than leaf_size surfels into its octants (leaf-sized chunks
     at the depth cap) and per-node aggregates over its surfels, in float64."""
     p = np.asarray(p, np.float32).astype(np.float64)
@@ -141,8 +142,13 @@ def reference_octree(p, nrm, radii, leaf_size=8, max_depth=MAX_DEPTH):
     for point in p:
         cell = [min(max(math.floor((c - l) * (1 << bits) / extent), 0), (1 << bits) - 1)
                 for c, l in zip(point, lo)]
-        codes.append(sum(((cell[axis] >> b) & 1) << (3 * b + 2 - axis)
-                         for b in range(bits) for axis in range(3)))
+        morton = sum(((cell[axis] >> b) & 1) << (3 * b + 2 - axis)
+                     for b in range(bits) for axis in range(3))
+        # The first digit is the normal's class: the axis of its largest component, and
+        # its sign; the Morton code's last digit makes room for it.
+        normal = nrm[len(codes)]
+        axis = max(range(3), key=lambda a: abs(normal[a]))
+        codes.append((2 * axis + int(normal[axis] < 0)) << (3 * (bits - 1)) | morton >> 3)
     order = sorted(range(n), key=lambda i: (codes[i], i))
     nodes = []
 
@@ -242,3 +248,18 @@ def test10_matches_the_reference_build(cloud, leaf_size, max_depth):
         assert getattr(tree, key).dtype == np.float32, key
     if cloud == 'flat twins':
         assert ref['degenerate'].any()
+
+
+def test11_no_node_below_the_root_mixes_facings():
+    # The two faces of thin walls (n and -n) must not share a node: its one lobe sum
+    # would send the lit face's light out of the dark one (a leak through the wall).
+    p, nrm, radii = flat_twins(500)
+    tree = build_octree(p, nrm, radii)
+    classes = normal_classes(nrm)[tree.order]
+    for node in np.flatnonzero(tree.depth >= 1):
+        members = classes[tree.start[node]:tree.start[node] + tree.count[node]]
+        assert np.all(members == members[0]), node
+    # Opposite normals are always in different classes; a class spans 54.7 degrees.
+    assert np.all(normal_classes(nrm) != normal_classes(-nrm))
+    axis = np.eye(3)[normal_classes(nrm) // 2] * np.where(normal_classes(nrm) % 2, -1, 1)[:, None]
+    assert np.all(np.sum(axis * nrm, axis=1) >= 1 / np.sqrt(3) - 1e-6)

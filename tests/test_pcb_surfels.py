@@ -66,11 +66,14 @@ def test04_ply_export(variants_ad_rgb, tmp_path):
         path = tmp_path / f'cloud_{exposure}.ply'
         cloud.write_ply(str(path), exposure=exposure)
         header, body = path.read_bytes().split(b'end_header\n', 1)
-        assert b'element vertex 3000' in header and b'property uchar red' in header
+        # Every surfel of the cloud (3000 placed, less those under the two boxes, which
+        # lie inside them: mi_pcb.solids).
+        assert f'element vertex {len(cloud)}'.encode() in header and len(cloud) > 2800
+        assert b'property uchar red' in header
         vertices[exposure] = np.frombuffer(body, dtype=[('p', '<f4', 3), ('n', '<f4', 3),
                                                         ('rgb', 'u1', 3), ('r', '<f4')])
     vertex = vertices[1.0]
-    assert len(vertex) == 3000
+    assert len(vertex) == len(cloud)
     assert np.array_equal(vertex['p'], cloud.positions)
     assert np.array_equal(vertex['n'], cloud.normals)
     assert np.array_equal(vertex['r'], cloud.radii)

@@ -17,12 +17,14 @@ from mi_pcb.settings import BakeSettings
 
 #: What a bake copies: the surfels' geometry down (the host builds the octree), the
 #: octree's order, node arrays and the node-harmonics index arrays up (besides the
-#: placement's inputs, made on the host: its lattice and the meshes' buffers).
+#: placement's inputs, made on the host: its lattice and the meshes' buffers, and the
+#: shapes' one-sidedness, which the test for surfels inside solids reads).
 DOWN = {'positions', 'normals', 'radii'}
 UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'is_leaf', 'area',
       'radius_max', 'normal', 'cone_angle', 'leaf', 'level_nodes', 'level_parents'}
 PLACEMENT = {'mesh_faces', 'mesh_vertices', 'mesh_texcoords', 'surfel_shape', 'surfel_kind',
-             'surfel_sample_0', 'surfel_sample_1', 'surfel_triangle', 'surfel_area'}
+             'surfel_sample_0', 'surfel_sample_1', 'surfel_triangle', 'surfel_area',
+             'one_sided'}
 
 
 def test01_a_bake_copies_each_array_once(variants_ad_rgb):

@@ -1,0 +1,102 @@
+"""No light through walls: a sealed room of thin walls under a bright sky is black
+inside, and surfels inside solids (where walls overlap) are left out of the bake."""
+
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+import pytest
+
+from mi_pcb.bake import bake
+from mi_pcb.settings import BakeSettings
+from mi_pcb.surfels import sample_surfels
+
+
+def box(centre, half, bsdf):
+    return {'type': 'cube', 'bsdf': bsdf,
+            'to_world': mi.ScalarTransform4f().translate(centre).scale(half)}
+
+
+def sealed_room(thickness, wall_bsdf, width=24):
+    """A room [-1, 1]^3 of six walls, boxes `thickness` thick that overlap at the edges,
+    under a constant sky of radiance 10; the camera inside."""
+    t = thickness / 2
+    scene = {'type': 'scene',
+             'sensor': {'type': 'perspective', 'fov': 80,
+                        'to_world': mi.ScalarTransform4f().look_at([0, 0, 0.8], [0, -0.3, -1],
+                                                                   [0, 1, 0]),
+                        'film': {'type': 'hdrfilm', 'width': width, 'height': width,
+                                 'rfilter': {'type': 'box'}}},
+             'sky': {'type': 'constant', 'radiance': 10.0}}
+    for k, axis in enumerate(np.eye(3)):
+        for side in (-1, 1):
+            half = np.where(axis > 0, t, 1 + 2 * t)
+            scene[f'wall{k}{side}'] = box(side * (1 + t) * axis, half, wall_bsdf)
+    return mi.load_dict(scene)
+
+
+@pytest.mark.parametrize('thickness', [0.02, 0.1])
+def test01_sealed_room_is_black_inside(variants_ad_rgb, thickness):
+    # Nothing reaches the inside: no path carries the sky's light in, so every pixel is 0
+    # (up to round-off). Outside, the walls send about 8. Nodes that held both faces of a
+    # wall (one lobe sum for both) showed 0.14-0.15 inside, and flat nodes of the outer
+    # faces seen near their own plane (the cone test's band) 0.007.
+    scene = sealed_room(thickness, {'type': 'diffuse', 'reflectance': 0.8})
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 20000, 'max_depth': -1})
+    image = np.array(mi.render(scene, integrator=pcb, spp=2))
+    assert np.all(np.isfinite(image))
+    assert np.abs(image).max() <= 1e-5
+
+
+def overlapping_cubes(bsdf_b=None):
+    """Cube A = [-1, 1]^3 and cube B = [0.2, 1.8] x [-0.3, 1.3]^2, which holds a corner
+    of A (and A one of B)."""
+    diffuse = {'type': 'diffuse'}
+    return mi.load_dict({'type': 'scene', 'a': box([0, 0, 0], [1, 1, 1], diffuse),
+                         'b': box([1, 0.5, 0.5], [0.8, 0.8, 0.8], bsdf_b or diffuse)})
+
+
+A_BOX, B_BOX = ([-1.0] * 3, [1.0] * 3), ([0.2, -0.3, -0.3], [1.8, 1.3, 1.3])
+
+
+def _inside(p, box, margin):
+    """Whether points (N, 3) lie inside the box (lo, hi) by more than `margin`."""
+    lo, hi = np.array(box[0]), np.array(box[1])
+    return np.all((p > lo + margin) & (p < hi - margin), axis=1)
+
+
+def _inside_other(p, margin):
+    """Whether surfels at p (N, 3) lie inside the other cube than their own (A's lie on
+    A's boundary, |p|_max = 1) by more than `margin`."""
+    on_a = np.abs(np.abs(p).max(axis=1) - 1.0) < 1e-4
+    return np.where(on_a, _inside(p, B_BOX, margin), _inside(p, A_BOX, margin))
+
+
+def test02_surfels_inside_solids_are_left_out(variants_ad_rgb):
+    # Brute force: a surfel is inside the other cube when its position lies in that box.
+    # All of those go (a margin of 1e-3 for the rays' offset off the faces), and no
+    # other: at most those within 1e-3 of the other's boundary may go too.
+    scene = overlapping_cubes()
+    settings = BakeSettings(surfels=6000)
+    placed = np.array(sample_surfels(scene, settings).p).T
+    kept = np.array(bake(scene, settings).device().positions).T
+    inside = _inside_other(placed, 1e-3)
+    near = _inside_other(placed, -1e-3) & ~inside
+    assert inside.sum() > 300                       # a real share of the cloud
+    assert not np.any(_inside_other(kept, 1e-3))
+    assert len(kept) >= len(placed) - inside.sum() - near.sum()
+
+
+@pytest.mark.parametrize('bsdf_b', [{'type': 'twosided', 'bsdf': {'type': 'diffuse'}},
+                                    {'type': 'dielectric'}])
+def test03_two_sided_and_glass_solids_have_no_inside(variants_ad_rgb, bsdf_b):
+    # Cube B two-sided (its back is a surface too) or glass (what it holds is seen): A's
+    # surfels inside it stay, every one (found again by position).
+    scene = overlapping_cubes(bsdf_b)
+    settings = BakeSettings(surfels=6000)
+    placed = np.array(sample_surfels(scene, settings).p).T
+    kept = np.array(bake(scene, settings).device().positions).T
+    on_a = np.abs(np.abs(placed).max(axis=1) - 1.0) < 1e-4
+    a_in_b = placed[on_a & _inside(placed, B_BOX, 1e-3)]
+    assert len(a_in_b) > 100
+    distance = np.linalg.norm(a_in_b[:, None, :] - kept[None, :, :], axis=2).min(axis=1)
+    assert distance.max() < 1e-6
