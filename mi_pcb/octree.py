@@ -28,6 +28,7 @@ from .timing import Stopwatch
 
 #: Bits per axis of the Morton code (3 x 21 = 63 bits in a uint64).
 MORTON_BITS = 21
+
 #: Default cap on octree levels; deeper nodes that still hold more than ``leaf_size``
 #: surfels (coincident points) are cut into leaf-sized chunks instead.
 MAX_DEPTH = MORTON_BITS
@@ -85,7 +86,7 @@ def morton_codes(positions, lo, extent):
 
 @dataclass
 class Octree:
-    """Nodes in depth-first order; surfel ranges refer to the Morton-sorted surfels."""
+    """Nodes in depth-first order; surfel ranges refer to the surfels sorted by key."""
     order: np.ndarray       # (N,) int64: sorted surfel i is input surfel order[i]
     start: np.ndarray       # (M,) int64: first surfel of the node's subtree
     count: np.ndarray       # (M,) int64: surfels in the subtree

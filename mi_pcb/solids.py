@@ -18,6 +18,7 @@ import mitsuba as mi
 import numpy as np
 
 from .direct_light import surfel_offset
+from .surfels import registry_ids
 from .transfers import to_device
 
 #: Rays (of six) that must meet a one-sided surface from behind for a surfel to be inside.
@@ -29,12 +30,11 @@ def _one_sided_table(scene):
     (no back side: opaque and not two-sided). A table, not a BSDF call per hit: the call
     traced every BSDF of the scene into the kernel (5 s to compile for large_scene on
     the CPU). Shapes not listed (an instance's own shapes) count as two-sided."""
-    ids, one_sided = [], []
-    for shape in scene.shapes():
-        ids.append(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
-        one_sided.append(not mi.has_flag(shape.bsdf().flags(), mi.BSDFFlags.BackSide))
-    table = np.zeros(max(ids, default=0) + 1, bool)
-    table[ids] = one_sided
+    shapes = scene.shapes()
+    ids = registry_ids(shapes)
+    table = np.zeros(int(ids.max(initial=0)) + 1, bool)
+    table[ids] = [not mi.has_flag(shape.bsdf().flags(), mi.BSDFFlags.BackSide)
+                  for shape in shapes]
     return to_device(mi.Bool, table, 'one_sided')
 
 

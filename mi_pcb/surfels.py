@@ -122,6 +122,13 @@ def concat(arrays):
     return type(first)(*(dr.concat([a[i] for a in arrays]) for i in range(len(first))))
 
 
+def registry_ids(shapes):
+    """Registry ids (np.uint32) of `shapes`: what a ray's ``si.shape`` and
+    :attr:`SurfelSamples.shape` hold, reinterpreted as mi.UInt32."""
+    return np.array([dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0]
+                     for shape in shapes], np.uint32)
+
+
 def _is_instance(shape):
     return shape.class_name() == 'Instance'
 
@@ -548,8 +555,7 @@ def sample_area(scene, count):
     kind = np.array([(_MESH | _FLIPPED * shape.has_flipped_normals()
                       | _TEXCOORDS * shape.has_vertex_texcoords()) if shape.is_mesh() else 0
                      for shape in shapes], np.uint32)
-    registry_id = np.array([dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0]
-                            for shape in shapes], np.uint32)
+    registry_id = registry_ids(shapes)
     lane_shape = placement.shape[lane_of]
     shape_id = to_device(mi.UInt32, registry_id[lane_shape].astype(np.uint32), 'surfel_shape')
     lane_kind = to_device(mi.UInt32, kind[lane_shape].astype(np.uint32), 'surfel_kind')
