@@ -37,9 +37,15 @@ class BounceSolution:
     tail: bool = False          # whether the closed-form tail was added
 
 
-def _area_dot(area, a, b):
-    """Per-channel area-weighted inner products sum_i area_i a_i b_i (host floats)."""
-    return np.array([dr.sum(area * a[c] * b[c])[0] for c in range(3)], np.float64)
+def _area_dots(area, pairs):
+    """Per-channel area-weighted inner products sum_i area_i a_i b_i of each pair (a, b)
+    of mi.Color3f, as a (pairs, 3) float64 host array: one kernel and one read for all
+    of them (float64 atomics; a host read per sum cost a device sync each)."""
+    sums = dr.zeros(mi.Float64, 3 * len(pairs))
+    for p, (a, b) in enumerate(pairs):
+        for c in range(3):
+            dr.scatter_reduce(dr.ReduceOp.Add, sums, mi.Float64(area * a[c] * b[c]), 3 * p + c)
+    return sums.numpy().reshape(len(pairs), 3)
 
 
 def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
@@ -77,7 +83,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
     glass_ior = cloud.ior if delta_surfels and host_cloud.has_glass else None
     tints = arrivals = None
     light, power = direct, direct_power
-    previous, ratio = None, None
+    previous, previous_change, ratio = None, None, None
     limit = bounces if bounces > 0 else max_bounces
     solution = BounceSolution(radiance=light, sh_power=power)
     elements = None
@@ -104,14 +110,15 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
         solution = BounceSolution(radiance=light, sh_power=power, bounces=bounce)
         if bounces > 0:
             continue
-        change = _area_dot(area, delta, delta)
-        size = _area_dot(area, light, light)
+        # The update's size, the light's, and the update against the last one (whose
+        # own size is the last bounce's `change`).
+        pairs = [(delta, delta), (light, light)] + ([] if previous is None
+                                                    else [(delta, previous)])
+        change, size, *cross = _area_dots(area, pairs)
         if np.all(change <= (tolerance ** 2) * np.maximum(size, 1e-30)):
             break
         if previous is not None:
-            prev_norm = _area_dot(area, previous, previous)
-            new_ratio = np.clip(_area_dot(area, delta, previous) / np.maximum(prev_norm, 1e-30),
-                                0.0, MAX_RATIO)
+            new_ratio = np.clip(cross[0] / np.maximum(previous_change, 1e-30), 0.0, MAX_RATIO)
             # The tail's error is d lambda / (1 - lambda)^2 per unit update: a stability test
             # relative to lambda itself accepted lambda 0.988 for 0.989 in the cube furnace
             # (albedo 0.99: 84 instead of 93), so it is measured against 1 - lambda.
@@ -130,7 +137,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
                 solution = BounceSolution(radiance=light, sh_power=power, bounces=bounce,
                                           ratio=ratio.tolist(), tail=True)
                 break
-        previous = delta
+        previous, previous_change = delta, change
     else:
         if bounces < 0:
             _warn_no_convergence(cloud, limit, ratio)

@@ -1,9 +1,11 @@
 """Spherical harmonics of the octree nodes, summed on the device.
 
-Every surfel adds its area-weighted clamped-cosine lobe (9 coefficients), or that times
-its radiance per RGB channel (27), into its leaf; then each level adds into its parents,
-deepest first (one scatter-add per level). :func:`mi_pcb.octree.build_octree` sums the
-same in numpy on the host; the bake and the bounces use this one.
+Every surfel has its area-weighted clamped-cosine lobe (9 coefficients), or that times
+its radiance per RGB channel (27). A node's surfels are one contiguous range in octree
+order, so a node's sum is the difference of two entries of one float64 prefix sum over
+the surfels (per coefficient): a scan and a gather, whatever the tree's depth.
+:func:`mi_pcb.octree.build_octree` sums the same in numpy on the host; the bake and the
+bounces use this one.
 """
 
 import drjit as dr
@@ -24,45 +26,32 @@ class NodeHarmonics:
     def __init__(self, octree, normals, radii):
         self.node_count = octree.node_count
         self.surfel_count = dr.width(radii)
-        # Each surfel's leaf; the nodes sorted by depth with their parents, and where
-        # each depth's nodes start in that order (uploaded once, sliced on the device).
-        leaves = np.flatnonzero(octree.is_leaf)
-        self.leaf = to_device(mi.UInt32, np.repeat(leaves, octree.count[leaves]).astype(np.uint32),
-                              'leaf')
-        by_depth = np.argsort(octree.depth, kind='stable')
-        self.level_nodes = to_device(mi.UInt32, by_depth.astype(np.uint32), 'level_nodes')
-        self.level_parents = to_device(
-            mi.UInt32, np.maximum(octree.parent[by_depth], 0).astype(np.uint32), 'level_parents')
-        level_start = np.searchsorted(octree.depth[by_depth], np.arange(octree.depth.max() + 2))
-        # (first slot, node count) per level, deepest first (children before parents).
-        self.levels = [(int(level_start[depth]), int(level_start[depth + 1] - level_start[depth]))
-                       for depth in range(int(octree.depth.max()), 0, -1)]
-        # The area-weighted lobe of each surfel, surfel-major (i * 9 + k).
-        surfel_slot = dr.arange(mi.UInt32, self.surfel_count) * SH_COEFFS
+        # Each node's surfel range [start, end) in octree order.
+        self.start = to_device(mi.UInt32, octree.start.astype(np.uint32), 'node_start')
+        self.end = to_device(mi.UInt32, (octree.start + octree.count).astype(np.uint32),
+                             'node_end')
+        # The area-weighted lobe of each surfel, coefficient-major (k * N + i).
         self.lobe = dr.zeros(mi.Float, self.surfel_count * SH_COEFFS)
+        surfel = dr.arange(mi.UInt32, self.surfel_count)
         for k, lobe_k in enumerate(clamped_cosine_sh(normals.x, normals.y, normals.z)):
-            dr.scatter(self.lobe, lobe_k * (dr.pi * radii * radii), surfel_slot + k)
+            dr.scatter(self.lobe, lobe_k * (dr.pi * radii * radii),
+                       surfel + k * self.surfel_count)
         dr.eval(self.lobe)
 
     def _sum(self, values, width):
-        """Per-node sums of `width` values per surfel (mi.Float, surfel-major)."""
-        sums = dr.zeros(mi.Float, self.node_count * width)
-        lane = dr.arange(mi.UInt32, self.surfel_count * width)
-        dr.scatter_reduce(dr.ReduceOp.Add, sums, values,
-                          dr.gather(mi.UInt32, self.leaf, lane // width) * width
-                          + lane % width)
+        """Per-node sums (mi.Float, node-major: node * width + j) of `width` values per
+        surfel, given coefficient-major (j * N + i) as a float32 array."""
+        # One exclusive float64 prefix sum over every coefficient's run of surfels (one
+        # trailing slot so that the last range has an end); float32 would lose the
+        # small nodes' sums in the large partial sums.
+        prefix = dr.prefix_sum(dr.concat([mi.Float64(values), mi.Float64(0.0)]))
+        lane = dr.arange(mi.UInt32, self.node_count * width)
+        node, coefficient = lane // width, lane % width
+        base = coefficient * dr.opaque(mi.UInt32, self.surfel_count)
+        end = dr.gather(mi.Float64, prefix, base + dr.gather(mi.UInt32, self.end, node))
+        start = dr.gather(mi.Float64, prefix, base + dr.gather(mi.UInt32, self.start, node))
+        sums = mi.Float(end - start)
         dr.eval(sums)
-        # Each level adds into its parents, deepest first.
-        for first, count in self.levels:
-            lane = dr.arange(mi.UInt32, count * width)
-            # The level's first slot is opaque: one kernel for every level, not one each.
-            slot = dr.opaque(mi.UInt32, first) + lane // width
-            coefficient = lane % width
-            node = dr.gather(mi.UInt32, self.level_nodes, slot)
-            parent = dr.gather(mi.UInt32, self.level_parents, slot)
-            value = dr.gather(mi.Float, sums, node * width + coefficient)
-            dr.scatter_reduce(dr.ReduceOp.Add, sums, value, parent * width + coefficient)
-            dr.eval(sums)
         return sums
 
     def area(self):
@@ -72,11 +61,13 @@ class NodeHarmonics:
     def power(self, radiance):
         """SH of area x radiance per channel, 27 per node, channel-major (c * 9 + k),
         for surfel radiance `radiance` (mi.Color3f)."""
+        n = dr.opaque(mi.UInt32, self.surfel_count)
         lane = dr.arange(mi.UInt32, self.surfel_count * 3 * SH_COEFFS)
-        surfel, slot = lane // (3 * SH_COEFFS), lane % (3 * SH_COEFFS)
+        # Coefficient-major: lane = (c * 9 + k) * N + i.
+        slot, surfel = lane // n, lane % n
         channel, coefficient = slot // SH_COEFFS, slot % SH_COEFFS
         light = dr.gather(mi.Color3f, radiance, surfel)
         light_channel = dr.select(channel == 0, light.x,
                                   dr.select(channel == 1, light.y, light.z))
-        return self._sum(dr.gather(mi.Float, self.lobe, surfel * SH_COEFFS + coefficient)
+        return self._sum(dr.gather(mi.Float, self.lobe, coefficient * n + surfel)
                          * light_channel, 3 * SH_COEFFS)
