@@ -10,7 +10,7 @@ with the reference (relMSE, and the worst channel's mean bias):
 * ``light``: the surfels' direct light, from ``LIGHT_SAMPLES_FACTOR`` x the light samples;
 * ``density``: the cloud's density, ``SURFELS_FACTOR`` x the surfels;
 * ``raster``: the gather raster's resolution and aliasing, ``RASTER_RES_FACTOR`` x
-  ``raster_res``;
+  ``raster_res`` (at most its range's top);
 * ``clusters``: no clusters (``max_solid_angle`` 0: every surfel splatted as a disc);
 * ``cloud``: those four together;
 * ``indirect``: pcb's indirect light swapped for the path-traced one (reference minus
@@ -42,6 +42,7 @@ from .compare import reference_path
 from .device_info import device_label
 from .images import read_exr, write_exr
 from .metrics import relmse
+from .parameters import parameter
 from .timing import timed
 
 #: Exact versions of the cloud's approximations, as multiples of the render's settings
@@ -96,9 +97,12 @@ def pcb_properties(integrator, max_depth):
 
 def exact_settings(props):
     """Per cloud source, the settings that replace its approximation."""
-    return {'light': {'light_samples': props.get('light_samples', 16) * LIGHT_SAMPLES_FACTOR},
-            'density': {'surfels': props.get('surfels', 200_000) * SURFELS_FACTOR},
-            'raster': {'raster_res': min(64, props.get('raster_res', 8) * RASTER_RES_FACTOR)},
+    def value(name):
+        return props.get(name, parameter('pcb', name).default)
+    raster = parameter('pcb', 'raster_res')
+    return {'light': {'light_samples': value('light_samples') * LIGHT_SAMPLES_FACTOR},
+            'density': {'surfels': value('surfels') * SURFELS_FACTOR},
+            'raster': {'raster_res': min(raster.high, value('raster_res') * RASTER_RES_FACTOR)},
             'clusters': {'max_solid_angle': 0.0}}
 
 

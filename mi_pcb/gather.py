@@ -15,8 +15,8 @@ indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``;
   per pixel (ray-disc), which keeps corners and contact regions free of leaks.
 
 Every element has a solid core (its true cap or disc; per pixel, the nearest core
-wins) and a rim out to ``radius_scale`` (at least ``COVER_SCALE``) times its radius.
-Then each pixel is resolved:
+wins); a disc also has a rim out to ``radius_scale`` (at least ``COVER_SCALE``) times its
+radius. Then each pixel is resolved:
 one that no core covers, or whose nearest rim lies clearly in front of its core (a gap
 between discs, or a silhouette), is ray cast exactly through the octree. A node's
 radiance towards the lane is its power over its projected area (both from spherical
@@ -271,7 +271,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                  e_id=mi.UInt32(zero_u), e_is_node=dr.zeros(mi.Bool, width),
                  e_pos=dr.zeros(mi.Point3f, width), e_nrm=dr.zeros(mi.Vector3f, width),
                  e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
-                 e_cos=mi.Float(zero_f), e_cos_rim=mi.Float(zero_f),
+                 e_cos=mi.Float(zero_f),
                  e_dist=mi.Float(zero_f), cost=mi.UInt32(zero_u))
     names = tuple(state)
 
@@ -339,19 +339,16 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # back sends nothing, and clusters do not occlude by their back); a larger one is
         # opened so that its discs occlude what lies behind them, as they do in the ray cast.
         cull = take_n & (below | (facing_away & small))
-        # Clusters carry a bias (gather +2.1..2.4 % against reference_gather on the Cornell
-        # box at max_solid_angle 0.03). Most of it is the cull above: discs seen from behind
-        # occlude in the reference, a small cluster facing away does not (splatted as a
-        # black cap instead it fell to +0.2 %, but rooms at max_depth -1 went 1-5 % dark:
-        # not kept). Before the octree's normal classes (+1.5 % then, +0.65 % of it with
-        # uniform light, i.e. caps too large), the
-        # node harmonics sum clamped cosines A max(0, n.w) truncated to order 2, 1/4 + cos/2
-        # + 5/16 P2(cos) per unit area, 0.094 instead of 0 at grazing. A cluster straddling
-        # a corner or a solid's edge, one face seen at grazing or from behind, so takes ~9 %
-        # of that face's area and light. Accepting only nodes whose normal cone faces p
-        # wholly (their harmonics are then linear: twice the band-1 part is exact) removes
-        # it (-0.1 %) but doubles the gather's time (4320 -> 9009 loop iterations); the
-        # image means moved by 0.2 % only, so the bias is bounded by a test instead.
+        # Clusters carry a bias against reference_gather (Cornell box, max_solid_angle
+        # 0.03): -1.0..-0.2 % per channel at raster_res 8, -0.3..+0.2 % at 12, since caps
+        # have no rims (see the splat below; with rims +2.1..2.4 %, most of it the cull
+        # above). What is left is the caps' shape: a circle of a node's projected area
+        # misses the corners of a face at a silhouette, which the surface behind fills
+        # (bleeding_room's surfel light -1.1 % in blue, the blue block's silhouettes).
+        # The node harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0
+        # at grazing per unit area); accepting only nodes whose normal cone faces p
+        # wholly (their harmonics are then linear) doubled the gather's time for 0.2 % of
+        # the image means, so the bias is bounded by tests instead (test_gather).
         accept = take_n & ~cull & small
         if holds_mirror is not None:
             accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
@@ -371,17 +368,16 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         ok_n = accept & (area_p > 0)
         omega = area_p / dr.maximum(dist_n * dist_n, 1e-30)
 
-        # New element (surfel or node): set it up and queue the pixel box of its rim.
+        # New element (surfel or node): set it up and queue the pixel box of its cap (a
+        # node) or of its disc's rim (a surfel).
         new = ok_s | ok_n
         ev = dr.select(ok_n, nv, sv)
         e_dist = dr.norm(ev)
         e_dir = ev / dr.maximum(e_dist, 1e-30)
         sin_s = dr.minimum(1.0, sr / dr.maximum(e_dist, 1e-30))
         e_cos = dr.maximum(1.0 - omega / (2.0 * dr.pi), -1.0)
-        e_cos_rim = dr.select(ok_n, dr.maximum(1.0 - omega * (scale * scale) / (2.0 * dr.pi),
-                                               -1.0),
-                              dr.safe_sqrt(1.0 - sin_s * sin_s))
-        i0, i1, j0, j1 = _cap_box(frame.to_local(e_dir), e_cos_rim, res)
+        box_cos = dr.select(ok_n, e_cos, dr.safe_sqrt(1.0 - sin_s * sin_s))
+        i0, i1, j0, j1 = _cap_box(frame.to_local(e_dir), box_cos, res)
         box_w = mi.UInt32(j1 - j0 + 1)
         s['box_i'] = dr.select(new, mi.UInt32(i0), s['box_i'])
         s['box_j'] = dr.select(new, mi.UInt32(j0), s['box_j'])
@@ -396,12 +392,15 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_r'] = dr.select(new, sr, s['e_r'])
         s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
         s['e_cos'] = dr.select(new, e_cos, s['e_cos'])
-        s['e_cos_rim'] = dr.select(new, e_cos_rim, s['e_cos_rim'])
         s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
 
         # 3. Splat one pixel of the pending element's box (a new element starts at once):
-        #    its core (the true disc or cap) is solid, the rim out to radius_scale only
-        #    marks the pixel as disputed.
+        #    its core (the true disc or cap) is solid, a disc's rim out to radius_scale
+        #    only marks the pixel as disputed. A cap has no rim: its own pixels are its
+        #    projected area's. (Caps with rims out to radius_scale sent their silhouettes
+        #    to the exact cast, whose discs at disc_scale reach half a radius past a
+        #    surface's edge, so that the nearer surface took too many pixels: the surfel
+        #    light of bleeding_room's walls 2 % short in red, the Cornell box +0.6 %.)
         splat = active & (s['cursor'] < s['box_size'])
         k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
             + s['cursor'] % s['box_w']
@@ -414,11 +413,10 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         r2 = s['e_r'] * s['e_r']
         core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
         cos_k = dr.dot(d_k, s['e_dir'])
-        core_n, rim_n = cos_k >= s['e_cos'], cos_k >= s['e_cos_rim']
         is_node = s['e_is_node']
         valid = splat & (w_k > 0)
-        core = valid & dr.select(is_node, core_n, core_s)
-        in_rim = valid & ~core & dr.select(is_node, rim_n, rim_s)
+        core = valid & dr.select(is_node, cos_k >= s['e_cos'], core_s)
+        in_rim = valid & ~core & ~is_node & rim_s
         # A disc seen from behind is pushed back a little, as in the exact cast: the
         # inward twin of a two-sided solid's surfel lies on it, and the first of the two
         # splatted took the pixel (black where the twin came first: its order is the

@@ -156,13 +156,13 @@ PARAMETERS = (
     _p('max_solid_angle', 'float', 0.03, 'An octree node whose area over squared distance '
        'is below this (sr) is gathered as one cluster; smaller is slower and more '
        'accurate.', ('pcb',), low=0.0, high=round(4 * math.pi, 4)),
-    _p('raster_res', 'int', 8, 'Pixels per axis of the gather raster (a Nusselt-analog grid '
+    _p('raster_res', 'int', 12, 'Pixels per axis of the gather raster (a Nusselt-analog grid '
        'over the hemisphere, about 0.785 res^2 pixels used; 12 bytes of local memory per '
        'pixel and lane).', ('pcb',), low=2, high=MAX_RASTER_RES),
-    _p('radius_scale', 'float', 1.5, 'Discs and clusters are splatted out to this multiple '
-       'of their radius; the excess only flags pixels for an exact ray cast. Values below '
-       '1.5 act as 1.5 (true-size discs leave gaps between them).', ('pcb',), low=1.0,
-       high=4.0),
+    _p('radius_scale', 'float', 1.5, 'Discs are splatted out to this multiple of their '
+       'radius (clusters as their own projected area); the excess only flags pixels for an '
+       'exact ray cast. Values below 1.5 act as 1.5 (true-size discs leave gaps between '
+       'them).', ('pcb',), low=1.0, high=4.0),
     _p('gather_samples', 'int', 1, 'Samples per pixel that gather indirect light; every '
        'sample of the pixel shares one of these gathers, so more spp clean direct light '
        'and edges without more gathers.', ('pcb',), low=1),

@@ -21,7 +21,7 @@ import drjit as dr
 import mitsuba as mi
 
 #: A grid point stands in for a shading point whose normal is within about 25 degrees of
-#: its own (a curvature the raster's 8 x 8 resolution does not resolve better),
+#: its own (a curvature the gather raster does not resolve better),
 NORMAL_COS = 0.9
 #: which lies on its tangent plane to within this fraction of their distance,
 PLANE_TOLERANCE = 0.05

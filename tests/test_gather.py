@@ -1,5 +1,7 @@
 """The octree gather against the brute-force reference gather, and its helpers."""
 
+import os
+
 import drjit as dr
 import mitsuba as mi
 import numpy as np
@@ -11,6 +13,7 @@ from mi_pcb.raster import make_raster
 from mi_pcb.scenes import cornell_box
 
 from harmonics_reference import node_harmonics
+from paths import SCENES
 
 
 @pytest.fixture
@@ -54,14 +57,12 @@ def test01_octree_gather_converges_to_brute_force(variants_ad_rgb, cornell_cloud
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
                 ref_radiance.mean(axis=1), rel=5e-3)
         if max_solid_angle == 0.03:
-            # The default clusters' bias (see the comment at `accept` in gather.py): a
-            # cluster facing away is culled, where its discs would occlude: +2.1..+2.4 %
-            # here with the octree's nodes of one normal class, whose faces seen from
-            # behind are clusters of their own (+1.3..+1.5 % when nodes mixed facings;
-            # +0.2 % with such clusters splatted as black caps instead, which darkened the
-            # rooms at max_depth -1: not kept); 3 % bounds that plus the tie swaps' 0.5 %.
+            # The default clusters' bias (see the comment at `accept` in gather.py): the
+            # caps' shape at silhouettes, -1.0..+0.2 % per channel here over raster_res 8
+            # to 12 (+2.1..+2.4 % when caps had rims, whose exact casts over-occluded);
+            # 1.5 % bounds that plus the tie swaps' 0.5 %.
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
-                ref_radiance.mean(axis=1), rel=0.03)
+                ref_radiance.mean(axis=1), rel=0.015)
     # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0;
     # at 0 only the tie swaps above remain (a fifth of the pixels, ~10 % apart: ~2 %).
     assert errors[0.1] < 0.12 and errors[0.03] < 0.09 and errors[0.0] < 0.03
@@ -284,3 +285,25 @@ def test08_a_recorded_gather_keeps_its_mirror_reflections(variants_ad_rgb):
     untinted = regather(cloud, n, GatherSettings(), first.elements, new, new_power,
                         rotation=rotation).numpy()
     assert not np.allclose(untinted, fresh, rtol=1e-2)
+
+
+def test09_clusters_keep_the_floor_light_of_a_room(variants_ad_rgb):
+    # bleeding_room (walls lit mostly by the red floor's bounce): the surfels' converged
+    # light with the default clusters against every surfel splatted as a disc
+    # (max_solid_angle 0), area-weighted means. Caps of clusters that had rims sent their
+    # silhouettes to the exact cast, whose discs reach half a radius past a surface's
+    # edge: the blue block's silhouettes hid too much of the floor and the red light was
+    # 2.0 % short. 1 % is what the accuracy target allows the image mean, of which this
+    # light is the indirect part. Not asserted: blue, -1.1 % here, the other side of the
+    # same silhouettes (a circular cap misses a face's corners, which the wall behind
+    # then fills; docs/RESULTS.md).
+    from mi_pcb.bounces import solve_bounces
+    scene = mi.load_file(os.path.join(SCENES, 'bleeding_room.xml'), res=16, max_depth=-1)
+    host = mi_pcb.bake(scene, surfels=10000)
+    area = np.pi * host.radii ** 2
+    red = {}
+    for max_solid_angle in (GatherSettings().max_solid_angle, 0.0):
+        light = solve_bounces(host, GatherSettings(max_solid_angle=max_solid_angle), -1)
+        red[max_solid_angle] = (area * np.array(light.radiance)[0]).sum() / area.sum()
+    clusters, discs = red.values()
+    assert clusters == pytest.approx(discs, rel=0.01)

@@ -9,6 +9,7 @@ import pytest
 
 from mi_pcb.images import read_exr
 from mi_pcb.metrics import relmse
+from mi_pcb.parameters import parameter
 from mi_pcb.scenes import cornell_box
 
 import enclosure
@@ -99,7 +100,7 @@ def test06_parameters_are_validated(variants_ad_rgb):
         with pytest.raises(RuntimeError, match=f"'{name}'"):
             mi.load_dict(dict({'type': 'pcb'}, **props))
     text = str(mi.load_dict({'type': 'pcb', 'max_depth': 4}))
-    assert 'max_depth = 4' in text and 'raster_res = 8' in text
+    assert 'max_depth = 4' in text and "raster_res = %d" % parameter('pcb', 'raster_res').default in text
 
 
 def open_scene(**shapes):
