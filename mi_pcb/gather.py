@@ -341,14 +341,12 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         cull = take_n & (below | (facing_away & small))
         # Clusters carry a bias against reference_gather (Cornell box, max_solid_angle
         # 0.03): -1.0..-0.2 % per channel at raster_res 8, -0.3..+0.2 % at 12, since caps
-        # have no rims (see the splat below; with rims +2.1..2.4 %, most of it the cull
-        # above). What is left is the caps' shape: a circle of a node's projected area
-        # misses the corners of a face at a silhouette, which the surface behind fills
-        # (bleeding_room's surfel light -1.1 % in blue, the blue block's silhouettes).
-        # The node harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0
-        # at grazing per unit area); accepting only nodes whose normal cone faces p
-        # wholly (their harmonics are then linear) doubled the gather's time for 0.2 % of
-        # the image means, so the bias is bounded by tests instead (test_gather).
+        # have no rims (see the splat below; with rims +2.1..2.4 %). Not explained:
+        # bleeding_room's surfel light is -1.1 % in blue against discs alone. The node
+        # harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0 at
+        # grazing per unit area); accepting only nodes whose normal cone faces p wholly
+        # (their harmonics are then linear) doubled the gather's time for 0.2 % of the
+        # image means, so the bias is bounded by tests instead (test_gather).
         accept = take_n & ~cull & small
         if holds_mirror is not None:
             accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
@@ -397,10 +395,11 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # 3. Splat one pixel of the pending element's box (a new element starts at once):
         #    its core (the true disc or cap) is solid, a disc's rim out to radius_scale
         #    only marks the pixel as disputed. A cap has no rim: its own pixels are its
-        #    projected area's. (Caps with rims out to radius_scale sent their silhouettes
-        #    to the exact cast, whose discs at disc_scale reach half a radius past a
-        #    surface's edge, so that the nearer surface took too many pixels: the surfel
-        #    light of bleeding_room's walls 2 % short in red, the Cornell box +0.6 %.)
+        #    projected area's. (With rims out to radius_scale, caps sent the pixels a
+        #    farther core held to the exact cast: the surfel light of bleeding_room's
+        #    walls 2 % short in red, the Cornell box +0.6 %. Why those casts are biased
+        #    is not known: with discs at true size in them it was -2.3 %, so it is not
+        #    the cast discs' reach past an edge.)
         splat = active & (s['cursor'] < s['box_size'])
         k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
             + s['cursor'] % s['box_w']

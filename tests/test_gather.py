@@ -57,10 +57,10 @@ def test01_octree_gather_converges_to_brute_force(variants_ad_rgb, cornell_cloud
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
                 ref_radiance.mean(axis=1), rel=5e-3)
         if max_solid_angle == 0.03:
-            # The default clusters' bias (see the comment at `accept` in gather.py): the
-            # caps' shape at silhouettes, -1.0..+0.2 % per channel here over raster_res 8
-            # to 12 (+2.1..+2.4 % when caps had rims, whose exact casts over-occluded);
-            # 1.5 % bounds that plus the tie swaps' 0.5 %.
+            # The default clusters' bias (see the comment at `accept` in gather.py):
+            # -1.0..+0.2 % per channel here over raster_res 8 to 12 (+2.1..+2.4 % when
+            # caps had rims, which sent pixels to the exact cast); 1.5 % bounds that plus
+            # the tie swaps' 0.5 %.
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
                 ref_radiance.mean(axis=1), rel=0.015)
     # Stated tolerances (relative L1 over the hits of 512 camera rays), tightening towards 0;
@@ -290,13 +290,11 @@ def test08_a_recorded_gather_keeps_its_mirror_reflections(variants_ad_rgb):
 def test09_clusters_keep_the_floor_light_of_a_room(variants_ad_rgb):
     # bleeding_room (walls lit mostly by the red floor's bounce): the surfels' converged
     # light with the default clusters against every surfel splatted as a disc
-    # (max_solid_angle 0), area-weighted means. Caps of clusters that had rims sent their
-    # silhouettes to the exact cast, whose discs reach half a radius past a surface's
-    # edge: the blue block's silhouettes hid too much of the floor and the red light was
-    # 2.0 % short. 1 % is what the accuracy target allows the image mean, of which this
-    # light is the indirect part. Not asserted: blue, -1.1 % here, the other side of the
-    # same silhouettes (a circular cap misses a face's corners, which the wall behind
-    # then fills; docs/RESULTS.md).
+    # (max_solid_angle 0), area-weighted means. When caps of clusters had rims, which
+    # sent the pixels of farther cores to the exact cast, the red light was 2.0 % short.
+    # 1 % is what the accuracy target allows the image mean, of which this light is the
+    # indirect part. Not asserted: blue, -1.1 % here (-0.45 % with rims), left open
+    # (docs/RESULTS.md).
     from mi_pcb.bounces import solve_bounces
     scene = mi.load_file(os.path.join(SCENES, 'bleeding_room.xml'), res=16, max_depth=-1)
     host = mi_pcb.bake(scene, surfels=10000)
