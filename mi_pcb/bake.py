@@ -16,7 +16,7 @@ import numpy as np
 from .direct_light import surfel_lighting
 from .node_harmonics import NodeHarmonics
 from .octree import build_octree
-from .point_cloud import PointCloud, device_arrays, device_cloud
+from .point_cloud import PointCloud, device_arrays, device_cloud, node_ranges
 from .registry import check_variant
 from .settings import BakeSettings
 from .solids import inside_solids
@@ -69,10 +69,11 @@ def bake(scene, settings=None, **params):
     # The node harmonics are summed on the device by the cloud's one NodeHarmonics (the
     # bounces reuse it); the host copy is made only to save the cloud.
     with watch.stage('SH', sync_device=True):
-        harmonics = NodeHarmonics(octree, surfels['normals'], surfels['radii'])
+        ranges = node_ranges(octree)
+        harmonics = NodeHarmonics(octree, surfels['normals'], surfels['radii'], ranges)
         sh_area, sh_power = harmonics.area(), harmonics.power(surfels['radiance'])
     with watch.stage('upload', sync_device=True):
-        device = device_cloud(surfels, octree, sh_area, sh_power)
+        device = device_cloud(surfels, octree, sh_area, sh_power, ranges)
         dr.eval(*device_arrays(device))
     cloud = PointCloud.on_device(device, octree, settings.to_dict(), host=host,
                                  harmonics=harmonics)

@@ -10,26 +10,23 @@ bounces use this one.
 
 import drjit as dr
 import mitsuba as mi
-import numpy as np
 
 from .sh import SH_COEFFS, clamped_cosine_sh
-from .transfers import to_device
 
 
 class NodeHarmonics:
     """Node sums of the surfels' area (9 per node) and power (27) harmonics.
 
     `octree` is a :class:`~mi_pcb.octree.Octree`; `normals` (mi.Vector3f) and `radii`
-    (mi.Float) are the device arrays of its surfels in octree order.
+    (mi.Float) are the device arrays of its surfels in octree order, `ranges` its nodes'
+    surfel ranges on the device (:func:`mi_pcb.point_cloud.node_ranges`).
     """
 
-    def __init__(self, octree, normals, radii):
+    def __init__(self, octree, normals, radii, ranges):
         self.node_count = octree.node_count
         self.surfel_count = dr.width(radii)
-        # Each node's surfel range [start, end) in octree order.
-        self.start = to_device(mi.UInt32, octree.start.astype(np.uint32), 'node_start')
-        self.end = to_device(mi.UInt32, (octree.start + octree.count).astype(np.uint32),
-                             'node_end')
+        # Each node's surfel range [start, start + count) in octree order.
+        self.start, self.count = ranges
         # The area-weighted lobe of each surfel, coefficient-major (k * N + i).
         self.lobe = dr.zeros(mi.Float, self.surfel_count * SH_COEFFS)
         surfel = dr.arange(mi.UInt32, self.surfel_count)
@@ -48,8 +45,9 @@ class NodeHarmonics:
         lane = dr.arange(mi.UInt32, self.node_count * width)
         node, coefficient = lane // width, lane % width
         base = coefficient * dr.opaque(mi.UInt32, self.surfel_count)
-        end = dr.gather(mi.Float64, prefix, base + dr.gather(mi.UInt32, self.end, node))
-        start = dr.gather(mi.Float64, prefix, base + dr.gather(mi.UInt32, self.start, node))
+        first = base + dr.gather(mi.UInt32, self.start, node)
+        end = dr.gather(mi.Float64, prefix, first + dr.gather(mi.UInt32, self.count, node))
+        start = dr.gather(mi.Float64, prefix, first)
         sums = mi.Float(end - start)
         dr.eval(sums)
         return sums

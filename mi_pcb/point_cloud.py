@@ -75,11 +75,21 @@ def device_arrays(device):
             if name not in ('variant', 'surfel_count', 'node_count', 'extent')]
 
 
-def device_cloud(surfels, octree, sh_area, sh_power):
+def node_ranges(octree):
+    """The nodes' surfel ranges on the device, (start, count) as mi.UInt32: uploaded once
+    per cloud, for its traversals and its NodeHarmonics alike."""
+    import mitsuba as mi
+    return (to_device(mi.UInt32, octree.start.astype(np.uint32), 'start'),
+            to_device(mi.UInt32, octree.count.astype(np.uint32), 'count'))
+
+
+def device_cloud(surfels, octree, sh_area, sh_power, ranges=None):
     """A DeviceCloud of surfel arrays already on the device (name -> array, in octree
-    order), the octree's node arrays (uploaded here, once) and its node harmonics."""
+    order), the octree's node arrays (uploaded here, once; `ranges` from
+    :func:`node_ranges` where already uploaded) and its node harmonics."""
     import drjit as dr
     import mitsuba as mi
+    start, count = node_ranges(octree) if ranges is None else ranges
     cone_angle = to_device(mi.Float, octree.cone_angle, 'cone_angle')
     return DeviceCloud(
         variant=mi.variant(), surfel_count=len(octree.order), node_count=octree.node_count,
@@ -87,8 +97,7 @@ def device_cloud(surfels, octree, sh_area, sh_power):
         bbox_min=to_device(mi.Point3f, octree.bbox_min, 'bbox_min'),
         bbox_max=to_device(mi.Point3f, octree.bbox_max, 'bbox_max'),
         skip=to_device(mi.UInt32, octree.skip.astype(np.uint32), 'skip'),
-        start=to_device(mi.UInt32, octree.start.astype(np.uint32), 'start'),
-        count=to_device(mi.UInt32, octree.count.astype(np.uint32), 'count'),
+        start=start, count=count,
         is_leaf=to_device(mi.Bool, octree.is_leaf, 'is_leaf'),
         area=to_device(mi.Float, octree.area, 'area'),
         radius_max=to_device(mi.Float, octree.radius_max, 'radius_max'),
@@ -174,7 +183,8 @@ class PointCloud:
         device = self.device()      # first: a variant switch uploads anew, harmonics too
         if self._harmonics is None:
             from .node_harmonics import NodeHarmonics
-            self._harmonics = NodeHarmonics(self.octree, device.normals, device.radii)
+            self._harmonics = NodeHarmonics(self.octree, device.normals, device.radii,
+                                            (device.start, device.count))
         return self._harmonics
 
     def _any_positive(self, name):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mi_pcb.node_harmonics import NodeHarmonics
+from mi_pcb.point_cloud import node_ranges
 from mi_pcb.octree import build_octree
 from mi_pcb.sh import clamped_cosine_sh, sh_basis, sh_eval
 
@@ -69,7 +70,7 @@ def test04_node_sh_matches_brute_force_integration(variants_ad_rgb):
     t = build_octree(p, nrm, radii, leaf_size=4)
     o = t.order
     harmonics = NodeHarmonics(t, mi.Vector3f(nrm[o].T.astype(np.float32)),
-                              mi.Float(radii[o].astype(np.float32)))
+                              mi.Float(radii[o].astype(np.float32)), node_ranges(t))
     sh_area = harmonics.area().numpy().reshape(-1, 9)
     sh_power = harmonics.power(mi.Color3f(radiance[o].T.astype(np.float32))).numpy() \
         .reshape(-1, 3, 9)
