@@ -41,7 +41,7 @@ import mitsuba as mi
 import numpy as np
 
 from .cli import REFERENCE_DIR, SCENE_DIR, select_variant
-from .compare import load_scene
+from .compare import load_scene, path_reference
 from .gather import device_raster
 from .device_info import device_label
 from .metrics import relmse
@@ -93,24 +93,13 @@ def bench_surfels(resolution, surfels, spp, repeats):
           f'{path_first * 1e3:.1f} ms first')
 
 
-def _path_reference(scene, max_depth, spp):
-    """A path-traced reference on this device, in passes of at most 1024 spp."""
-    integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
-    passes = max(1, spp // 1024)
-    image = None
-    for k in range(passes):
-        img = mi.render(scene, integrator=integrator, spp=spp // passes, seed=1000 + k)
-        image = img if image is None else image + img
-    dr.eval(image)
-    return image / passes
-
-
 def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
     from .denoise import INSTALL_HINT, Denoiser, available
     # Box filter: every method and the reference under the one filter OIDN needs.
     scene = cornell_box(resolution, 'box')
-    ref_seconds, ref = timed(lambda: _path_reference(scene, max_depth, ref_spp))
-    props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels}
+    ref_seconds, ref = timed(lambda: path_reference(scene, max_depth, ref_spp))
+    # No cloud cache: a fresh integrator bakes, so the warm full render holds the bake.
+    props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels, 'cache': ''}
     # First render: JIT compile + bake + bounces + gather.
     integrator = mi.load_dict(props)
     first, _ = timed(lambda: mi.render(scene, integrator=integrator, spp=spp))
@@ -209,7 +198,7 @@ def _launches(scene, integrator, spp):
 def bench_flicker(scene_file, resolution, frames, spp, max_depth, ref_spp):
     from .denoise import Denoiser, available
     scene, _ = load_scene(scene_file, resolution, 'box')
-    ref = np.array(_path_reference(scene, max_depth, ref_spp))
+    ref = np.array(path_reference(scene, max_depth, ref_spp))
     weight = 1.0 / (ref ** 2 + 0.01)
     pcb = mi.load_dict({'type': 'pcb', 'max_depth': max_depth})
     mi.render(scene, integrator=pcb, spp=spp)   # bake once, compile

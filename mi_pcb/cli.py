@@ -239,7 +239,8 @@ def make_parser():
     compare.add_argument('--max-depth', type=int, default=-1)
     compare.add_argument('--pcb-spp', type=int, default=64)
     compare.add_argument('--pcb-ladder', help="pcb settings, ';'-separated, each "
-                         "'key=value,...' (default: mi_pcb.compare.PCB_LADDER)")
+                         "'key=value,...'; the key spp sets a rung's samples per pixel "
+                         "(default: mi_pcb.compare.PCB_LADDER)")
     compare.add_argument('--path-spp', help='comma-separated spp ladder for path')
     compare.add_argument('--ref-spp', type=int, default=4096,
                          help='spp of a reference rendered when none is stored')

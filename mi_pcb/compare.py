@@ -19,6 +19,7 @@ import shutil
 import tempfile
 import time
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 
@@ -78,12 +79,23 @@ def parse_ladder(text):
     return rungs
 
 
+def rung_settings(rung, pcb_spp):
+    """A rung's (integrator properties, spp): the key ``spp`` sets the rung's samples per
+    pixel (else `pcb_spp`); every other key is a pcb parameter."""
+    props = parse_setting(rung)
+    spp = props.pop('spp', pcb_spp)
+    if not isinstance(spp, int) or spp < 1:
+        raise ValueError(f"mi_pcb: spp={spp} must be an integer of at least 1")
+    return props, spp
+
+
 def check_ladder(ladder, max_depth):
     """Loads a pcb integrator for every rung (no bake: that waits for a render), so a bad
     parameter fails before any rendering, naming its rung."""
     for k, rung in enumerate(ladder):
         try:
-            mi.load_dict(dict({'type': 'pcb', 'max_depth': max_depth}, **parse_setting(rung)))
+            props, _ = rung_settings(rung, 1)
+            mi.load_dict(dict({'type': 'pcb', 'max_depth': max_depth}, **props))
         except Exception as error:
             message = ' '.join(str(error).split()).replace('mi_pcb: ', '')
             raise ValueError(f"pcb ladder rung {k + 1} '{rung}': {message}") from None
@@ -123,6 +135,19 @@ def load_scene(scene_file, res, pixel_filter):
     return mi.load_file(scene_file, res=res), 'scene'
 
 
+def path_reference(scene, max_depth, spp, seed=1000):
+    """A path-traced reference on this device, in passes of at most 1024 spp (a single
+    render of more would overflow the wavefront's 2^32 samples at 2000x2000)."""
+    integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
+    passes = -(-spp // 1024)
+    image = None
+    for k in range(passes):
+        img = mi.render(scene, integrator=integrator, spp=spp // passes, seed=seed + k)
+        image = img if image is None else image + img
+        dr.eval(image)
+    return image / passes
+
+
 def evaluate(path, image, ref):
     """Writes `image` to `path` as a half-float EXR to view (clipped to the largest half)
     and returns its errors against `ref`, measured on the float32 image as rendered: the
@@ -154,8 +179,7 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
         ref = read_exr(ref_file)
     else:
         log(f'  {name}: no {ref_file}; rendering a path reference at {ref_spp} spp')
-        integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
-        ref = mi.render(scene, integrator=integrator, spp=ref_spp, seed=12345)
+        ref = path_reference(scene, max_depth, ref_spp, seed=12345)
         os.makedirs(os.path.join(out, 'images'), exist_ok=True)
         ref_file = os.path.join(out, 'images', f'{name}_reference.exr')
         write_exr(ref_file, ref)
@@ -182,22 +206,24 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
 
     os.makedirs(os.path.join(out, 'images'), exist_ok=True)
     # The ladder varies the scene's own pcb settings (surfel_mode, say, for instances).
-    base = {'type': 'pcb', 'max_depth': max_depth}
+    # No cloud cache: every timed run bakes, so pcb's time holds its bake.
+    base = {'type': 'pcb', 'max_depth': max_depth, 'cache': ''}
     own = getattr(scene.integrator(), 'parameters', None)
     if own is not None:
         base.update(surfel_mode=own['surfel_mode'], frustum_scale=own['frustum_scale'])
     for run, setting in enumerate(pcb_ladder):
-        props = dict(base, **parse_setting(setting))
+        own_props, spp = rung_settings(setting, pcb_spp)
+        props = dict(base, **own_props)
         holder = {}
 
         def render_pcb():
             holder['integrator'] = mi.load_dict(props)
-            return mi.render(scene, integrator=holder['integrator'], spp=pcb_spp, seed=run)
+            return mi.render(scene, integrator=holder['integrator'], spp=spp, seed=run)
         first, warm, image = _timed(render_pcb)
         bake = sum(holder['integrator'].timings.values())
-        record('pcb', run, setting, pcb_spp, warm, bake, first, image)
+        record('pcb', run, setting, spp, warm, bake, first, image)
         if denoiser is not None:
-            record_denoised('pcb', run, setting, pcb_spp, warm, bake, image)
+            record_denoised('pcb', run, setting, spp, warm, bake, image)
     path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
     for run, spp in enumerate(path_spp):
         first, warm, image = _timed(lambda: mi.render(scene, integrator=path, spp=spp,

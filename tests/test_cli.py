@@ -141,6 +141,7 @@ def test08_compare_checks_its_whole_command_before_rendering(variants_ad_rgb, tm
     for extra, word in ((['--pcb-ladder', 'surfels=1000;surfels=abc'], 'surfels'),
                         (['--pcb-ladder', 'surfels=1000;raster_res=1'], 'raster_res'),
                         (['--pcb-ladder', 'surfels=1000;surfels'], 'key=value'),
+                        (['--pcb-ladder', 'surfels=1000;spp=0'], 'spp=0'),
                         (['--path-spp', '1,0'], '--path-spp'),
                         (['--ref-spp', '0'], '--ref-spp'),
                         (['--pcb-spp', '0'], '--pcb-spp')):

@@ -32,10 +32,14 @@ def test02_compare_end_to_end(variants_ad_rgb, tmp_path):
     out = tmp_path / 'cmp'
     cmd = [sys.executable, '-m', 'mi_pcb.cli', 'compare', os.path.join(SCENES, 'cornell_box.xml'),
            '-m', variants_ad_rgb, '-o', str(out), '--res', '16', '--references', str(tmp_path),
-           '--pcb-ladder', 'surfels=2000;surfels=4000,raster_res=6', '--path-spp', '1,4',
+           '--pcb-ladder', 'surfels=2000;surfels=4000,raster_res=6,spp=2', '--path-spp', '1,4',
            '--pcb-spp', '4', '--ref-spp', '64']
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    # With a cloud cache set, every timed pcb run still bakes: the cache stays empty.
+    cache = tmp_path / 'cache'
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=600,
+                         env=dict(os.environ, MI_PCB_CACHE=str(cache)))
     assert run.returncode == 0, run.stderr
+    assert not cache.exists() or not os.listdir(cache)
     assert '[1/1]' in run.stdout             # progress
     assert not [f for f in os.listdir(out) if f.startswith('.')]  # no staging folder left
     with open(out / 'compare.csv', newline='') as f:
@@ -53,6 +57,8 @@ def test02_compare_end_to_end(variants_ad_rgb, tmp_path):
     else:
         assert [r['method'] for r in rows] == ['pcb', 'pcb', 'path', 'path']
     assert {r['filter'] for r in rows} == {'box'}
+    # A rung's own spp= replaces --pcb-spp for it alone.
+    assert [int(r['spp']) for r in rows if r['method'] == 'pcb'] == [4, 2]
     ref = read_exr(str(out / 'images' / 'cornell_box_reference.exr'))
     for row in rows:
         # The saved images are half-float copies of the float renders the metrics are
