@@ -7,10 +7,17 @@ crease: thin_blind's creases and the rim of its back wall were 5-9 % dark with t
 
 A surfel is inside when at least INSIDE_VOTES of six rays from it (along its normal,
 against it and along both tangents, from just off its surface) first meet a one-sided
-surface from behind. Two-sided, see-through and glass surfaces have no inside (their
-back is a surface too), so hits on them do not count: a room of two-sided walls whose
-normals point out, or an object inside a glass case, keeps its surfels; so does a floor
-under a one-sided table top (one ray of six).
+surface from behind, or when all six meet an opaque surface (one- or two-sided) from
+behind and no sensor is so enclosed. The second case is the inside of a closed
+two-sided solid, where a two-sided material's back twins face (:mod:`mi_pcb.surfels`):
+unlit, never seen from outside, yet in the octree's nodes beside the lit face 8 mm away
+on thin_blind's slats (the same normal class), so that each cluster of a slat sent half
+its light (thin_blind, 100 000 surfels: the indirect light -7.8 % against path; with the
+slats one-sided, which path renders alike, +0.7 %). Where a sensor is enclosed (a room
+of two-sided walls whose normals point out, seen from inside), such insides stay. See-
+through and glass surfaces have no inside (what they hold is seen), so hits on them
+never count; nor do hits on two-sided surfaces for the first case (an open two-sided
+tube keeps its inner face: its rays along the axis leave it).
 """
 
 import drjit as dr
@@ -25,38 +32,65 @@ from .transfers import to_device
 INSIDE_VOTES = 4
 
 
-def _one_sided_table(scene):
-    """Per shape registry id (mi.Bool, uploaded): whether the shape's BSDF is one-sided
-    (no back side: opaque and not two-sided). A table, not a BSDF call per hit: the call
-    traced every BSDF of the scene into the kernel (5 s to compile for large_scene on
-    the CPU). Shapes not listed (an instance's own shapes) count as two-sided."""
+def _side_tables(scene):
+    """Per shape registry id (mi.Bool each, uploaded): whether the shape's BSDF is
+    one-sided (opaque, no back side), and whether it is opaque at all (no transmission,
+    no null lobe). Tables, not a BSDF call per hit: the call traced every BSDF of the
+    scene into the kernel (5 s to compile for large_scene on the CPU). Shapes not listed
+    (an instance's own shapes) count as see-through."""
     shapes = scene.shapes()
     ids = registry_ids(shapes)
-    table = np.zeros(int(ids.max(initial=0)) + 1, bool)
-    table[ids] = [not mi.has_flag(shape.bsdf().flags(), mi.BSDFFlags.BackSide)
-                  for shape in shapes]
-    return to_device(mi.Bool, table, 'one_sided')
+    one_sided = np.zeros(int(ids.max(initial=0)) + 1, bool)
+    opaque = np.zeros_like(one_sided)
+    for i, shape in zip(ids, shapes):
+        flags = shape.bsdf().flags()
+        opaque[i] = not (mi.has_flag(flags, mi.BSDFFlags.Transmission)
+                         or mi.has_flag(flags, mi.BSDFFlags.Null))
+        one_sided[i] = opaque[i] and not mi.has_flag(flags, mi.BSDFFlags.BackSide)
+    return to_device(mi.Bool, one_sided, 'one_sided'), to_device(mi.Bool, opaque, 'opaque')
+
+
+def _votes(scene, tables, origin, frame):
+    """Of six rays from `origin` (along frame.n, against it, along both tangents): how
+    many first meet a one-sided surface from behind, and how many an opaque one."""
+    one_sided, opaque = tables
+
+    # One ray per loop step (one ray cast in the kernel, not six to compile).
+    def body(k, one, any_opaque):
+        axis = dr.select(k < 2, frame.n, dr.select(k < 4, frame.s, frame.t))
+        direction = dr.select((k & 1) == 0, axis, -axis)
+        si = scene.ray_intersect(mi.Ray3f(origin, direction), mi.RayFlags.Minimal, False)
+        shape = dr.reinterpret_array(mi.UInt32, si.shape)
+        behind = si.is_valid() & (shape < dr.width(opaque)) & (dr.dot(si.n, direction) > 0)
+        behind_opaque = behind & dr.gather(mi.Bool, opaque, shape, behind)
+        behind_one = behind_opaque & dr.gather(mi.Bool, one_sided, shape, behind_opaque)
+        return k + 1, one + mi.UInt32(behind_one), any_opaque + mi.UInt32(behind_opaque)
+
+    zero = dr.zeros(mi.UInt32, dr.width(origin))
+    _, one, any_opaque = dr.while_loop(
+        state=(mi.UInt32(0), zero, mi.UInt32(zero)), cond=lambda k, one, any_opaque: k < 6,
+        body=body, labels=('k', 'one', 'any_opaque'), label='mi_pcb.inside_solids')
+    return one, any_opaque
+
+
+def _sensor_enclosed(scene, tables):
+    """Whether any sensor of the scene sits inside a closed opaque solid (all six axis
+    rays from its origin meet a surface from behind)."""
+    origins = [sensor.world_transform() @ mi.ScalarPoint3f(0.0) for sensor in scene.sensors()]
+    if not origins:
+        return False
+    origin = mi.Point3f(*(np.array(origins, np.float32).T))
+    _, any_opaque = _votes(scene, tables, origin, mi.Frame3f(mi.Vector3f(0, 0, 1)))
+    return bool(dr.any(any_opaque == 6))
 
 
 def inside_solids(scene, samples):
     """Per surfel (mi.Bool) of `samples` (:class:`~mi_pcb.surfels.SurfelSamples`):
     whether it lies inside a closed solid."""
-    one_sided = _one_sided_table(scene)
+    tables = _side_tables(scene)
     origin = samples.p + samples.n * surfel_offset(samples)
-    frame = mi.Frame3f(samples.n)
-
-    # One ray per loop step (one ray cast in the kernel, not six to compile).
-    def body(k, votes):
-        axis = dr.select(k < 2, frame.n, dr.select(k < 4, frame.s, frame.t))
-        direction = dr.select((k & 1) == 0, axis, -axis)
-        si = scene.ray_intersect(mi.Ray3f(origin, direction), mi.RayFlags.Minimal, False)
-        shape = dr.reinterpret_array(mi.UInt32, si.shape)
-        listed = si.is_valid() & (shape < dr.width(one_sided))
-        behind = listed & dr.gather(mi.Bool, one_sided, shape, listed) \
-            & (dr.dot(si.n, direction) > 0)
-        return k + 1, votes + mi.UInt32(behind)
-
-    _, votes = dr.while_loop(state=(mi.UInt32(0), dr.zeros(mi.UInt32, len(samples))),
-                             cond=lambda k, votes: k < 6, body=body, labels=('k', 'votes'),
-                             label='mi_pcb.inside_solids')
-    return votes >= INSIDE_VOTES
+    one, any_opaque = _votes(scene, tables, origin, mi.Frame3f(samples.n))
+    inside = one >= INSIDE_VOTES
+    if not _sensor_enclosed(scene, tables):
+        inside |= any_opaque == 6
+    return inside

@@ -5,7 +5,7 @@
    max_depth 3 and -1.
 2. The raster's pattern: the indirect light (aov) of the default gather against a fine
    one (raster_res 32, 4 gathers per pixel), max_depth 3, box filter, 4 spp. Its error
-   e = mean over RGB of (default - fine) / (fine + 0.05) is the 8x8 raster's error
+   e = mean over RGB of (default - fine) / (fine + 0.05) is the default raster's error
    alone (the direct light is not in it); rho(lag) = sum e(x) e(x + lag) / sum e^2 over
    the overlapping pixels (mean removed), along x and y. Noise that is independent per
    pixel gives rho ~ 0 (+-1/64); a pattern shared by neighbouring shading points, large rho.

@@ -1,10 +1,14 @@
 """No light through walls: a sealed room of thin walls under a bright sky is black
 inside, and surfels inside solids (where walls overlap) are left out of the bake."""
 
+import os
+
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 import pytest
+
+from paths import SCENES
 
 from mi_pcb.bake import bake
 from mi_pcb.settings import BakeSettings
@@ -89,8 +93,10 @@ def test02_surfels_inside_solids_are_left_out(variants_ad_rgb):
 @pytest.mark.parametrize('bsdf_b', [{'type': 'twosided', 'bsdf': {'type': 'diffuse'}},
                                     {'type': 'dielectric'}])
 def test03_two_sided_and_glass_solids_have_no_inside(variants_ad_rgb, bsdf_b):
-    # Cube B two-sided (its back is a surface too) or glass (what it holds is seen): A's
-    # surfels inside it stay, every one (found again by position).
+    # Cube B two-sided or glass (what it holds is seen): A's surfels inside it stay, every
+    # one (found again by position). For two-sided B, only a surfel all six of whose rays
+    # meet an opaque surface from behind is inside (test04); A's surfels in B see their
+    # own cube's face from the front one way.
     scene = overlapping_cubes(bsdf_b)
     settings = BakeSettings(surfels=6000)
     placed = np.array(sample_surfels(scene, settings).p).T
@@ -100,3 +106,27 @@ def test03_two_sided_and_glass_solids_have_no_inside(variants_ad_rgb, bsdf_b):
     assert len(a_in_b) > 100
     distance = np.linalg.norm(a_in_b[:, None, :] - kept[None, :, :], axis=2).min(axis=1)
     assert distance.max() < 1e-6
+
+
+def test04_closed_two_sided_solids_render_as_one_sided_ones(variants_ad_rgb):
+    # thin_blind's slats are closed boxes 8 mm thick with a two-sided material: path
+    # renders them exactly as one-sided ones (their inside is never seen). A two-sided
+    # material's back twins face into such a box, unlit, and sat in the octree's nodes
+    # beside the lit face of the slat's other side (one normal class): clusters of the
+    # slats sent half their light, image mean -1.9 % against the one-sided slats at these
+    # settings. Left out (every ray of six from them meets the box from behind, and no
+    # sensor is inside one), the bake places the same surfels for both: the images agree
+    # up to round-off, which 0.1 % bounds.
+    with open(os.path.join(SCENES, 'thin_blind.xml')) as f:
+        two_sided = f.read()
+    one_sided = two_sided.replace(
+        '<bsdf type="twosided" id="slat"><bsdf type="diffuse">', '<bsdf type="diffuse" id="slat">'
+    ).replace('0.85, 0.8, 0.6"/></bsdf></bsdf>', '0.85, 0.8, 0.6"/></bsdf>')
+    assert one_sided != two_sided and 'twosided' not in one_sided
+    means = []
+    for text in (two_sided, one_sided):
+        scene = mi.load_string(text.replace('filename="include/',
+                                            f'filename="{SCENES}/include/'),
+                               res=32, spp=4, surfels=30000, max_depth=-1)
+        means.append(np.array(mi.render(scene, seed=1))[..., :3].mean())
+    assert means[0] == pytest.approx(means[1], rel=1e-3)
