@@ -18,8 +18,8 @@ from mi_pcb.settings import BakeSettings
 #: What a bake copies: the surfels' geometry down (the host builds the octree), the
 #: octree's order and node arrays up (its surfel ranges once, for the traversals and the
 #: node harmonics alike), besides the placement's inputs, made on the host (its lattice
-#: and the meshes' buffers), and the shapes' one-sidedness and opacity, which the test for surfels
-#: inside solids reads.
+#: and the meshes' buffers), and the shapes' one-sidedness and opacity, which the test
+#: for surfels inside solids reads.
 DOWN = {'positions', 'normals', 'radii'}
 UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'is_leaf', 'area',
       'radius_max', 'normal', 'cone_angle'}
