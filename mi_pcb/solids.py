@@ -79,7 +79,7 @@ def _sensor_enclosed(scene, tables):
     origins = [sensor.world_transform() @ mi.ScalarPoint3f(0.0) for sensor in scene.sensors()]
     if not origins:
         return False
-    origin = mi.Point3f(*(np.array(origins, np.float32).T))
+    origin = mi.Point3f(*np.array(origins, np.float32).reshape(-1, 3).T)
     _, any_opaque = _votes(scene, tables, origin, mi.Frame3f(mi.Vector3f(0, 0, 1)))
     return bool(dr.any(any_opaque == 6))
 

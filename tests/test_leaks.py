@@ -130,3 +130,22 @@ def test04_closed_two_sided_solids_render_as_one_sided_ones(variants_ad_rgb):
                                res=32, spp=4, surfels=30000, max_depth=-1)
         means.append(np.array(mi.render(scene, seed=1))[..., :3].mean())
     assert means[0] == pytest.approx(means[1], rel=1e-3)
+
+
+def test05_a_two_sided_room_seen_from_inside_keeps_its_inner_face(variants_ad_rgb):
+    # A cube of a two-sided diffuse (normals out) around the camera and a point light:
+    # its inner face is the back twins', which test04's rule would leave out but for
+    # the sensor inside (their six rays meet the cube from behind, as the camera's do).
+    # Without them pcb would show the direct light alone, 0.53 of path's image here.
+    # With them it is pcb's own bias at 4000 surfels (+0.6 % measured); 3 % bounds it.
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene', 'box': {'type': 'cube', 'bsdf': {'type': 'twosided',
+                                                         'bsdf': {'type': 'diffuse'}}},
+        'sensor': {'type': 'perspective',
+                   'to_world': T().look_at([0, 0, 0.5], [0, 0, -5], [0, 1, 0]),
+                   'film': {'type': 'hdrfilm', 'width': 16, 'height': 16}},
+        'light': {'type': 'point', 'position': [0.2, 0.3, 0.1], 'intensity': 1.0}})
+    pcb = mi.render(scene, integrator=mi.load_dict({'type': 'pcb', 'surfels': 4000}), spp=16)
+    path = mi.render(scene, integrator=mi.load_dict({'type': 'path'}), spp=1024)
+    assert np.array(pcb).mean() == pytest.approx(np.array(path).mean(), rel=0.03)
