@@ -14,10 +14,10 @@ unlit, never seen from outside, yet in the octree's nodes beside the lit face 8 
 on thin_blind's slats (the same normal class), so that each cluster of a slat sent half
 its light (thin_blind, 100 000 surfels: the indirect light -7.8 % against path; with the
 slats one-sided, which path renders alike, +0.7 %). Where a sensor is enclosed (a room
-of two-sided walls whose normals point out, seen from inside), such insides stay. See-
-through and glass surfaces have no inside (what they hold is seen), so hits on them
-never count; nor do hits on two-sided surfaces for the first case (an open two-sided
-tube keeps its inner face: its rays along the axis leave it).
+of two-sided walls whose normals point out, seen from inside), such insides stay.
+See-through and glass surfaces have no inside (what they hold is seen), so hits on
+them never count; nor do hits on two-sided surfaces for the first case (an open
+two-sided tube keeps its inner face: its rays along the axis leave it).
 """
 
 import drjit as dr
