@@ -95,8 +95,8 @@ def test02_surfels_inside_solids_are_left_out(variants_ad_rgb):
 def test03_two_sided_and_glass_solids_have_no_inside(variants_ad_rgb, bsdf_b):
     # Cube B two-sided or glass (what it holds is seen): A's surfels inside it stay, every
     # one (found again by position). For two-sided B, only a surfel all six of whose rays
-    # meet an opaque surface from behind is inside (test04); A's surfels in B see their
-    # own cube's face from the front one way.
+    # meet an opaque surface from behind is inside (test04); of A's surfels in B, 575 of
+    # 576 had five such rays and one had four (measured), so they stay.
     scene = overlapping_cubes(bsdf_b)
     settings = BakeSettings(surfels=6000)
     placed = np.array(sample_surfels(scene, settings).p).T
@@ -113,8 +113,8 @@ def test04_closed_two_sided_solids_render_as_one_sided_ones(variants_ad_rgb):
     # renders them exactly as one-sided ones (their inside is never seen). A two-sided
     # material's back twins face into such a box, unlit, and sat in the octree's nodes
     # beside the lit face of the slat's other side (one normal class): clusters of the
-    # slats sent half their light, image mean -1.9 % against the one-sided slats at these
-    # settings. Left out (every ray of six from them meets the box from behind, and no
+    # slats sent half their light, image mean -1.75 % against the one-sided slats at these
+    # settings (0.5069 against 0.5159). Left out (every ray of six from them meets the box from behind, and no
     # sensor is inside one), the bake places the same surfels for both: the images agree
     # up to round-off, which 0.1 % bounds.
     with open(os.path.join(SCENES, 'thin_blind.xml')) as f:
