@@ -114,9 +114,9 @@ def test04_closed_two_sided_solids_render_as_one_sided_ones(variants_ad_rgb):
     # material's back twins face into such a box, unlit, and sat in the octree's nodes
     # beside the lit face of the slat's other side (one normal class): clusters of the
     # slats sent half their light, image mean -1.75 % against the one-sided slats at these
-    # settings (0.5069 against 0.5159). Left out (every ray of six from them meets the box from behind, and no
-    # sensor is inside one), the bake places the same surfels for both: the images agree
-    # up to round-off, which 0.1 % bounds.
+    # settings (0.5069 against 0.5159). Left out (every ray of six from them meets the box
+    # from behind, and no sensor is inside one), the bake places the same surfels for
+    # both: the images agree up to round-off, which 0.1 % bounds.
     with open(os.path.join(SCENES, 'thin_blind.xml')) as f:
         two_sided = f.read()
     one_sided = two_sided.replace(
