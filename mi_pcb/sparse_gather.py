@@ -8,9 +8,9 @@ agree, the shading point lies on its tangent plane and both gather the same kind
 light (with the environment's or without: :mod:`mi_pcb.env_light`). Diffuse light is
 interpolated as irradiance (the gather with unit albedo) and multiplied by the shading
 point's own albedo, so textures stay sharp. A sample gathers itself instead where the
-interpolation cannot be trusted: a glossy BSDF (its gather depends on the view), too
-little accepted weight (a silhouette, a crease, another surface), or grid points whose
-light differs too much (contact shadows, light boundaries). Such samples of one pixel
+interpolation cannot be trusted: a glossy BSDF (its gather depends on the view), a grid
+point around it that cannot stand in for it (a silhouette, a crease, another surface),
+or grid points whose light differs too much (contact shadows, light boundaries). Such samples of one pixel
 share the gather of the pixel's first one (of their kind).
 
 :func:`sparse_indirect` needs the per-lane state evaluated (it gathers from it) and
@@ -25,8 +25,10 @@ import mitsuba as mi
 NORMAL_COS = 0.9
 #: which lies on its tangent plane to within this fraction of their distance,
 PLANE_TOLERANCE = 0.05
-#: when the accepted grid points carry at least this share of the bilinear weight,
-MIN_WEIGHT = 0.5
+#: when every grid point with a share of the bilinear weight stands in (interpolation
+#: only, never extrapolation: from the grid points of one side, the light's gradient
+#: times the distance is the error; thin_blind's 7 cm slats, three pixels across, read up
+#: to +75 % where one row of a cell lay on the slat),
 #: and their light differs by at most this contrast, (max - min) / (max + min).
 MAX_CONTRAST = 0.1
 
@@ -66,6 +68,7 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     ao, cost, weight = (dr.zeros(mi.Float, dr.width(p)) for _ in range(3))
     lo = dr.full(mi.Float, dr.inf, dr.width(p))
     hi = dr.zeros(mi.Float, dr.width(p))
+    every = mi.Bool(active)
     for column, row, w in ((c0, r0, (1 - tx) * (1 - ty)), (c1, r0, tx * (1 - ty)),
                            (c0, r1, (1 - tx) * ty), (c1, r1, tx * ty)):
         k = row * columns + column
@@ -77,6 +80,7 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
             (dr.abs(dr.dot(offset, m)) <= PLANE_TOLERANCE * dr.norm(offset) + 1e-7)
         if kind is not None:
             accept &= dr.gather(mi.Bool, grid['kind'], k, valid) == kind
+        every &= accept | (w == 0)
         w = dr.select(accept, w, 0.0)
         light = dr.gather(mi.Color3f, grid['light'], k, accept)
         total += w * light
@@ -89,7 +93,7 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
         lo = dr.select(counted, dr.minimum(lo, level), lo)
         hi = dr.select(counted, dr.maximum(hi, level), hi)
     contrast = dr.select(hi > 0, (hi - lo) / (hi + lo), 0.0)
-    ok = active & (weight >= MIN_WEIGHT) & (contrast <= MAX_CONTRAST)
+    ok = every & (contrast <= MAX_CONTRAST)
     inv = dr.select(weight > 0, dr.rcp(weight), 0.0)
     return total * inv, ao * inv, cost * inv, ok
 

@@ -290,11 +290,11 @@ def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
 def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeypatch):
     # A stand-in gather whose light is linear in the position: under an orthographic
     # camera looking down, positions on a plane are linear in the pixel, so bilinear
-    # interpolation between grid points of one plane is exact; near the box's edges the
-    # grid points of the other surface are refused, and the rest differ by at most the
-    # contrast the interpolation accepts (MAX_CONTRAST), which bounds the error there.
+    # interpolation between grid points of one plane is exact. Near the box's edges a
+    # cell holds grid points of the other surface, and its pixels gather themselves
+    # (exact too): none extrapolates from the grid points of one side, which would err
+    # by the light's gradient times the distance (up to MAX_CONTRAST, 0.1, before).
     from mi_pcb.gather import GatherResult
-    from mi_pcb.sparse_gather import MAX_CONTRAST
 
     def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
         albedo = 1.0 if unit_albedo else si.bsdf().eval_diffuse_reflectance(si, active)
@@ -326,5 +326,4 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     dense, sparse = images[1], images[4]
     error = np.abs(sparse - dense) / np.maximum(dense, 1e-6)
     assert dense.min() > 0.3                        # every pixel sees the floor or the box
-    assert np.mean(error < 1e-4) > 0.85
-    assert error.max() <= MAX_CONTRAST
+    assert error.max() < 1e-4
