@@ -63,7 +63,10 @@ def bake(scene, settings=None, **params):
         order = to_device(mi.UInt32, octree.order.astype(np.uint32), 'order')
         surfels = dict(positions=dr.gather(mi.Point3f, placement.p, order),
                        normals=dr.gather(mi.Vector3f, mi.Vector3f(placement.n), order),
-                       radii=dr.gather(mi.Float, radii, order), **_in_order(light, order))
+                       radii=dr.gather(mi.Float, radii, order),
+                       clip0=dr.gather(mi.Vector3f, placement.clip0, order),
+                       clip1=dr.gather(mi.Vector3f, placement.clip1, order),
+                       **_in_order(light, order))
         dr.eval(*surfels.values())
         host = {name: array[octree.order] for name, array in host.items()}
     # The node harmonics are summed on the device by the cloud's one NodeHarmonics (the

@@ -46,7 +46,7 @@ import numpy as np
 from .parameters import parameter
 from .raster import make_raster
 from .raycast import (BACKFACE_BIAS, NO_HIT, PLANE_TOLERANCE, opaque_constant,
-                      raycast_brute_force, raycast_octree)
+                      raycast_brute_force, raycast_octree, within_edges)
 from .sh import SH_COEFFS, sh_basis
 
 #: Element ids in the raster: surfel index, or node index with this bit set.
@@ -272,7 +272,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                  e_pos=dr.zeros(mi.Point3f, width), e_nrm=dr.zeros(mi.Vector3f, width),
                  e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
                  e_cos=mi.Float(zero_f),
-                 e_dist=mi.Float(zero_f), cost=mi.UInt32(zero_u))
+                 e_dist=mi.Float(zero_f), e_clip0=dr.zeros(mi.Vector3f, width),
+                 e_clip1=dr.zeros(mi.Vector3f, width), cost=mi.UInt32(zero_u))
     names = tuple(state)
 
     def cond(*values):
@@ -391,6 +392,10 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
         s['e_cos'] = dr.select(new, e_cos, s['e_cos'])
         s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
+        # A disc's rim stops at its mesh's edges (a cap has none).
+        for name in ('clip0', 'clip1'):
+            s['e_' + name] = dr.select(new, dr.gather(mi.Vector3f, getattr(cloud, name), js,
+                                                      ok_s), s['e_' + name])
 
         # 3. Splat one pixel of the pending element's box (a new element starts at once):
         #    its core (the true disc or cap) is solid, a disc's rim out to radius_scale
@@ -407,9 +412,11 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         d_k = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, splat))
         cos_m = dr.dot(d_k, s['e_nrm'])
         t_s = dr.dot(s['e_pos'] - p, s['e_nrm']) / cos_m
-        q2 = dr.squared_norm(p + t_s * d_k - s['e_pos'])
+        q_k = p + t_s * d_k - s['e_pos']
+        q2 = dr.squared_norm(q_k)
         front = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
         r2 = s['e_r'] * s['e_r']
+        front &= within_edges(q_k, s['e_clip0'], s['e_clip1'])   # a disc stops at its edges
         core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
         cos_k = dr.dot(d_k, s['e_dir'])
         is_node = s['e_is_node']

@@ -18,17 +18,18 @@ from .transfers import to_device, to_host
 
 #: Surfel arrays, each (N, 3) float32 except radii and ior (N,).
 SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance', 'mirror',
-                 'caustic', 'ior')
+                 'caustic', 'ior', 'clip0', 'clip1')
 
 #: Their Mitsuba array types on the device.
 SURFEL_TYPES = dict(positions='Point3f', normals='Vector3f', radii='Float', albedo='Color3f',
                     emission='Color3f', radiance='Color3f', mirror='Color3f', caustic='Color3f',
-                    ior='Float')
+                    ior='Float', clip0='Vector3f', clip1='Vector3f')
 
 #: 2: surfels hold their mirror reflectance. 3: and the caustic part of their light.
 #: 4: glass surfaces get surfels, which hold their index of refraction.
 #: 5: the octree's first level splits the surfels by normal class; none inside solids.
-FILE_VERSION = 5
+#: 6: surfels hold the mesh edges their rims stop at (mi_pcb.edge_clips).
+FILE_VERSION = 6
 
 
 @dataclass
@@ -48,6 +49,8 @@ class DeviceCloud:
     caustic: object      # mi.Color3f: the part of `radiance` that came by mirrors, glass
     ior: object          # mi.Float: inside over outside index of refraction of glass surfels
                          # (0 elsewhere)
+    clip0: object        # mi.Vector3f: an edge its rim stops at (mi_pcb.edge_clips; 0: none)
+    clip1: object        # mi.Vector3f: a second one
     bbox_min: object     # mi.Point3f
     bbox_max: object     # mi.Point3f
     skip: object         # mi.UInt32
@@ -134,19 +137,22 @@ class PointCloud:
     positions, normals, radii = _HostCopy(), _HostCopy(), _HostCopy()
     albedo, emission, radiance = _HostCopy(), _HostCopy(), _HostCopy()
     mirror, caustic, ior = _HostCopy(), _HostCopy(), _HostCopy()
+    clip0, clip1 = _HostCopy(), _HostCopy()
 
     def __init__(self, positions, normals, radii, albedo, emission, radiance, octree,
-                 settings=None, timings=None, mirror=None, caustic=None, ior=None):
+                 settings=None, timings=None, mirror=None, caustic=None, ior=None,
+                 clip0=None, clip1=None):
         radiance = np.asarray(radiance, np.float32)
+
+        def vectors(values):   # (N, 3), zero where not given
+            return np.zeros_like(radiance) if values is None else np.asarray(values, np.float32)
         self._setup(dict(
             positions=np.asarray(positions, np.float32), normals=np.asarray(normals, np.float32),
             radii=np.asarray(radii, np.float32), albedo=np.asarray(albedo, np.float32),
             emission=np.asarray(emission, np.float32), radiance=radiance,
-            mirror=np.zeros_like(radiance) if mirror is None else np.asarray(mirror, np.float32),
-            caustic=np.zeros_like(radiance) if caustic is None else
-            np.asarray(caustic, np.float32),
+            mirror=vectors(mirror), caustic=vectors(caustic),
             ior=np.zeros(len(radiance), np.float32) if ior is None else
-            np.asarray(ior, np.float32)),
+            np.asarray(ior, np.float32), clip0=vectors(clip0), clip1=vectors(clip1)),
             octree, settings, timings)
 
     @classmethod
@@ -279,9 +285,9 @@ class PointCloud:
                              f"{meta.get('version')}, expected {FILE_VERSION}")
         check_cloud_arrays(path, arrays)
         octree = Octree(**{name: arrays['octree_' + name] for name in Octree.ARRAYS})
-        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:-3]), octree=octree,
+        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:-5]), octree=octree,
                     settings=meta.get('settings'), timings=meta.get('timings'),
-                    mirror=arrays['mirror'], caustic=arrays['caustic'], ior=arrays['ior'])
+                    **{name: arrays[name] for name in SURFEL_ARRAYS[-5:]})
         cloud.scene_key = meta.get('scene_key')
         return cloud
 

@@ -44,10 +44,16 @@ def opaque_constant(dtype, value):
     return constant
 
 
+def within_edges(q, clip0, clip1):
+    """Whether points q of discs (from their centres) lie on the near side of the edges
+    their rims stop at, clip0 and clip1 (see :mod:`mi_pcb.edge_clips`)."""
+    return (dr.dot(q, clip0) <= 1.0) & (dr.dot(q, clip1) <= 1.0)
+
+
 def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
     """Distance key of surfel j's disc along the ray, and whether it beats best_t.
     With `plane` (the normal of a tangent plane through o), only discs whose centre lies
-    above that plane count."""
+    above that plane count. A disc stops at the edges of its mesh (see within_edges)."""
     p = dr.gather(mi.Point3f, cloud.positions, j, active)
     n = dr.gather(mi.Vector3f, cloud.normals, j, active)
     r = dr.gather(mi.Float, cloud.radii, j, active) * radius_scale
@@ -57,6 +63,8 @@ def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
     key = t + dr.select(cos > 0, BACKFACE_BIAS * r, 0.0)
     hit = active & (dr.abs(cos) > 1e-12) & (t > tmin) & (dr.squared_norm(q) <= r * r) \
         & (key < best_t)
+    hit &= within_edges(q, dr.gather(mi.Vector3f, cloud.clip0, j, hit),
+                        dr.gather(mi.Vector3f, cloud.clip1, j, hit))
     if plane is not None:
         # A gather ignores discs centred on or below its tangent plane: the neighbours on
         # its own surface, and the enlarged discs of a convex edge's other face, which

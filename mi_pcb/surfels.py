@@ -12,6 +12,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from .edge_clips import MAX_CLIPS, edge_clips
 from .transfers import to_device
 
 #: Most surfaces one camera ray is followed through.
@@ -42,6 +43,8 @@ class SurfelSamples:
     uv: object      # mi.Point2f
     area: object    # mi.Float: surface the surfel stands for
     shape: object   # mi.UInt32: registry id of the shape (reinterpret as mi.ShapePtr)
+    clip0: object   # mi.Vector3f: where its rim stops (mi_pcb.edge_clips; 0: nowhere)
+    clip1: object   # mi.Vector3f: a second such edge
 
     def __len__(self):
         return dr.width(self.area)
@@ -148,9 +151,11 @@ def _with_back_twins(s):
 
     def cat(x):
         return concat([x, dr.gather(type(x), x, twin)])
-    p, n_geo, uv, area, shape = map(cat, (s.p, s.n_geo, s.uv, s.area, s.shape))
+    p, n_geo, uv, area, shape, clip0, clip1 = map(cat, (s.p, s.n_geo, s.uv, s.area, s.shape,
+                                                         s.clip0, s.clip1))
     n = concat([s.n, -dr.gather(type(s.n), s.n, twin)])
-    return SurfelSamples(p=p, n=n, n_geo=n_geo, uv=uv, area=area, shape=shape)
+    return SurfelSamples(p=p, n=n, n_geo=n_geo, uv=uv, area=area, shape=shape, clip0=clip0,
+                         clip1=clip1)
 
 
 @dataclass
@@ -460,6 +465,7 @@ class _Placement:
     triangle: np.ndarray   # (N,) uint32: a face of the stacked meshes, 0 off meshes
     sample: np.ndarray     # (2, N) float32: (b1, b2) or the Hammersley point
     area: np.ndarray       # (N,) float32
+    clips: np.ndarray      # (N, MAX_CLIPS, 3) float32: mi_pcb.edge_clips, zero off meshes
 
 
 def _place(shapes, areas, counts, is_mesh, meshes):
@@ -477,13 +483,19 @@ def _place(shapes, areas, counts, is_mesh, meshes):
     placement = _Placement(shape=shape_of_surfel,
                            triangle=np.zeros(len(shape_of_surfel), np.uint32),
                            sample=np.zeros((2, len(shape_of_surfel)), np.float32),
-                           area=np.zeros(len(shape_of_surfel), np.float32))
+                           area=np.zeros(len(shape_of_surfel), np.float32),
+                           clips=np.zeros((len(shape_of_surfel), MAX_CLIPS, 3), np.float32))
     if meshes is not None:
         at = (shape_start[mesh_shapes][mesh_of_point] + np.arange(len(mesh_of_point))
               - mesh_point_start[mesh_of_point])
         placement.triangle[at] = triangle
         placement.sample[0, at], placement.sample[1, at] = b1, b2
         placement.area[at] = mesh_area
+        placement.clips[at] = edge_clips(meshes.vertices.astype(np.float64), meshes.faces,
+                                         meshes.mesh_of_face, triangle,
+                                         placement.sample[0, at].astype(np.float64),
+                                         placement.sample[1, at].astype(np.float64),
+                                         placement.area[at].astype(np.float64))
     if len(other_shapes):
         at = np.flatnonzero(~is_mesh[shape_of_surfel])
         placement.sample[0, at], placement.sample[1, at] = hammersley(counts[other_shapes])
@@ -585,10 +597,12 @@ def sample_area(scene, count):
             position, normal, uv = (dr.select(on_mesh, on, off) for on, off in
                                     zip((position, normal, uv), surface))
     twin = dr.arange(mi.UInt32, len(lane_of)) >= dr.opaque(mi.UInt32, surfels)
+    clip0, clip1 = (to_device(mi.Vector3f, placement.clips[lane_of, k], f'surfel_clip{k}')
+                    for k in (0, 1))
     return SurfelSamples(p=position, n=dr.select(twin, -normal, normal), n_geo=normal, uv=uv,
                          area=to_device(mi.Float, placement.area[lane_of].astype(np.float32),
                                         'surfel_area'),
-                         shape=shape_id)
+                         shape=shape_id, clip0=clip0, clip1=clip1)
 
 
 def _camera_rays(sensor, grid, frustum_scale):
@@ -860,7 +874,9 @@ def sample_camera(scene, count, frustum_scale, seed=0):
     per_axis = max(2, int(np.ceil(diameter / line_cell ** 0.5)))
     p, n, uv, area, shape, _ = _camera_mode_surfels(scene, sensor, pinhole, grid, frustum_scale,
                                                     _line_rays(scene, per_axis, seed))
-    s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=area, shape=shape)
+    none = dr.zeros(mi.Vector3f, dr.width(area))   # camera mode: no mesh edges to stop at
+    s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=area, shape=shape, clip0=none,
+                      clip1=mi.Vector3f(none))
     return _with_back_twins(s)
 
 

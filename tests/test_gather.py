@@ -305,3 +305,44 @@ def test09_clusters_keep_the_floor_light_of_a_room(variants_ad_rgb):
         red[max_solid_angle] = (area * np.array(light.radiance)[0]).sum() / area.sum()
     clusters, discs = red.values()
     assert clusters == pytest.approx(discs, rel=0.01)
+
+
+def strip_mesh(length, width):
+    """A flat rectangle length x width in z = 0 as a mesh of two triangles (open edges)."""
+    mesh = mi.Mesh('strip', 4, 2)
+    params = mi.traverse(mesh)
+    x, y = 0.5 * length, 0.5 * width
+    params['vertex_positions'] = mi.Float(np.array(
+        [[-x, -y, 0], [x, -y, 0], [x, y, 0], [-x, y, 0]], np.float32).ravel())
+    params['faces'] = mi.UInt32(np.array([0, 1, 2, 0, 2, 3], np.uint32))
+    params.update()
+    return mi.load_dict({'type': 'scene', 'strip': mesh})
+
+
+@pytest.mark.parametrize('surfels', [20, 160])
+def test10_discs_stop_at_the_edges_of_a_strip(variants_ad_rgb, surfels):
+    # A strip 1 m x 7 cm (a slat of thin_blind's) under one row of discs 3.3 cm in radius
+    # (20 surfels) or three rows of 1.2 cm (160), seen from 5 cm above along its middle:
+    # the gather's covered fraction of the hemisphere (cosine-weighted) against
+    # Mitsuba's rays at the strip itself. Discs whose rims reached past the long edges
+    # covered +21 % and +11 % (the rows lie half a cell inside the edges, the rims 0.85
+    # cells out); stopped at the edges, what is left is the raster's quantization of
+    # the strip's outline, about half a pixel of 12 along each side, averaged over 64
+    # turned rasters: -0.4 % measured. 5 % bounds it.
+    scene = strip_mesh(1.0, 0.07)
+    host = mi_pcb.bake(scene, surfels=surfels, light_samples=1)
+    count = 64
+    points = np.stack([np.linspace(-0.3, 0.3, count), np.zeros(count), np.full(count, 0.05)],
+                      axis=1)
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
+    g = gather(host.device(), p, n, GatherSettings(),
+               rotation=index_rotation(dr.arange(mi.UInt32, count)))
+    # Mitsuba's: cosine-weighted directions on a 256 x 256 stratified grid per point.
+    side = 256
+    u = ((np.arange(side * side) // side + 0.5) / side, (np.arange(side * side) % side + 0.5) / side)
+    local = mi.warp.square_to_cosine_hemisphere(mi.Point2f(*(c.astype(np.float32) for c in u)))
+    down = mi.Vector3f(local.x, local.y, -local.z)
+    exact = np.mean([scene.ray_test(mi.Ray3f(mi.Point3f(*(float(c) for c in q)), down)).numpy()
+                     .mean() for q in points])
+    assert g.occlusion.numpy().mean() == pytest.approx(exact, rel=0.05)
