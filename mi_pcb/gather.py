@@ -123,6 +123,8 @@ class GatherResult:
     radiance: object   # mi.Color3f: sum over pixels of lobe weight x radiance
     occlusion: object  # mi.Float: cosine-weighted covered fraction of the hemisphere
     cost: object       # mi.UInt32: loop iterations (nodes, surfels, pixels)
+    nearness: object = None  # mi.Float: cosine-weighted mean of 1 / distance over the
+                             # covered pixels (Ward's harmonic mean distance is its inverse)
     elements: object = None  # mi.UInt32 (lane * pixel count + q): what each pixel saw
     tints: object = None     # mi.Color3f (as elements): the mirrors' reflectance on the way
     arrivals: object = None  # mi.Vector3f (as elements): the light's direction off the element
@@ -610,7 +612,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
     arrivals = dr.zeros(mi.Vector3f, width * count) if record and follows else None
     lobe_frame = mi.Frame3f(frame.n)
 
-    def body(q, total, covered, cost, depth, ids, rim):
+    def body(q, total, covered, nearness, cost, depth, ids, rim):
         k = dr.gather(mi.UInt32, raster.pixels, q, active)
         element = ids.read(k, active)
         disputed = active & ((element == NO_ELEMENT)
@@ -626,12 +628,12 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
         occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
         element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
                             dr.select(element == BACK_FACE, NO_ELEMENT, element))
+        distance = dr.select(disputed, t_cast, depth.read(k, active))
         arrival, tint, escaped = None, 1.0, None
         if follows:
-            t = dr.select(disputed, t_cast, depth.read(k, active))
             element, last, tint, mirror_visits, escaped = follow_mirrors(
-                cloud, mirror_tint, p, d, t, element, settings, tmin, active, mirror_bounces,
-                glass_ior)
+                cloud, mirror_tint, p, d, distance, element, settings, tmin, active,
+                mirror_bounces, glass_ior)
             arrival = -last
             cost += mirror_visits
         if record:
@@ -662,17 +664,19 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                                 element, lobe, active, arrival, tint, sky)
         total += light
         covered += dr.select(active & occluded, w, 0.0)
+        nearness += dr.select(active & occluded, w / dr.maximum(distance, tmin), 0.0)
         cost += dr.select(disputed, visits, 0)
-        return q + 1, total, covered, cost + 1, depth, ids, rim
+        return q + 1, total, covered, nearness, cost + 1, depth, ids, rim
 
-    q, total, covered, cost, depth, ids, rim = dr.while_loop(
-        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width), cost,
-               depth, ids, rim),
-        cond=lambda q, total, covered, cost, depth, ids, rim: active & (q < count),
-        body=body, labels=('q', 'total', 'covered', 'cost', 'depth', 'ids', 'rim'),
+    q, total, covered, nearness, cost, depth, ids, rim = dr.while_loop(
+        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width),
+               dr.zeros(mi.Float, width), cost, depth, ids, rim),
+        cond=lambda q, total, covered, nearness, cost, depth, ids, rim: active & (q < count),
+        body=body, labels=('q', 'total', 'covered', 'nearness', 'cost', 'depth', 'ids', 'rim'),
         label='mi_pcb.gather_resolve')
     return GatherResult(radiance=total, occlusion=covered / dr.pi, cost=cost,
-                        elements=elements, tints=tints, arrivals=arrivals)
+                        nearness=nearness / dr.pi, elements=elements, tints=tints,
+                        arrivals=arrivals)
 
 
 def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, active=True,

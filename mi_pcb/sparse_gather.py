@@ -8,9 +8,10 @@ agree, the shading point lies on its tangent plane and both gather the same kind
 light (with the environment's or without: :mod:`mi_pcb.env_light`). Diffuse light is
 interpolated as irradiance (the gather with unit albedo) and multiplied by the shading
 point's own albedo, so textures stay sharp. A sample gathers itself instead where the
-interpolation cannot be trusted: a glossy BSDF (its gather depends on the view), a grid
-point around it that cannot stand in for it (a silhouette, a crease, another surface),
-or grid points whose light differs too much (contact shadows, light boundaries). Such samples of one pixel
+interpolation cannot be trusted: a glossy BSDF (its gather depends on the view), grid
+points around it that cannot stand in for it (a silhouette, a crease, another surface)
+where the others lie too far to lend their light from one side, or grid points whose
+light differs too much (contact shadows, light boundaries). Such samples of one pixel
 share the gather of the pixel's first one (of their kind).
 
 :func:`sparse_indirect` needs the per-lane state evaluated (it gathers from it) and
@@ -25,12 +26,18 @@ import mitsuba as mi
 NORMAL_COS = 0.9
 #: which lies on its tangent plane to within this fraction of their distance,
 PLANE_TOLERANCE = 0.05
-#: when every grid point with a share of the bilinear weight stands in (interpolation
-#: only, never extrapolation: from the grid points of one side, the light's gradient
-#: times the distance is the error; thin_blind's 7 cm slats, three pixels across, read up
-#: to +75 % where one row of a cell lay on the slat),
+#: when the grid points with a share of the bilinear weight that stand in carry at least
+#: this share of it,
+MIN_WEIGHT = 0.5
 #: and their light differs by at most this contrast, (max - min) / (max + min).
 MAX_CONTRAST = 0.1
+#: Where some grid point cannot stand in, the others lend their light from one side:
+#: its error is then the light's gradient times the distance, which an irradiance cache
+#: (Ward 1988) bounds by distance / R (R: the gather's harmonic mean distance to what it
+#: saw). Such a grid point lends within MAX_CONTRAST of its R, the error the contrast
+#: test allows. (Lent from any distance, thin_blind's slats, 7 cm across and three pixels
+#: tall, read +75 % where one row of a cell lay on the slat: the slat above is 5 cm off.)
+EXTRAPOLATION = MAX_CONTRAST
 
 
 def grid_size(width, height, spacing):
@@ -68,7 +75,7 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     ao, cost, weight = (dr.zeros(mi.Float, dr.width(p)) for _ in range(3))
     lo = dr.full(mi.Float, dr.inf, dr.width(p))
     hi = dr.zeros(mi.Float, dr.width(p))
-    every = mi.Bool(active)
+    every, near = mi.Bool(active), mi.Bool(active)
     for column, row, w in ((c0, r0, (1 - tx) * (1 - ty)), (c1, r0, tx * (1 - ty)),
                            (c0, r1, (1 - tx) * ty), (c1, r1, tx * ty)):
         k = row * columns + column
@@ -81,6 +88,8 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
         if kind is not None:
             accept &= dr.gather(mi.Bool, grid['kind'], k, valid) == kind
         every &= accept | (w == 0)
+        near &= ~accept | (dr.norm(offset) * dr.gather(mi.Float, grid['nearness'], k, accept)
+                           <= EXTRAPOLATION)
         w = dr.select(accept, w, 0.0)
         light = dr.gather(mi.Color3f, grid['light'], k, accept)
         total += w * light
@@ -93,7 +102,7 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
         lo = dr.select(counted, dr.minimum(lo, level), lo)
         hi = dr.select(counted, dr.maximum(hi, level), hi)
     contrast = dr.select(hi > 0, (hi - lo) / (hi + lo), 0.0)
-    ok = every & (contrast <= MAX_CONTRAST)
+    ok = (every | (near & (weight >= MIN_WEIGHT))) & (contrast <= MAX_CONTRAST)
     inv = dr.select(weight > 0, dr.rcp(weight), 0.0)
     return total * inv, ao * inv, cost * inv, ok
 
@@ -149,8 +158,12 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     g_valid = g_active & dr.gather(mi.Bool, diffuse, grid_lane, g_active)
     g_kind = None if kind is None else dr.gather(mi.Bool, kind, grid_lane, g_active)
     g = gather_at(g_si, g_valid, True, g_kind)
+    # A gather that does not say how near what it saw lies (a stand-in) lends only where
+    # every grid point around a sample does.
+    nearness = dr.inf if g.nearness is None else g.nearness
     grid = dict(p=g_si.p, n=_arrival_normal(g_si), light=g.radiance, ao=1.0 - g.occlusion,
-                cost=mi.Float(g.cost), valid=g_valid)
+                cost=mi.Float(g.cost), valid=g_valid,
+                nearness=dr.zeros(mi.Float, dr.width(g_si.p)) + nearness)
     if kind is not None:
         grid['kind'] = g_kind
     dr.eval(*grid.values())
