@@ -346,3 +346,32 @@ def test10_discs_stop_at_the_edges_of_a_strip(variants_ad_rgb, surfels):
     exact = np.mean([scene.ray_test(mi.Ray3f(mi.Point3f(*(float(c) for c in q)), down)).numpy()
                      .mean() for q in points])
     assert g.occlusion.numpy().mean() == pytest.approx(exact, rel=0.05)
+
+
+def test11_nearness_is_the_mean_inverse_distance(variants_ad_rgb):
+    # 1 m above a square 20 m across, the cosine-weighted mean of 1 / distance (the
+    # inverse of Ward's harmonic mean distance, which bounds how far the sparse gather
+    # lends light) is 2 / (3 h) for an infinite plane, less the square's missing rim:
+    # Mitsuba's rays at the square give it. The raster's pixels take the distance of the
+    # disc or cluster they see: a cluster's centre stands for its extent, an error of
+    # second order in its angular size, up to (size / distance)^2 = max_solid_angle
+    # (0.03): 3 % bounds it (measured +1.6 %).
+    scene = strip_mesh(20.0, 20.0)
+    host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
+    count = 64
+    rng = np.random.default_rng(1)
+    points = np.concatenate([rng.uniform(-1, 1, (count, 2)), np.ones((count, 1))], axis=1)
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
+    g = gather(host.device(), p, n, GatherSettings(),
+               rotation=index_rotation(dr.arange(mi.UInt32, count)))
+    side = 256
+    u = ((np.arange(side * side) // side + 0.5) / side, (np.arange(side * side) % side + 0.5) / side)
+    local = mi.warp.square_to_cosine_hemisphere(mi.Point2f(*(c.astype(np.float32) for c in u)))
+    down = mi.Vector3f(local.x, local.y, -local.z)
+    exact = []
+    for q in points:
+        si = scene.ray_intersect(mi.Ray3f(mi.Point3f(*(float(c) for c in q)), down))
+        exact.append(np.where(si.is_valid().numpy(), 1.0 / si.t.numpy(), 0.0).mean())
+    assert np.mean(exact) == pytest.approx(2.0 / 3.0, rel=0.01)   # the plane's 2 / (3 h)
+    assert g.nearness.numpy().mean() == pytest.approx(np.mean(exact), rel=0.03)

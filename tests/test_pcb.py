@@ -287,21 +287,29 @@ def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
     assert pcb.cloud() is cloud
 
 
-def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeypatch):
+@pytest.mark.parametrize('nearness', [None, 1e3, 0.0])
+def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeypatch,
+                                                         nearness):
     # A stand-in gather whose light is linear in the position: under an orthographic
     # camera looking down, positions on a plane are linear in the pixel, so bilinear
     # interpolation between grid points of one plane is exact. Near the box's edges a
-    # cell holds grid points of the other surface, and its pixels gather themselves
-    # (exact too): none extrapolates from the grid points of one side, which would err
-    # by the light's gradient times the distance (up to MAX_CONTRAST, 0.1, before).
+    # cell holds grid points of the other surface. Where the gathers say what they saw
+    # lies near (nearness 1e3: 1 mm off), or do not say (None), its pixels gather
+    # themselves (exact too): none extrapolates from the grid points of one side, which
+    # errs by the light's gradient times the distance. Where it lies far (nearness 0),
+    # the grid points of one side lend their light, within the contrast the
+    # interpolation accepts (MAX_CONTRAST), which bounds the error there.
     from mi_pcb.gather import GatherResult
+    from mi_pcb.sparse_gather import MAX_CONTRAST
 
     def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
         albedo = 1.0 if unit_albedo else si.bsdf().eval_diffuse_reflectance(si, active)
         light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
+        width = dr.width(si.p)
         return GatherResult(radiance=dr.select(active, albedo * light, 0.0),
-                            occlusion=dr.zeros(mi.Float, dr.width(si.p)),
-                            cost=dr.zeros(mi.UInt32, dr.width(si.p)))
+                            occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
+                            nearness=None if nearness is None else dr.full(mi.Float, nearness,
+                                                                           width))
 
     scene = mi.load_dict({
         'type': 'scene',
@@ -326,4 +334,8 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     dense, sparse = images[1], images[4]
     error = np.abs(sparse - dense) / np.maximum(dense, 1e-6)
     assert dense.min() > 0.3                        # every pixel sees the floor or the box
-    assert error.max() < 1e-4
+    if nearness == 0.0:
+        assert np.mean(error < 1e-4) > 0.85
+        assert 1e-3 < error.max() <= MAX_CONTRAST  # some pixels were lent light
+    else:
+        assert error.max() < 1e-4
