@@ -394,7 +394,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
         s['e_cos'] = dr.select(new, e_cos, s['e_cos'])
         s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
-        # A disc's rim stops at its mesh's edges (a cap has none).
+        # A disc stops at its mesh's edges (a cap has none).
         for name in ('clip0', 'clip1'):
             s['e_' + name] = dr.select(new, dr.gather(mi.Vector3f, getattr(cloud, name), js,
                                                       ok_s), s['e_' + name])

@@ -35,8 +35,9 @@ MAX_CONTRAST = 0.1
 #: its error is then the light's gradient times the distance, which an irradiance cache
 #: (Ward 1988) bounds by distance / R (R: the gather's harmonic mean distance to what it
 #: saw). Such a grid point lends within MAX_CONTRAST of its R, the error the contrast
-#: test allows. (Lent from any distance, thin_blind's slats, 7 cm across and three pixels
-#: tall, read +75 % where one row of a cell lay on the slat: the slat above is 5 cm off.)
+#: test allows. (Lent from any distance, the top face of a thin_blind slat, 7 cm across
+#: and three pixels tall, read 0.52 where path reads 0.30, and 0.44 with a gather at
+#: every pixel, where one row of a cell lay on the slat: the slat above is 5 cm off.)
 EXTRAPOLATION = MAX_CONTRAST
 
 
