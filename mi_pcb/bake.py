@@ -14,6 +14,7 @@ import mitsuba as mi
 import numpy as np
 
 from .direct_light import surfel_lighting
+from .edge_clips import CLIP_ARRAYS
 from .node_harmonics import NodeHarmonics
 from .octree import build_octree
 from .point_cloud import PointCloud, device_arrays, device_cloud, node_ranges
@@ -64,8 +65,8 @@ def bake(scene, settings=None, **params):
         surfels = dict(positions=dr.gather(mi.Point3f, placement.p, order),
                        normals=dr.gather(mi.Vector3f, mi.Vector3f(placement.n), order),
                        radii=dr.gather(mi.Float, radii, order),
-                       clip0=dr.gather(mi.Vector3f, placement.clip0, order),
-                       clip1=dr.gather(mi.Vector3f, placement.clip1, order),
+                       **{name: dr.gather(mi.Vector3f, getattr(placement, name), order)
+                          for name in CLIP_ARRAYS},
                        **_in_order(light, order))
         dr.eval(*surfels.values())
         host = {name: array[octree.order] for name, array in host.items()}

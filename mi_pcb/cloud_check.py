@@ -3,10 +3,12 @@ the file, so a truncated, mismatched or corrupted file never renders silently wr
 
 import numpy as np
 
+from .edge_clips import CLIP_ARRAYS
+
 #: Shape of each array: 'N' surfels, 'M' nodes.
 SHAPES = {'positions': ('N', 3), 'normals': ('N', 3), 'radii': ('N',), 'albedo': ('N', 3),
           'emission': ('N', 3), 'radiance': ('N', 3), 'mirror': ('N', 3), 'caustic': ('N', 3),
-          'ior': ('N',), 'clip0': ('N', 3), 'clip1': ('N', 3),
+          'ior': ('N',), **{name: ('N', 3) for name in CLIP_ARRAYS},
           'octree_order': ('N',), 'octree_start': ('M',), 'octree_count': ('M',),
           'octree_skip': ('M',), 'octree_parent': ('M',), 'octree_depth': ('M',),
           'octree_is_leaf': ('M',), 'octree_bbox_min': ('M', 3), 'octree_bbox_max': ('M', 3),

@@ -10,37 +10,53 @@ in the gather's casts, 43 % more slat than there is: the light of the slat below
 So the gather and the ray casts stop a disc at such an edge. Each surfel keeps up to
 MAX_CLIPS edge lines, in its plane, as c = v / |v|^2 (v from the surfel's centre to the
 line, at right angles to it); a point q of the disc (from its centre) is part of it where
-q . c <= 1 for each. An edge is kept only where the disc, cut there, still covers its
-lattice cell (see MIN_DISTANCE): a strip far narrower than a disc (a slat's 8 mm side
-under discs of 3.6 cm) keeps its whole disc, whose area is the strip's.
+q . c <= 1 for each. An edge cuts a disc only where the disc, cut there, still covers its
+lattice cell (see min_distance): a strip far narrower than a disc (a slat's 8 mm side
+under discs of 3.6 cm) keeps its whole disc, whose overhang past the strip's sides makes
+up, in area, for the gaps between its few discs along it.
 
 The edges a surfel may be clipped by are the open ones of its triangle and of the
 triangles that continue it across its other edges (a quad's two halves, a tessellated
 plane's first ring). An edge is open where no other triangle of the mesh meets it, more
-than two do, or the one that does lies at more than CREASE_COS to it. A line is used only
-where the surfel's foot on it lies within the edge, so a non-convex outline is never cut
-across the surface it bounds.
+than two do, or the one that does folds away by more than CREASE_COS (the signed angle
+of consistently wound normals: a fin folded back onto itself is open). Triangles of no
+area neither meet nor continue anything. A line is used only where the surfel's foot on
+it lies within the edge. Not handled: at a reflex corner of a non-convex outline (an
+L-shaped plate), an edge's line runs on past the corner and may cut surface there; meshes
+only (Mitsuba's ``rectangle``, ``disk`` and ``sphere`` shapes, and camera-mode surfels,
+which come from ray hits, carry no edge lines).
 """
 
-import numpy as np
+import functools
 
-from .gather import COVER_SCALE
+import numpy as np
 
 #: An edge between triangles whose normals are further apart than this cosine (about 25
 #: degrees, as the sparse gather's NORMAL_COS: a fold the gather raster does not resolve
 #: better) is a crease: the discs of either side stop there.
 CREASE_COS = 0.9
 
-#: Edge lines kept per surfel (a strip's two sides, or a corner's two edges).
-MAX_CLIPS = 2
+#: Edge lines kept per surfel (a strip's two sides and its end, or a corner's two edges).
+MAX_CLIPS = 3
+
+#: The surfel arrays that hold them (mi.Vector3f each, zero where no edge clips).
+CLIP_ARRAYS = tuple(f'clip{k}' for k in range(MAX_CLIPS))
+
+#: Surfels whose clips are computed at once (bounds the host memory: about 2 kB each).
+CHUNK = 1 << 16
 
 
-def _min_distance(scale):
-    """The least distance x (in disc radii) from an edge at which a disc's rim of `scale`
-    radii, cut at the edge, still reaches the far corners of a lattice cell of the disc's
-    area (pi radii^2) whose side lies on the edge (the lattice's rows lie half a cell
-    inside a piece's sides, so the cell is 2 x by pi / (2 x)): (pi / (4 x))^2 + x^2 =
-    scale^2, on the branch below the square cell's x = sqrt(pi) / 2. By bisection."""
+@functools.lru_cache(maxsize=None)
+def min_distance():
+    """Edges nearer than this many disc radii do not cut the disc (0.57): its cell is a
+    strip narrower than the disc, which its rim, cut, no longer covers. The least distance
+    x from an edge at which a rim of COVER_SCALE radii (the smallest), cut at the edge,
+    still reaches the far corners of a lattice cell of the disc's area (pi radii^2) whose
+    side lies on the edge (the lattice's rows lie half a cell inside a piece's sides, so
+    the cell is 2 x by pi / (2 x)): (pi / (4 x))^2 + x^2 = COVER_SCALE^2, on the branch
+    below the square cell's x = sqrt(pi) / 2. By bisection."""
+    from .gather import COVER_SCALE     # here: gather imports this module
+    scale = COVER_SCALE
     lo, hi = 1e-3, np.sqrt(np.pi) / 2
     for _ in range(60):
         x = 0.5 * (lo + hi)
@@ -48,16 +64,11 @@ def _min_distance(scale):
     return hi
 
 
-#: Edges nearer than this many disc radii do not cut the disc (0.57 at COVER_SCALE 1.5,
-#: the smallest rim): its cell is a strip narrower than the disc, and cut, the discs
-#: would leave gaps along it.
-MIN_DISTANCE = _min_distance(COVER_SCALE)
-
 
 def _welded(vertices, mesh_of_vertex):
     """Vertex ids that are equal where positions (float32) and meshes are."""
     keys = np.empty((len(vertices), 4), np.float32)
-    keys[:, :3] = vertices
+    keys[:, :3] = vertices + np.float32(0.0)       # -0.0 as +0.0
     keys.view(np.int32)[:, 3] = mesh_of_vertex
     _, ids = np.unique(keys.view(np.dtype((np.void, 16))).ravel(), return_inverse=True)
     return ids.ravel().astype(np.int64)
@@ -72,9 +83,13 @@ def open_edges(vertices, faces, mesh_of_face):
     ids = _welded(vertices.astype(np.float32), mesh_of_vertex)[faces]   # (T, 3)
     corners = vertices[faces]
     normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
-    a, b = ids[:, [1, 2, 0]], ids[:, [2, 0, 1]]
-    key = (np.minimum(a, b) * (int(ids.max()) + 1) + np.maximum(a, b)).ravel()
+    length = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal /= np.maximum(length, 1e-300)
+    # Edges run from corner k + 1 to k + 2; those of triangles of no area are left out.
+    a, b = ids[:, [1, 2, 0]].ravel(), ids[:, [2, 0, 1]].ravel()
+    real = np.repeat(length[:, 0] > 0, 3)
+    key = np.where(real, np.minimum(a, b) * (int(ids.max()) + 1) + np.maximum(a, b), -1
+                   - np.arange(3 * triangles))
     order = np.argsort(key, kind='stable')
     sorted_key = key[order]
     starts = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
@@ -84,8 +99,11 @@ def open_edges(vertices, faces, mesh_of_face):
     two = starts[size == 2]
     partner[order[two]], partner[order[two + 1]] = order[two + 1], order[two]
     other = np.where(partner >= 0, partner // 3, -1)
-    cos = np.abs(np.einsum('ij,ij->i', normal[np.arange(triangles).repeat(3)],
-                           normal[np.maximum(other, 0)]))
+    # Consistently wound neighbours run along their shared edge in opposite directions;
+    # where they run alike, one normal is flipped.
+    wound = np.where(a[np.maximum(partner, 0)] == b, 1.0, -1.0)
+    cos = wound * np.einsum('ij,ij->i', normal[np.arange(triangles).repeat(3)],
+                            normal[np.maximum(other, 0)])
     continues = (other >= 0) & (cos >= CREASE_COS)
     return ~continues.reshape(triangles, 3), np.where(continues, other, -1).reshape(triangles, 3)
 
@@ -113,8 +131,17 @@ def edge_clips(vertices, faces, mesh_of_face, triangle, b1, b2, area):
     if len(triangle) == 0:
         return clips
     is_open, across = open_edges(vertices, faces, mesh_of_face)
-    tri, k, valid = _candidate_edges(faces, is_open, across)
-    tri, k, valid = tri[triangle], k[triangle], valid[triangle]            # (N, 12)
+    slots = _candidate_edges(faces, is_open, across)
+    for first in range(0, len(triangle), CHUNK):
+        part = slice(first, first + CHUNK)
+        clips[part] = _clips(vertices, faces, slots, triangle[part], b1[part], b2[part],
+                             area[part])
+    return clips
+
+
+def _clips(vertices, faces, slots, triangle, b1, b2, area):
+    """edge_clips for one chunk of surfels, from the triangles' candidate edge slots."""
+    tri, k, valid = (slot[triangle] for slot in slots)                    # (N, 12)
     corners = vertices[faces[triangle]]                                    # (N, 3, 3)
     x = corners[:, 0] * (1.0 - b1 - b2)[:, None] + corners[:, 1] * b1[:, None] \
         + corners[:, 2] * b2[:, None]
@@ -132,11 +159,10 @@ def edge_clips(vertices, faces, mesh_of_face, triangle, b1, b2, area):
     v = start + along[..., None] * edge                 # the foot, from the surfel
     distance = np.linalg.norm(v, axis=2)
     keep = valid & (length2 > 0) & (along >= 0) & (along <= 1) \
-        & (distance >= MIN_DISTANCE * radius[:, None]) & (distance > 0)
+        & (distance >= min_distance() * radius[:, None]) & (distance > 0)
     distance = np.where(keep, distance, np.inf)
     nearest = np.argsort(distance, axis=1, kind='stable')[:, :MAX_CLIPS]
     rows = np.arange(len(triangle))[:, None]
     chosen = np.isfinite(distance[rows, nearest])
     c = v[rows, nearest] / np.where(chosen, distance[rows, nearest] ** 2, 1.0)[..., None]
-    clips[:] = np.where(chosen[..., None] & np.isfinite(c), c, 0.0)
-    return clips
+    return np.where(chosen[..., None] & np.isfinite(c), c, 0.0).astype(np.float32)

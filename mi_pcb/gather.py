@@ -45,6 +45,7 @@ import numpy as np
 
 from .parameters import parameter
 from .raster import make_raster
+from .edge_clips import CLIP_ARRAYS
 from .raycast import (BACKFACE_BIAS, NO_HIT, PLANE_TOLERANCE, opaque_constant,
                       raycast_brute_force, raycast_octree, within_edges)
 from .sh import SH_COEFFS, sh_basis
@@ -123,8 +124,9 @@ class GatherResult:
     radiance: object   # mi.Color3f: sum over pixels of lobe weight x radiance
     occlusion: object  # mi.Float: cosine-weighted covered fraction of the hemisphere
     cost: object       # mi.UInt32: loop iterations (nodes, surfels, pixels)
-    nearness: object = None  # mi.Float: cosine-weighted mean of 1 / distance over the
-                             # covered pixels (Ward's harmonic mean distance is its inverse)
+    nearness: object = None  # mi.Float: cosine-weighted mean over the hemisphere of
+                             # 1 / distance (0 where uncovered): 1 / Ward's harmonic mean
+                             # distance
     elements: object = None  # mi.UInt32 (lane * pixel count + q): what each pixel saw
     tints: object = None     # mi.Color3f (as elements): the mirrors' reflectance on the way
     arrivals: object = None  # mi.Vector3f (as elements): the light's direction off the element
@@ -274,8 +276,9 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                  e_pos=dr.zeros(mi.Point3f, width), e_nrm=dr.zeros(mi.Vector3f, width),
                  e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
                  e_cos=mi.Float(zero_f),
-                 e_dist=mi.Float(zero_f), e_clip0=dr.zeros(mi.Vector3f, width),
-                 e_clip1=dr.zeros(mi.Vector3f, width), cost=mi.UInt32(zero_u))
+                 e_dist=mi.Float(zero_f),
+                 **{'e_' + name: dr.zeros(mi.Vector3f, width) for name in CLIP_ARRAYS},
+                 cost=mi.UInt32(zero_u))
     names = tuple(state)
 
     def cond(*values):
@@ -395,7 +398,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_cos'] = dr.select(new, e_cos, s['e_cos'])
         s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
         # A disc stops at its mesh's edges (a cap has none).
-        for name in ('clip0', 'clip1'):
+        for name in CLIP_ARRAYS:
             s['e_' + name] = dr.select(new, dr.gather(mi.Vector3f, getattr(cloud, name), js,
                                                       ok_s), s['e_' + name])
 
@@ -418,7 +421,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         q2 = dr.squared_norm(q_k)
         front = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
         r2 = s['e_r'] * s['e_r']
-        front &= within_edges(q_k, s['e_clip0'], s['e_clip1'])   # a disc stops at its edges
+        front &= within_edges(q_k, [s['e_' + name] for name in CLIP_ARRAYS])   # its edges
         core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
         cos_k = dr.dot(d_k, s['e_dir'])
         is_node = s['e_is_node']

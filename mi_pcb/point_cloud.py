@@ -12,23 +12,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cloud_check import check_cloud_arrays
+from .edge_clips import CLIP_ARRAYS
 from .octree import Octree
 from .sh import SH_COEFFS
 from .transfers import to_device, to_host
 
 #: Surfel arrays, each (N, 3) float32 except radii and ior (N,).
 SURFEL_ARRAYS = ('positions', 'normals', 'radii', 'albedo', 'emission', 'radiance', 'mirror',
-                 'caustic', 'ior', 'clip0', 'clip1')
+                 'caustic', 'ior') + CLIP_ARRAYS
 
 #: Their Mitsuba array types on the device.
 SURFEL_TYPES = dict(positions='Point3f', normals='Vector3f', radii='Float', albedo='Color3f',
                     emission='Color3f', radiance='Color3f', mirror='Color3f', caustic='Color3f',
-                    ior='Float', clip0='Vector3f', clip1='Vector3f')
+                    ior='Float', **{name: 'Vector3f' for name in CLIP_ARRAYS})
 
 #: 2: surfels hold their mirror reflectance. 3: and the caustic part of their light.
 #: 4: glass surfaces get surfels, which hold their index of refraction.
 #: 5: the octree's first level splits the surfels by normal class; none inside solids.
-#: 6: surfels hold the mesh edges their rims stop at (mi_pcb.edge_clips).
+#: 6: surfels hold the mesh edges their discs stop at (mi_pcb.edge_clips).
 FILE_VERSION = 6
 
 
@@ -49,8 +50,9 @@ class DeviceCloud:
     caustic: object      # mi.Color3f: the part of `radiance` that came by mirrors, glass
     ior: object          # mi.Float: inside over outside index of refraction of glass surfels
                          # (0 elsewhere)
-    clip0: object        # mi.Vector3f: an edge its rim stops at (mi_pcb.edge_clips; 0: none)
+    clip0: object        # mi.Vector3f: an edge its disc stops at (mi_pcb.edge_clips; 0: none)
     clip1: object        # mi.Vector3f: a second one
+    clip2: object        # mi.Vector3f: a third
     bbox_min: object     # mi.Point3f
     bbox_max: object     # mi.Point3f
     skip: object         # mi.UInt32
@@ -137,11 +139,11 @@ class PointCloud:
     positions, normals, radii = _HostCopy(), _HostCopy(), _HostCopy()
     albedo, emission, radiance = _HostCopy(), _HostCopy(), _HostCopy()
     mirror, caustic, ior = _HostCopy(), _HostCopy(), _HostCopy()
-    clip0, clip1 = _HostCopy(), _HostCopy()
+    clip0, clip1, clip2 = _HostCopy(), _HostCopy(), _HostCopy()
 
     def __init__(self, positions, normals, radii, albedo, emission, radiance, octree,
                  settings=None, timings=None, mirror=None, caustic=None, ior=None,
-                 clip0=None, clip1=None):
+                 **clips):
         radiance = np.asarray(radiance, np.float32)
 
         def vectors(values):   # (N, 3), zero where not given
@@ -152,7 +154,8 @@ class PointCloud:
             emission=np.asarray(emission, np.float32), radiance=radiance,
             mirror=vectors(mirror), caustic=vectors(caustic),
             ior=np.zeros(len(radiance), np.float32) if ior is None else
-            np.asarray(ior, np.float32), clip0=vectors(clip0), clip1=vectors(clip1)),
+            np.asarray(ior, np.float32),
+            **{name: vectors(clips.pop(name, None)) for name in CLIP_ARRAYS}),
             octree, settings, timings)
 
     @classmethod
@@ -285,9 +288,9 @@ class PointCloud:
                              f"{meta.get('version')}, expected {FILE_VERSION}")
         check_cloud_arrays(path, arrays)
         octree = Octree(**{name: arrays['octree_' + name] for name in Octree.ARRAYS})
-        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:-5]), octree=octree,
+        cloud = cls(*(arrays[name] for name in SURFEL_ARRAYS[:6]), octree=octree,
                     settings=meta.get('settings'), timings=meta.get('timings'),
-                    **{name: arrays[name] for name in SURFEL_ARRAYS[-5:]})
+                    **{name: arrays[name] for name in SURFEL_ARRAYS[6:]})
         cloud.scene_key = meta.get('scene_key')
         return cloud
 

@@ -12,6 +12,8 @@ opened (step to the next index); a leaf queues its surfels, tested one per itera
 import drjit as dr
 import mitsuba as mi
 
+from .edge_clips import CLIP_ARRAYS
+
 #: Marks "no surfel" in hit indices.
 NO_HIT = 0xFFFFFFFF
 
@@ -44,10 +46,13 @@ def opaque_constant(dtype, value):
     return constant
 
 
-def within_edges(q, clip0, clip1):
+def within_edges(q, clips):
     """Whether points q of discs (from their centres) lie on the near side of the edges
-    their rims stop at, clip0 and clip1 (see :mod:`mi_pcb.edge_clips`)."""
-    return (dr.dot(q, clip0) <= 1.0) & (dr.dot(q, clip1) <= 1.0)
+    their discs stop at, `clips` (one mi.Vector3f per edge: see :mod:`mi_pcb.edge_clips`)."""
+    inside = mi.Bool(True)
+    for clip in clips:
+        inside &= dr.dot(q, clip) <= 1.0
+    return inside
 
 
 def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
@@ -63,8 +68,8 @@ def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
     key = t + dr.select(cos > 0, BACKFACE_BIAS * r, 0.0)
     hit = active & (dr.abs(cos) > 1e-12) & (t > tmin) & (dr.squared_norm(q) <= r * r) \
         & (key < best_t)
-    hit &= within_edges(q, dr.gather(mi.Vector3f, cloud.clip0, j, hit),
-                        dr.gather(mi.Vector3f, cloud.clip1, j, hit))
+    hit &= within_edges(q, [dr.gather(mi.Vector3f, getattr(cloud, name), j, hit)
+                            for name in CLIP_ARRAYS])
     if plane is not None:
         # A gather ignores discs centred on or below its tangent plane: the neighbours on
         # its own surface, and the enlarged discs of a convex edge's other face, which

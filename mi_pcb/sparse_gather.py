@@ -59,7 +59,7 @@ def _arrival_normal(si):
 def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     """(irradiance, ao, cost, ok) of shading points (p, n) in pixels `lane_pixel` from
     the grid (a dict of evaluated per-grid-point arrays: p, n, light, ao, cost, valid,
-    and kind where the lanes have a light `kind`, mi.Bool)."""
+    nearness (GatherResult's), and kind where the lanes have a light `kind`, mi.Bool)."""
     width, height = film
     columns, rows = grid_size(width, height, spacing)
     x, y = lane_pixel % width, lane_pixel // width
@@ -89,8 +89,9 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
         if kind is not None:
             accept &= dr.gather(mi.Bool, grid['kind'], k, valid) == kind
         every &= accept | (w == 0)
-        near &= ~accept | (dr.norm(offset) * dr.gather(mi.Float, grid['nearness'], k, accept)
-                           <= EXTRAPOLATION)
+        lends = accept & (w > 0)
+        near &= ~lends | (dr.norm(offset) * dr.gather(mi.Float, grid['nearness'], k, lends)
+                          <= EXTRAPOLATION)
         w = dr.select(accept, w, 0.0)
         light = dr.gather(mi.Color3f, grid['light'], k, accept)
         total += w * light

@@ -12,7 +12,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .edge_clips import MAX_CLIPS, edge_clips
+from .edge_clips import CLIP_ARRAYS, MAX_CLIPS, edge_clips
 from .transfers import to_device
 
 #: Most surfaces one camera ray is followed through.
@@ -43,8 +43,9 @@ class SurfelSamples:
     uv: object      # mi.Point2f
     area: object    # mi.Float: surface the surfel stands for
     shape: object   # mi.UInt32: registry id of the shape (reinterpret as mi.ShapePtr)
-    clip0: object   # mi.Vector3f: where its rim stops (mi_pcb.edge_clips; 0: nowhere)
-    clip1: object   # mi.Vector3f: a second such edge
+    clip0: object   # mi.Vector3f: an edge where its disc stops (mi_pcb.edge_clips; 0: none)
+    clip1: object   # mi.Vector3f: a second one (CLIP_ARRAYS names them all)
+    clip2: object   # mi.Vector3f: a third
 
     def __len__(self):
         return dr.width(self.area)
@@ -151,11 +152,10 @@ def _with_back_twins(s):
 
     def cat(x):
         return concat([x, dr.gather(type(x), x, twin)])
-    p, n_geo, uv, area, shape, clip0, clip1 = map(cat, (s.p, s.n_geo, s.uv, s.area, s.shape,
-                                                         s.clip0, s.clip1))
+    p, n_geo, uv, area, shape = map(cat, (s.p, s.n_geo, s.uv, s.area, s.shape))
     n = concat([s.n, -dr.gather(type(s.n), s.n, twin)])
-    return SurfelSamples(p=p, n=n, n_geo=n_geo, uv=uv, area=area, shape=shape, clip0=clip0,
-                         clip1=clip1)
+    return SurfelSamples(p=p, n=n, n_geo=n_geo, uv=uv, area=area, shape=shape,
+                         **{name: cat(getattr(s, name)) for name in CLIP_ARRAYS})
 
 
 @dataclass
@@ -597,12 +597,12 @@ def sample_area(scene, count):
             position, normal, uv = (dr.select(on_mesh, on, off) for on, off in
                                     zip((position, normal, uv), surface))
     twin = dr.arange(mi.UInt32, len(lane_of)) >= dr.opaque(mi.UInt32, surfels)
-    clip0, clip1 = (to_device(mi.Vector3f, placement.clips[lane_of, k], f'surfel_clip{k}')
-                    for k in (0, 1))
+    clips = {name: to_device(mi.Vector3f, placement.clips[lane_of, k], 'surfel_' + name)
+             for k, name in enumerate(CLIP_ARRAYS)}
     return SurfelSamples(p=position, n=dr.select(twin, -normal, normal), n_geo=normal, uv=uv,
                          area=to_device(mi.Float, placement.area[lane_of].astype(np.float32),
                                         'surfel_area'),
-                         shape=shape_id, clip0=clip0, clip1=clip1)
+                         shape=shape_id, **clips)
 
 
 def _camera_rays(sensor, grid, frustum_scale):
@@ -874,9 +874,9 @@ def sample_camera(scene, count, frustum_scale, seed=0):
     per_axis = max(2, int(np.ceil(diameter / line_cell ** 0.5)))
     p, n, uv, area, shape, _ = _camera_mode_surfels(scene, sensor, pinhole, grid, frustum_scale,
                                                     _line_rays(scene, per_axis, seed))
-    none = dr.zeros(mi.Vector3f, dr.width(area))   # camera mode: no mesh edges to stop at
-    s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=area, shape=shape, clip0=none,
-                      clip1=mi.Vector3f(none))
+    # Camera-mode surfels come from ray hits: they carry no mesh edges to stop at.
+    s = SurfelSamples(p=p, n=n, n_geo=n, uv=uv, area=area, shape=shape,
+                      **{name: dr.zeros(mi.Vector3f, dr.width(area)) for name in CLIP_ARRAYS})
     return _with_back_twins(s)
 
 

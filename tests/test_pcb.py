@@ -302,7 +302,11 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     from mi_pcb.gather import GatherResult
     from mi_pcb.sparse_gather import MAX_CONTRAST
 
+    alone = []     # lanes that gathered for themselves (not at grid points)
+
     def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
+        if not unit_albedo:
+            alone.append(dr.width(si.p))
         albedo = 1.0 if unit_albedo else si.bsdf().eval_diffuse_reflectance(si, active)
         light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
         width = dr.width(si.p)
@@ -330,8 +334,13 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
         pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3,
                             'gather_spacing': spacing, 'aovs': 'indirect'})
         monkeypatch.setattr(type(pcb), 'gather_at', linear_light)
+        alone.clear()
         images[spacing] = np.array(mi.render(scene, integrator=pcb, spp=1))[..., 3:6]
     dense, sparse = images[1], images[4]
+    # The rest interpolate: of the pixels, 8.8 % gather themselves here where the gathers
+    # saw something near or say nothing (the cells at the box's edges), 1.7 % where they
+    # saw nothing near. A sparse gather that interpolated nowhere would gather at all.
+    assert sum(alone) < 0.15 * 37 * 37
     error = np.abs(sparse - dense) / np.maximum(dense, 1e-6)
     assert dense.min() > 0.3                        # every pixel sees the floor or the box
     if nearness == 0.0:

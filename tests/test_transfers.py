@@ -25,7 +25,7 @@ UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'is_leaf', 'are
       'radius_max', 'normal', 'cone_angle'}
 PLACEMENT = {'mesh_faces', 'mesh_vertices', 'mesh_texcoords', 'surfel_shape', 'surfel_kind',
              'surfel_sample_0', 'surfel_sample_1', 'surfel_triangle', 'surfel_area',
-             'surfel_clip0', 'surfel_clip1', 'one_sided', 'opaque'}
+             'surfel_clip0', 'surfel_clip1', 'surfel_clip2', 'one_sided', 'opaque'}
 
 
 def test01_a_bake_copies_each_array_once(variants_ad_rgb):
@@ -41,7 +41,7 @@ def test01_a_bake_copies_each_array_once(variants_ad_rgb):
         cloud.save(io.BytesIO())
         assert set(copies.values()) == {1}
         assert {name for _, name in copies} == {'albedo', 'emission', 'radiance', 'mirror',
-                                                'caustic', 'ior', 'clip0', 'clip1',
+                                                'caustic', 'ior', 'clip0', 'clip1', 'clip2',
                                                 'sh_area', 'sh_power'}
         cloud.save(io.BytesIO())
         assert set(copies.values()) == {1}
@@ -100,7 +100,7 @@ def test05_surfels_of_degenerate_geometry_are_left_out(variants_ad_rgb):
     placement = SurfelSamples(
         p=mi.Point3f([0, nan, 2], [0, 0, 0], [0, 0, 0]), n=mi.Normal3f(0, 0, 1),
         n_geo=mi.Normal3f(0, 0, 1), uv=mi.Point2f(0, 0), area=mi.Float([1, 1, float('inf')]),
-        shape=mi.UInt32(0), clip0=mi.Vector3f(0), clip1=mi.Vector3f(0))
+        shape=mi.UInt32(0), clip0=mi.Vector3f(0), clip1=mi.Vector3f(0), clip2=mi.Vector3f(0))
     with pytest.warns(UserWarning, match='2 surfels of degenerate geometry'):
         kept = _finite(placement)
     assert len(kept) == 1 and kept.p.numpy().T.tolist() == [[0.0, 0.0, 0.0]]
