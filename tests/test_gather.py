@@ -13,6 +13,7 @@ from mi_pcb.raster import make_raster
 from mi_pcb.scenes import cornell_box
 
 from harmonics_reference import node_harmonics
+from meshes import triangle_mesh
 from paths import SCENES
 
 
@@ -308,15 +309,32 @@ def test09_clusters_keep_the_floor_light_of_a_room(variants_ad_rgb):
 
 
 def strip_mesh(length, width):
-    """A flat rectangle length x width in z = 0 as a mesh of two triangles (open edges)."""
-    mesh = mi.Mesh('strip', 4, 2)
-    params = mi.traverse(mesh)
+    """A scene of a flat rectangle length x width in z = 0, a mesh of two triangles (open
+    edges)."""
     x, y = 0.5 * length, 0.5 * width
-    params['vertex_positions'] = mi.Float(np.array(
-        [[-x, -y, 0], [x, -y, 0], [x, y, 0], [-x, y, 0]], np.float32).ravel())
-    params['faces'] = mi.UInt32(np.array([0, 1, 2, 0, 2, 3], np.uint32))
-    params.update()
-    return mi.load_dict({'type': 'scene', 'strip': mesh})
+    return mi.load_dict({'type': 'scene', 'strip': triangle_mesh(
+        [[-x, -y, 0], [x, -y, 0], [x, y, 0], [-x, y, 0]], [[0, 1, 2], [0, 2, 3]])})
+
+
+def gather_looking_down(scene, surfels, points):
+    """The default gather at `points` (N, 3), facing -z, from `scene`'s cloud of
+    `surfels`, each with its own turned raster; and Mitsuba's rays from each point,
+    cosine-weighted over the lower hemisphere on a 256 x 256 stratified grid (a function
+    of the point: its mi.Ray3f)."""
+    host = mi_pcb.bake(scene, surfels=surfels, light_samples=1)
+    count = len(points)
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
+    g = gather(host.device(), p, n, GatherSettings(),
+               rotation=index_rotation(dr.arange(mi.UInt32, count)))
+    side = 256
+    u = ((np.arange(side * side) // side + 0.5) / side, (np.arange(side * side) % side + 0.5) / side)
+    local = mi.warp.square_to_cosine_hemisphere(mi.Point2f(*(c.astype(np.float32) for c in u)))
+    down = mi.Vector3f(local.x, local.y, -local.z)
+
+    def rays(q):
+        return mi.Ray3f(mi.Point3f(*(float(c) for c in q)), down)
+    return g, rays
 
 
 @pytest.mark.parametrize('surfels', [20, 160])
@@ -330,21 +348,11 @@ def test10_discs_stop_at_the_edges_of_a_strip(variants_ad_rgb, surfels):
     # the strip's outline, about half a pixel of 12 along each side, averaged over 64
     # turned rasters: -0.4 % measured. 5 % bounds it.
     scene = strip_mesh(1.0, 0.07)
-    host = mi_pcb.bake(scene, surfels=surfels, light_samples=1)
     count = 64
     points = np.stack([np.linspace(-0.3, 0.3, count), np.zeros(count), np.full(count, 0.05)],
                       axis=1)
-    p = mi.Point3f(points.T.astype(np.float32))
-    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
-    g = gather(host.device(), p, n, GatherSettings(),
-               rotation=index_rotation(dr.arange(mi.UInt32, count)))
-    # Mitsuba's: cosine-weighted directions on a 256 x 256 stratified grid per point.
-    side = 256
-    u = ((np.arange(side * side) // side + 0.5) / side, (np.arange(side * side) % side + 0.5) / side)
-    local = mi.warp.square_to_cosine_hemisphere(mi.Point2f(*(c.astype(np.float32) for c in u)))
-    down = mi.Vector3f(local.x, local.y, -local.z)
-    exact = np.mean([scene.ray_test(mi.Ray3f(mi.Point3f(*(float(c) for c in q)), down)).numpy()
-                     .mean() for q in points])
+    g, rays = gather_looking_down(scene, surfels, points)
+    exact = np.mean([scene.ray_test(rays(q)).numpy().mean() for q in points])
     assert g.occlusion.numpy().mean() == pytest.approx(exact, rel=0.05)
 
 
@@ -357,21 +365,13 @@ def test11_nearness_is_the_mean_inverse_distance(variants_ad_rgb):
     # second order in its angular size, up to (size / distance)^2 = max_solid_angle
     # (0.03): 3 % bounds it (measured +1.6 %).
     scene = strip_mesh(20.0, 20.0)
-    host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
     count = 64
     rng = np.random.default_rng(1)
     points = np.concatenate([rng.uniform(-1, 1, (count, 2)), np.ones((count, 1))], axis=1)
-    p = mi.Point3f(points.T.astype(np.float32))
-    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
-    g = gather(host.device(), p, n, GatherSettings(),
-               rotation=index_rotation(dr.arange(mi.UInt32, count)))
-    side = 256
-    u = ((np.arange(side * side) // side + 0.5) / side, (np.arange(side * side) % side + 0.5) / side)
-    local = mi.warp.square_to_cosine_hemisphere(mi.Point2f(*(c.astype(np.float32) for c in u)))
-    down = mi.Vector3f(local.x, local.y, -local.z)
+    g, rays = gather_looking_down(scene, 20000, points)
     exact = []
     for q in points:
-        si = scene.ray_intersect(mi.Ray3f(mi.Point3f(*(float(c) for c in q)), down))
+        si = scene.ray_intersect(rays(q))
         exact.append(np.where(si.is_valid().numpy(), 1.0 / si.t.numpy(), 0.0).mean())
     assert np.mean(exact) == pytest.approx(2.0 / 3.0, rel=0.01)   # the plane's 2 / (3 h)
     assert g.nearness.numpy().mean() == pytest.approx(np.mean(exact), rel=0.03)

@@ -10,6 +10,7 @@ import pytest
 
 import mi_pcb
 
+from meshes import triangle_mesh
 from paths import SCENES
 
 
@@ -190,16 +191,6 @@ def test10_stratified_light_samples_beat_independent_ones(variants_ad_rgb):
     cloud, on_plane, ratio = disk_light_ratio(16)
     assert ratio.mean() == pytest.approx(1.0, abs=0.005)
     assert np.sqrt(np.mean((ratio - 1) ** 2)) < 0.025
-
-
-def triangle_mesh(vertices, faces):
-    """A mesh shape of the given triangles."""
-    mesh = mi.Mesh('mesh', len(vertices), len(faces))
-    params = mi.traverse(mesh)
-    params['vertex_positions'] = np.ravel(np.asarray(vertices, np.float32))
-    params['faces'] = np.ravel(np.asarray(faces, np.uint32))
-    params.update()
-    return mesh
 
 
 @pytest.mark.parametrize('shape', ['cube', 'triangle', 'long_box'])
