@@ -145,6 +145,9 @@ class PointCloud:
                  settings=None, timings=None, mirror=None, caustic=None, ior=None,
                  **clips):
         radiance = np.asarray(radiance, np.float32)
+        unknown = sorted(set(clips) - set(CLIP_ARRAYS))
+        if unknown:
+            raise TypeError(f'PointCloud: unexpected keyword arguments {unknown}')
 
         def vectors(values):   # (N, 3), zero where not given
             return np.zeros_like(radiance) if values is None else np.asarray(values, np.float32)
@@ -155,7 +158,7 @@ class PointCloud:
             mirror=vectors(mirror), caustic=vectors(caustic),
             ior=np.zeros(len(radiance), np.float32) if ior is None else
             np.asarray(ior, np.float32),
-            **{name: vectors(clips.pop(name, None)) for name in CLIP_ARRAYS}),
+            **{name: vectors(clips.get(name)) for name in CLIP_ARRAYS}),
             octree, settings, timings)
 
     @classmethod
