@@ -20,7 +20,7 @@ from .octree import build_octree
 from .point_cloud import PointCloud, device_arrays, device_cloud, node_ranges
 from .registry import check_variant
 from .settings import BakeSettings
-from .solids import inside_solids
+from .solids import hidden_surfels
 from .surfels import sample_surfels
 from .timing import Stopwatch
 from .transfers import to_device, to_host
@@ -45,8 +45,9 @@ def bake(scene, settings=None, **params):
     with watch.stage('sampling', sync_device=True):
         placement = sample_surfels(scene, settings)
         if placement is not None:
-            # Surfels inside solids (where walls overlap) are never seen nor lit.
-            placement = _outside_solids(scene, _finite(placement))
+            # Surfels inside solids (where walls overlap) or under a near cover are
+            # neither seen nor lit.
+            placement = _unhidden(scene, _finite(placement))
     if placement is None:   # no shape has any area: no cloud
         return None
     with watch.stage('direct light', sync_device=True):
@@ -103,10 +104,11 @@ def _finite(placement):
     return _kept(placement, kept)
 
 
-def _outside_solids(scene, placement):
-    """The placement without its surfels inside closed solids (:mod:`mi_pcb.solids`),
-    or all of it where every surfel is inside one (nothing else to keep)."""
-    inside = inside_solids(scene, placement)
+def _unhidden(scene, placement):
+    """The placement without its surfels inside closed solids or under a near cover
+    (:mod:`mi_pcb.solids`), or all of it where every surfel is hidden (nothing else to
+    keep)."""
+    inside = hidden_surfels(scene, placement)
     if not bool(dr.any(inside)) or bool(dr.all(inside)):
         return placement
     return _kept(placement, dr.compress(~inside))

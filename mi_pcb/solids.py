@@ -1,4 +1,4 @@
-"""Surfels inside closed solids, which the bake leaves out.
+"""Surfels inside closed solids or under a near cover, which the bake leaves out.
 
 Where solids overlap (walls modelled as boxes that run into each other at a room's
 edges), part of one's surface lies inside the other. Surfels there cannot be seen and
@@ -18,6 +18,18 @@ of two-sided walls whose normals point out, seen from inside), such insides stay
 See-through and glass surfaces have no inside (what they hold is seen), so hits on
 them never count; nor do hits on two-sided surfaces for the first case (an open
 two-sided tube keeps its inner face: its rays along the axis leave it).
+
+A surfel is covered when an opaque surface lies over it nearer than its disc's radius:
+COVER_RAYS rays, along its normal and tilted 45 degrees from it four ways, all meet one
+within that radius. It lies in a slit thinner than its own disc (the floor under a
+panel 1 mm above it, the floor under an object standing on it, the ceiling above a
+light hung 1 cm below): what it receives and sends passes through that slit, which a
+disc cannot resolve, and path sees it dark. Its disc is seen by almost nothing, but it
+shares the octree's nodes with the lit cover (one normal class): glossy's floor panel
+1 mm above the floor made the panel's clusters half dark, and the gold sphere standing
+on it reflected them 16 % dark (24 % with four times the surfels: more of the nodes'
+light then came from clusters); without clusters, or with the covered surfels left
+out, 0.7 % (tests/test_leaks.py test06, test07).
 """
 
 import drjit as dr
@@ -30,6 +42,9 @@ from .transfers import to_device
 
 #: Rays (of six) that must meet a one-sided surface from behind for a surfel to be inside.
 INSIDE_VOTES = 4
+
+#: Rays that must meet a surface within a surfel's radius for it to be covered.
+COVER_RAYS = 5
 
 
 def _side_tables(scene):
@@ -84,13 +99,39 @@ def _sensor_enclosed(scene, tables):
     return bool(dr.any(any_opaque == 6))
 
 
-def inside_solids(scene, samples):
+def _covered(scene, tables, origin, frame, reach):
+    """Whether all COVER_RAYS rays from `origin` (along frame.n, and tilted from it by
+    45 degrees towards +-s and +-t) meet an opaque surface, from either side, within
+    `reach` (mi.Float per lane)."""
+    _, opaque = tables
+    tilt = dr.sqrt(0.5)
+
+    def body(k, covered):
+        side = dr.select(k < 3, frame.s, frame.t) * dr.select((k & 1) == 0, tilt, -tilt)
+        direction = dr.select(k == 0, frame.n, frame.n * tilt + side)
+        ray = mi.Ray3f(origin, direction)
+        ray.maxt = reach
+        si = scene.ray_intersect(ray, mi.RayFlags.Minimal, False)
+        shape = dr.reinterpret_array(mi.UInt32, si.shape)
+        hit = si.is_valid() & (shape < dr.width(opaque))
+        hit &= dr.gather(mi.Bool, opaque, shape, hit)
+        return k + 1, covered & hit
+
+    _, covered = dr.while_loop(
+        state=(mi.UInt32(0), dr.full(mi.Bool, True, dr.width(origin))),
+        cond=lambda k, covered: k < COVER_RAYS, body=body, labels=('k', 'covered'),
+        label='mi_pcb.covered_surfels')
+    return covered
+
+
+def hidden_surfels(scene, samples):
     """Per surfel (mi.Bool) of `samples` (:class:`~mi_pcb.surfels.SurfelSamples`):
-    whether it lies inside a closed solid."""
+    whether it lies inside a closed solid or is covered."""
     tables = _side_tables(scene)
     origin = samples.p + samples.n * surfel_offset(samples)
-    one, any_opaque = _votes(scene, tables, origin, mi.Frame3f(samples.n))
+    frame = mi.Frame3f(samples.n)
+    one, any_opaque = _votes(scene, tables, origin, frame)
     inside = one >= INSIDE_VOTES
     if not _sensor_enclosed(scene, tables):
         inside |= any_opaque == 6
-    return inside
+    return inside | _covered(scene, tables, origin, frame, dr.sqrt(samples.area / dr.pi))

@@ -149,3 +149,59 @@ def test05_a_two_sided_room_seen_from_inside_keeps_its_inner_face(variants_ad_rg
     pcb = mi.render(scene, integrator=mi.load_dict({'type': 'pcb', 'surfels': 4000}), spp=16)
     path = mi.render(scene, integrator=mi.load_dict({'type': 'path'}), spp=1024)
     assert np.array(pcb).mean() == pytest.approx(np.array(path).mean(), rel=0.03)
+
+
+def covered_floor(height, surfels=6000):
+    """A floor [-1, 1]^2 in y = 0 and a panel [-0.8, 0.8]^2 `height` above it (both
+    one-sided diffuse, albedo 0.5, facing up), lit straight down by a directional light
+    of irradiance 1: (scene, placed surfel positions, kept ones)."""
+    T = mi.ScalarTransform4f
+    diffuse = {'type': 'diffuse', 'reflectance': 0.5}
+    scene = mi.load_dict({
+        'type': 'scene',
+        'floor': {'type': 'rectangle', 'bsdf': diffuse, 'to_world': T().rotate([1, 0, 0], -90)},
+        'panel': {'type': 'rectangle', 'bsdf': diffuse,
+                  'to_world': T().translate([0, height, 0]).rotate([1, 0, 0], -90).scale(0.8)},
+        'sun': {'type': 'directional', 'direction': [0, -1, 0], 'irradiance': 1.0}})
+    settings = BakeSettings(surfels=surfels)
+    placed = np.array(sample_surfels(scene, settings).p).T
+    return scene, placed, bake(scene, settings)
+
+
+def test06_surfels_under_a_near_cover_are_left_out(variants_ad_rgb):
+    # Brute force by position: a floor surfel under the panel 1 mm above it (its disc's
+    # radius is 3 cm here) goes, unless it lies within 2 mm of the panel's edge, where
+    # a 45-degree ray may pass under the edge; every other surfel stays, and with the
+    # panel 10 cm up (over three radii) every surfel stays.
+    for height, covered in ((1e-3, True), (0.1, False)):
+        scene, placed, host = covered_floor(height)
+        kept = np.array(host.device().positions).T
+        floor = np.abs(placed[:, 1]) < 1e-6
+        under = floor & np.all(np.abs(placed[:, [0, 2]]) < 0.8 - 2 * height, axis=1)
+        edge = floor & np.all(np.abs(placed[:, [0, 2]]) < 0.8 + 1e-6, axis=1) & ~under
+        assert under.sum() > 1000
+        if covered:
+            distance = np.linalg.norm(placed[under][:, None] - kept[None], axis=2).min(axis=1)
+            assert distance.min() > 1e-6                  # every one of them gone
+            assert len(kept) >= len(placed) - under.sum() - edge.sum()
+        else:
+            assert len(kept) == len(placed)
+
+
+def test07_a_covered_floor_leaves_the_cover_its_light(variants_ad_rgb):
+    # The floor and the panel 1 mm above it, both lit alike (radiance rho E / pi), seen
+    # from 2.5 m through clusters (the default max_solid_angle): every pixel sees a
+    # surface of that radiance, so the gathered irradiance over pi times the covered
+    # fraction is rho E / pi, up to the clusters' harmonics (order 2) and the discs'
+    # light samples, exact here (a directional light): 2 % bounds it. The floor's
+    # surfels under the panel, unlit, shared the panel's nodes: its clusters sent about
+    # half its light.
+    from mi_pcb.gather import GatherSettings, gather
+    scene, _, host = covered_floor(1e-3)
+    cloud = host.device()
+    p = mi.Point3f(0.0, 1.5, 2.0)
+    g = gather(cloud, p, dr.normalize(mi.Vector3f(0.0, 0.0, 0.0) - mi.Vector3f(p)),
+               GatherSettings())
+    seen = np.array(g.radiance)[:, 0] / (np.pi * np.array(g.occlusion)[0])
+    assert np.array(g.occlusion)[0] > 0.05
+    assert seen == pytest.approx(0.5 / np.pi, rel=0.02)
