@@ -11,6 +11,7 @@ The default folder is ``$MI_PCB_CACHE``, else ``$XDG_CACHE_HOME/mi_pcb`` (or
 ``~/.cache/mi_pcb``); an empty folder name turns the cache off.
 """
 
+import functools
 import hashlib
 import os
 import re
@@ -43,6 +44,19 @@ def _package_version():
         return 'unknown'
 
 
+@functools.lru_cache(maxsize=None)
+def _code_digest():
+    """Digest of the package's Python sources (a bake's code: a change to how surfels
+    are placed or lit, in a checkout as much as in a release, changes every key)."""
+    package = os.path.dirname(os.path.abspath(__file__))
+    digest = hashlib.blake2b(digest_size=12)
+    for name in sorted(os.listdir(package)):
+        if name.endswith('.py'):
+            with open(os.path.join(package, name), 'rb') as f:
+                digest.update(name.encode() + b'\0' + f.read())
+    return digest.hexdigest()
+
+
 def scene_key(scene, camera=False):
     """Hex key of `scene`'s content as ``mi.traverse`` exposes it (with its sensors when
     `camera`): equal for two loads of the same files, different after any edit."""
@@ -70,7 +84,7 @@ def cloud_key(scene, settings, content=None):
     if already known."""
     if content is None:
         content = scene_key(scene, settings.surfel_mode == 'camera')
-    text = (f'mi_pcb {_package_version()} file {FILE_VERSION} '
+    text = (f'mi_pcb {_package_version()} {_code_digest()} file {FILE_VERSION} '
             f'{sorted(settings.to_dict().items())} {content}')
     return hashlib.blake2b(text.encode(), digest_size=20).hexdigest()
 

@@ -72,8 +72,8 @@ def test01_second_process_loads_the_cloud(variants_ad_rgb, scene_folder, tmp_pat
     assert relmse(again, image) < 1e-5
 
 
-@pytest.mark.parametrize('edit', ['scene file', 'mesh', 'texture', 'settings'])
-def test02_any_change_is_a_miss(variants_ad_rgb, scene_folder, edit):
+@pytest.mark.parametrize('edit', ['scene file', 'mesh', 'texture', 'settings', 'code'])
+def test02_any_change_is_a_miss(variants_ad_rgb, scene_folder, edit, monkeypatch):
     xml = str(scene_folder / 'scene.xml')
     settings = BakeSettings(surfels=3000)
     key = cloud_key(mi.load_file(xml), settings)
@@ -88,6 +88,10 @@ def test02_any_change_is_a_miss(variants_ad_rgb, scene_folder, edit):
         image = np.full((4, 4, 3), 0.5, np.float32)
         image[0, 0] = 0.51
         write_exr(str(scene_folder / 'floor.exr'), image)
+    elif edit == 'code':
+        # A change to the package's sources (how a bake places or lights surfels).
+        from mi_pcb import cloud_cache
+        monkeypatch.setattr(cloud_cache, '_code_digest', lambda: 'another checkout')
     else:
         settings = BakeSettings(surfels=3001)
     assert cloud_key(mi.load_file(xml), settings) != key
