@@ -138,9 +138,10 @@ PARAMETERS = (
        'folder.', ('pcb', 'pcb_surfels')),
     _p('force_point_cloud', 'bool', False, 'Render with ``point_cloud`` even when its file '
        'records another scene (a mismatch is refused).', ('pcb', 'pcb_surfels')),
-    _p('cache', 'string', None, 'Folder of baked clouds keyed by the scene\'s content and '
-       'the bake settings: a later render of the same scene, in any process, loads its '
-       'cloud; any change to the scene, its meshes or textures bakes anew. An empty '
+    _p('cache', 'string', None, 'Folder of baked clouds keyed by the scene\'s content, '
+       'the bake settings and mi_pcb\'s code: a later render of the same scene, in any '
+       'process, loads its cloud; any change to the scene, its meshes or textures, or to '
+       'mi_pcb, bakes anew. An empty '
        'string turns it off.', ('pcb', 'pcb_surfels'),
        default_doc='``$MI_PCB_CACHE``, else ``~/.cache/mi_pcb``'),
     _p('hide_emitters', 'bool', False, 'Hide directly visible emitters and the '
