@@ -276,7 +276,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                  e_pos=dr.zeros(mi.Point3f, width), e_nrm=dr.zeros(mi.Vector3f, width),
                  e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
                  e_cos=mi.Float(zero_f),
-                 e_dist=mi.Float(zero_f),
+                 e_dist=mi.Float(zero_f), e_half=dr.zeros(mi.Vector3f, width),
                  **{'e_' + name: dr.zeros(mi.Vector3f, width) for name in CLIP_ARRAYS},
                  cost=mi.UInt32(zero_u))
     names = tuple(state)
@@ -345,14 +345,12 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # back sends nothing, and clusters do not occlude by their back); a larger one is
         # opened so that its discs occlude what lies behind them, as they do in the ray cast.
         cull = take_n & (below | (facing_away & small))
-        # Clusters carry a bias against reference_gather (Cornell box, max_solid_angle
-        # 0.03): -1.0..-0.2 % per channel at raster_res 8, -0.3..+0.2 % at 12, since caps
-        # have no rims (see the splat below; with rims +2.1..2.4 %). Not explained:
-        # bleeding_room's surfel light is -1.1 % in blue against discs alone. The node
-        # harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0 at
-        # grazing per unit area); accepting only nodes whose normal cone faces p wholly
-        # (their harmonics are then linear) doubled the gather's time for 0.2 % of the
-        # image means, so the bias is bounded by tests instead (test_gather).
+        # Clusters carry a bias against reference_gather, bounded by tests (test_gather):
+        # the node harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0
+        # at grazing per unit area), and a cap stands for its node's surfels as one
+        # round patch (see the splat below). Accepting only nodes whose normal cone faces
+        # p wholly (their harmonics are then linear) doubled the gather's time for 0.2 %
+        # of the image means.
         accept = take_n & ~cull & small
         if holds_mirror is not None:
             accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
@@ -397,19 +395,18 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
         s['e_cos'] = dr.select(new, e_cos, s['e_cos'])
         s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
+        s['e_half'] = dr.select(new, half, s['e_half'])
         # A disc stops at its mesh's edges (a cap has none).
         for name in CLIP_ARRAYS:
             s['e_' + name] = dr.select(new, dr.gather(mi.Vector3f, getattr(cloud, name), js,
                                                       ok_s), s['e_' + name])
 
         # 3. Splat one pixel of the pending element's box (a new element starts at once):
-        #    its core (the true disc or cap) is solid, a disc's rim out to radius_scale
-        #    only marks the pixel as disputed. A cap has no rim: its own pixels are its
-        #    projected area's. (With rims out to radius_scale, caps sent the pixels a
-        #    farther core held to the exact cast: the surfel light of bleeding_room's
-        #    walls 2 % short in red, the Cornell box +0.6 %. Why those casts are biased
-        #    is not known: with discs at true size in them it was -2.3 %, so it is not
-        #    the cast discs' reach past an edge.)
+        #    its core (the true disc, or the cap within its node's box) is solid; a
+        #    disc's rim out to radius_scale, and a cap's node box, only mark the pixel as
+        #    disputed. (Rims out to radius_scale around caps, tried before the boxes, sent
+        #    the pixels a farther core held to the exact cast: bleeding_room's walls 2 %
+        #    short in red.)
         splat = active & (s['cursor'] < s['box_size'])
         k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
             + s['cursor'] % s['box_w']
@@ -426,8 +423,19 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         cos_k = dr.dot(d_k, s['e_dir'])
         is_node = s['e_is_node']
         valid = splat & (w_k > 0)
-        core = valid & dr.select(is_node, cos_k >= s['e_cos'], core_s)
-        in_rim = valid & ~core & ~is_node & rim_s
+        # A cap (a round stand-in of its node's projected area) is solid only where the
+        # pixel's ray passes through its node's box, and its whole box is its rim. Round
+        # caps spilled past a tall wall node's corner onto the ceiling beyond, and left
+        # the corners of a block's faces open to the caps behind it: bleeding_room's
+        # surfel light with clusters was +1.0..1.4 % in red and -2 % in blue against
+        # discs alone, where the covered surfels (mi_pcb.solids) no longer hid it; now
+        # within 0.6 %. Disputed pixels go to the exact cast as a disc's rim sends them.
+        to_lo = (s['e_pos'] - s['e_half'] - p) * dr.rcp(d_k)
+        to_hi = (s['e_pos'] + s['e_half'] - p) * dr.rcp(d_k)
+        box_near = dr.max(dr.minimum(to_lo, to_hi))
+        in_box = dr.min(dr.maximum(to_lo, to_hi)) >= dr.maximum(box_near, 0.0)
+        core = valid & dr.select(is_node, (cos_k >= s['e_cos']) & in_box, core_s)
+        in_rim = valid & ~core & dr.select(is_node, in_box, rim_s)
         # A disc seen from behind is pushed back a little, as in the exact cast: the
         # inward twin of a two-sided solid's surfel lies on it, and the first of the two
         # splatted took the pixel (black where the twin came first: its order is the
@@ -437,7 +445,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         win = core & (t_hit < depth.read(k, core))
         depth.write(t_hit, k, win)
         ids.write(s['e_id'], k, win)
-        rim.write(t_hit, k, in_rim & (t_hit < rim.read(k, in_rim)))
+        t_rim = dr.select(is_node, dr.maximum(box_near, 0.0), t_hit)
+        rim.write(t_rim, k, in_rim & (t_rim < rim.read(k, in_rim)))
         s['cursor'] = dr.select(splat, s['cursor'] + 1, s['cursor'])
         s['cost'] = dr.select(active, s['cost'] + 1, s['cost'])
         return tuple(s[name] for name in names) + (depth, ids, rim)

@@ -291,20 +291,20 @@ def test08_a_recorded_gather_keeps_its_mirror_reflections(variants_ad_rgb):
 def test09_clusters_keep_the_floor_light_of_a_room(variants_ad_rgb):
     # bleeding_room (walls lit mostly by the red floor's bounce): the surfels' converged
     # light with the default clusters against every surfel splatted as a disc
-    # (max_solid_angle 0), area-weighted means. When caps of clusters had rims, which
-    # sent the pixels of farther cores to the exact cast, the red light was 2.0 % short.
-    # 1 % is what the accuracy target allows the image mean, of which this light is the
-    # indirect part. Not asserted: blue, -1.1 % here (-0.45 % with rims), left open
-    # (docs/RESULTS.md).
+    # (max_solid_angle 0), area-weighted means per channel. 1 % is what the accuracy
+    # target allows the image mean, of which this light is the indirect part. Measured:
+    # -0.43 / -0.16 / +0.01 %. Round caps without rims: +1.29 / +0.13 / -0.59 % (with the
+    # covered surfels left out, which had hidden the excess in red; blue -1.2 % before).
     from mi_pcb.bounces import solve_bounces
     scene = mi.load_file(os.path.join(SCENES, 'bleeding_room.xml'), res=16, max_depth=-1)
     host = mi_pcb.bake(scene, surfels=10000)
     area = np.pi * host.radii ** 2
-    red = {}
+    light = {}
     for max_solid_angle in (GatherSettings().max_solid_angle, 0.0):
-        light = solve_bounces(host, GatherSettings(max_solid_angle=max_solid_angle), -1)
-        red[max_solid_angle] = (area * np.array(light.radiance)[0]).sum() / area.sum()
-    clusters, discs = red.values()
+        radiance = np.array(solve_bounces(
+            host, GatherSettings(max_solid_angle=max_solid_angle), -1).radiance)
+        light[max_solid_angle] = (area * radiance).sum(axis=1) / area.sum()
+    clusters, discs = light.values()
     assert clusters == pytest.approx(discs, rel=0.01)
 
 
