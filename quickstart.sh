@@ -61,7 +61,7 @@ case "$command" in
         exec .venv/bin/mi-pcb render scenes/cornell_box.xml -o out/cornell_box.exr "$@" ;;
     test)
         ensure_libllvm; ensure_venv
-        exec .venv/bin/python -m pytest -q tests "$@" ;;
+        exec .venv/bin/python -m pytest -q --durations=15 tests "$@" ;;
     *)
         echo "usage: ./quickstart.sh render|test [options]" >&2
         exit 2 ;;
