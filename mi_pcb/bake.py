@@ -108,10 +108,10 @@ def _unhidden(scene, placement):
     """The placement without its surfels inside closed solids or under a near cover
     (:mod:`mi_pcb.solids`), or all of it where every surfel is hidden (nothing else to
     keep)."""
-    inside = hidden_surfels(scene, placement)
-    if not bool(dr.any(inside)) or bool(dr.all(inside)):
+    hidden = hidden_surfels(scene, placement)
+    if not bool(dr.any(hidden)) or bool(dr.all(hidden)):
         return placement
-    return _kept(placement, dr.compress(~inside))
+    return _kept(placement, dr.compress(~hidden))
 
 
 def _kept(placement, kept):

@@ -26,10 +26,10 @@ panel 1 mm above it, the floor under an object standing on it, the ceiling above
 light hung 1 cm below): what it receives and sends passes through that slit, which a
 disc cannot resolve, and path sees it dark. Its disc is seen by almost nothing, but it
 shares the octree's nodes with the lit cover (one normal class): glossy's floor panel
-1 mm above the floor made the panel's clusters half dark, and the gold sphere standing
-on it reflected them 16 % dark (24 % with four times the surfels: more of the nodes'
-light then came from clusters); without clusters, or with the covered surfels left
-out, 0.7 % (tests/test_leaks.py test06, test07).
+1 mm above the floor made the panel's clusters dark (test07's panel sent 0.66 of its
+light), and the gold sphere standing on it reflected them 16 % dark (24 % with four
+times the surfels: more of the nodes' light then came from clusters); without clusters
+-0.7 %, with the covered surfels left out +2.1 % (tests/test_leaks.py test06, test07).
 """
 
 import drjit as dr
