@@ -10,7 +10,7 @@ indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``;
   cast);
 * a node the lane lies outside of, whose area subtends less than ``max_solid_angle``,
   is accepted as one disc: a cap of directions of its projected area towards the lane
-  (from its area harmonics);
+  (from its area harmonics) about its surfels' area-weighted mean position;
 * otherwise the node is opened; a leaf queues its surfels, each a disc tested exactly
   per pixel (ray-disc), which keeps corners and contact regions free of leaks.
 
@@ -277,6 +277,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                  e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
                  e_cos=mi.Float(zero_f),
                  e_dist=mi.Float(zero_f), e_half=dr.zeros(mi.Vector3f, width),
+                 e_boxc=dr.zeros(mi.Point3f, width),
                  **{'e_' + name: dr.zeros(mi.Vector3f, width) for name in CLIP_ARRAYS},
                  cost=mi.UInt32(zero_u))
     names = tuple(state)
@@ -363,17 +364,25 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         skip = dr.gather(mi.UInt32, cloud.skip, node, take_n)
         s['node'] = dr.select(take_n, dr.select(take_n & ~cull & ~accept & ~leaf, node + 1,
                                                 skip), node)
-        # An accepted node's cap: its projected area towards p (area harmonics).
-        toward_p = -nv / dr.maximum(dist_n, 1e-30)
+        # An accepted node's cap: its projected area towards p (area harmonics), about
+        # the area-weighted mean of its surfels. About its box's centre, the cap of a
+        # node that a face not aligned with the axes fills in part spilled onto the
+        # empty rest of the box, in front of what lies behind, while the exact cast
+        # found the face's surfels where the cap left them open (a block turned 45
+        # degrees: +24 % of its top's light; now +5 %, test_gather test13).
+        cap_c = dr.gather(mi.Point3f, cloud.centroid, node, take_n)
+        cv = cap_c - p
+        dist_c = dr.norm(cv)
+        toward_p = -cv / dr.maximum(dist_c, 1e-30)
         area_p = _sh_at(cloud.sh_area, node, 0, SH_COEFFS,
                         sh_basis(toward_p.x, toward_p.y, toward_p.z), accept)
         ok_n = accept & (area_p > 0)
-        omega = area_p / dr.maximum(dist_n * dist_n, 1e-30)
+        omega = area_p / dr.maximum(dist_c * dist_c, 1e-30)
 
         # New element (surfel or node): set it up and queue the pixel box of its cap (a
         # node) or of its disc's rim (a surfel).
         new = ok_s | ok_n
-        ev = dr.select(ok_n, nv, sv)
+        ev = dr.select(ok_n, cv, sv)
         e_dist = dr.norm(ev)
         e_dir = ev / dr.maximum(e_dist, 1e-30)
         sin_s = dr.minimum(1.0, sr / dr.maximum(e_dist, 1e-30))
@@ -389,7 +398,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG,
                                              dr.select(back_s, BACK_FACE, js)), s['e_id'])
         s['e_is_node'] = dr.select(new, ok_n, s['e_is_node'])
-        s['e_pos'] = dr.select(new, dr.select(ok_n, centre, sp), s['e_pos'])
+        s['e_pos'] = dr.select(new, dr.select(ok_n, cap_c, sp), s['e_pos'])
+        s['e_boxc'] = dr.select(new, centre, s['e_boxc'])
         s['e_nrm'] = dr.select(new, sm, s['e_nrm'])
         s['e_r'] = dr.select(new, sr, s['e_r'])
         s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
@@ -430,8 +440,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # surfel light with clusters was +1.0..1.4 % in red and -2 % in blue against
         # discs alone, where the covered surfels (mi_pcb.solids) no longer hid it; now
         # within 0.6 %. Disputed pixels go to the exact cast as a disc's rim sends them.
-        to_lo = (s['e_pos'] - s['e_half'] - p) * dr.rcp(d_k)
-        to_hi = (s['e_pos'] + s['e_half'] - p) * dr.rcp(d_k)
+        to_lo = (s['e_boxc'] - s['e_half'] - p) * dr.rcp(d_k)
+        to_hi = (s['e_boxc'] + s['e_half'] - p) * dr.rcp(d_k)
         box_near = dr.max(dr.minimum(to_lo, to_hi))
         in_box = dr.min(dr.maximum(to_lo, to_hi)) >= dr.maximum(box_near, 0.0)
         core = valid & dr.select(is_node, (cos_k >= s['e_cos']) & in_box, core_s)

@@ -55,6 +55,7 @@ class DeviceCloud:
     clip2: object        # mi.Vector3f: a third
     bbox_min: object     # mi.Point3f
     bbox_max: object     # mi.Point3f
+    centroid: object     # mi.Point3f: area-weighted mean position of the subtree's surfels
     skip: object         # mi.UInt32
     start: object        # mi.UInt32
     count: object        # mi.UInt32
@@ -88,6 +89,24 @@ def node_ranges(octree):
             to_device(mi.UInt32, octree.count.astype(np.uint32), 'count'))
 
 
+def node_centroids(positions, radii, start, count):
+    """Per node (mi.Point3f): the area-weighted mean position of its surfels
+    [start, start + count), from float64 prefix sums on the device."""
+    import drjit as dr
+    import mitsuba as mi
+    weight = mi.Float64(radii) * mi.Float64(radii)
+    sums = [mi.Float64(weight * mi.Float64(c)) for c in (positions.x, positions.y, positions.z)]
+    last = start + count - 1
+    totals = []
+    for values in sums + [weight]:
+        before = dr.prefix_sum(values)    # exclusive
+        totals.append(dr.gather(mi.Float64, before, last) + dr.gather(mi.Float64, values, last)
+                      - dr.gather(mi.Float64, before, start))
+    centroid = mi.Point3f(*(mi.Float(t / dr.maximum(totals[3], 1e-300)) for t in totals[:3]))
+    dr.eval(centroid)
+    return centroid
+
+
 def device_cloud(surfels, octree, sh_area, sh_power, ranges=None):
     """A DeviceCloud of surfel arrays already on the device (name -> array, in octree
     order), the octree's node arrays (uploaded here, once; `ranges` from
@@ -101,6 +120,7 @@ def device_cloud(surfels, octree, sh_area, sh_power, ranges=None):
         extent=tuple(float(e) for e in octree.bbox_max[0] - octree.bbox_min[0]), **surfels,
         bbox_min=to_device(mi.Point3f, octree.bbox_min, 'bbox_min'),
         bbox_max=to_device(mi.Point3f, octree.bbox_max, 'bbox_max'),
+        centroid=node_centroids(surfels['positions'], surfels['radii'], start, count),
         skip=to_device(mi.UInt32, octree.skip.astype(np.uint32), 'skip'),
         start=start, count=count,
         is_leaf=to_device(mi.Bool, octree.is_leaf, 'is_leaf'),

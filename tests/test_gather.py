@@ -375,3 +375,52 @@ def test11_nearness_is_the_mean_inverse_distance(variants_ad_rgb):
         exact.append(np.where(si.is_valid().numpy(), 1.0 / si.t.numpy(), 0.0).mean())
     assert np.mean(exact) == pytest.approx(2.0 / 3.0, rel=0.01)   # the plane's 2 / (3 h)
     assert g.nearness.numpy().mean() == pytest.approx(np.mean(exact), rel=0.03)
+
+
+def test12_node_centroids_are_the_area_weighted_means(variants_ad_rgb, cornell_cloud):
+    # The caps' centres (DeviceCloud.centroid, float64 prefix sums on the device) against
+    # numpy's area-weighted mean over each node's surfel range. float32 positions of a
+    # 2-m box: 1e-6 m bounds the rounding.
+    host = cornell_cloud[0]
+    cloud = host.device()
+    start, count = cloud.start.numpy().astype(np.int64), cloud.count.numpy().astype(np.int64)
+    p, area = host.positions.astype(np.float64), host.radii.astype(np.float64) ** 2
+    expected = np.array([np.average(p[s:s + c], axis=0, weights=area[s:s + c])
+                         for s, c in zip(start, count)])
+    assert np.allclose(cloud.centroid.numpy().T, expected, atol=1e-6)
+
+
+def test13_caps_of_a_turned_block_keep_its_light(variants_ad_rgb):
+    # A block turned 45 degrees about the vertical on a floor: its octree nodes' boxes
+    # are axis-aligned, so its top and side faces fill half of many of them. Only the
+    # block sends light (1 from its top, or from its sides), seen from 1 024 points of a
+    # plane above, facing down: the default clusters against every surfel splatted as a
+    # disc. Caps centred on their boxes spilled onto the empty halves, in front of the
+    # dark floor behind, while the exact cast found the faces' own surfels in the parts
+    # the caps left open: +24 % (top), -14 % (sides). Centred on the area-weighted mean
+    # of their surfels, a cap of a node that an edge cuts in half (a right triangle of
+    # its box) spills 15 % of its area past that edge (a circle of the triangle's area
+    # about its centroid; computed), and only the nodes along the faces' edges are cut:
+    # 10 % bounds each face's light. Measured: +5.4 % (top), +4.4 % (sides).
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({
+        'type': 'scene', 'floor': {'type': 'rectangle', 'to_world': T().scale(2)},
+        'block': {'type': 'cube', 'to_world': T().translate([0, 0, 0.3])
+                  @ T().rotate([0, 0, 1], 45) @ T().scale(0.3)},
+        'light': {'type': 'point', 'position': [0, 0, 3]}})
+    host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
+    cloud = host.device()
+    count = 1024
+    rng = np.random.default_rng(1)
+    points = np.concatenate([rng.uniform(-1.5, 1.5, (count, 2)), np.full((count, 1), 2.0)], 1)
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+    block = host.positions[:, 2] > 1e-3
+    for face in (block & (host.normals[:, 2] > 0.99), block & (np.abs(host.normals[:, 2]) < 0.01)):
+        radiance = mi.Color3f(np.repeat(face[None].astype(np.float32), 3, axis=0))
+        power = host.node_harmonics().power(radiance)
+        light = [gather(cloud, p, n, GatherSettings(max_solid_angle=max_solid_angle),
+                        radiance=radiance, sh_power=power, rotation=rotation).radiance.numpy()[0].sum()
+                 for max_solid_angle in (GatherSettings().max_solid_angle, 0.0)]
+        assert light[0] == pytest.approx(light[1], rel=0.10)
