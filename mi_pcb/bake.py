@@ -75,7 +75,7 @@ def bake(scene, settings=None, **params):
     # bounces reuse it); the host copy is made only to save the cloud.
     with watch.stage('SH', sync_device=True):
         ranges = node_ranges(octree)
-        harmonics = NodeHarmonics(octree, surfels['normals'], surfels['radii'], ranges)
+        harmonics = NodeHarmonics(surfels['normals'], surfels['radii'], ranges)
         sh_area, sh_power = harmonics.area(), harmonics.power(surfels['radiance'])
     with watch.stage('upload', sync_device=True):
         device = device_cloud(surfels, octree, sh_area, sh_power, ranges)

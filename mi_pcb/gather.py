@@ -43,6 +43,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from .node_harmonics import node_sums
 from .parameters import parameter
 from .raster import make_raster
 from .edge_clips import CLIP_ARRAYS
@@ -202,10 +203,7 @@ def index_rotation(index):
 def _nodes_holding(cloud, flags):
     """Per node (mi.Bool): whether its subtree holds a surfel with `flags` (mi.Bool per
     surfel); a node's surfels are the range [start, start + count)."""
-    before = dr.prefix_sum(mi.UInt32(flags))    # exclusive: flagged surfels before i
-    last = cloud.start + cloud.count - 1
-    total = dr.gather(mi.UInt32, before, last) + mi.UInt32(dr.gather(mi.Bool, flags, last))
-    holds = total > dr.gather(mi.UInt32, before, cloud.start)
+    holds = node_sums(mi.UInt32(flags), 1, cloud.start, cloud.count) > 0.5
     dr.eval(holds)
     return holds
 

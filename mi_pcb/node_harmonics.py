@@ -14,16 +14,31 @@ import mitsuba as mi
 from .sh import SH_COEFFS, clamped_cosine_sh
 
 
+def node_sums(values, width, start, count):
+    """Per-node sums (mi.Float64, node-major: node * width + j) of `width` values per
+    surfel, given coefficient-major (j * N + i), over each node's surfel range
+    [start, start + count) (mi.UInt32 per node, as :func:`mi_pcb.point_cloud.node_ranges`)."""
+    # One exclusive float64 prefix sum over every coefficient's run of surfels (one
+    # trailing slot so that the last range has an end); float32 would lose the small
+    # nodes' sums in the large partial sums.
+    prefix = dr.prefix_sum(dr.concat([mi.Float64(values), mi.Float64(0.0)]))
+    lane = dr.arange(mi.UInt32, dr.width(start) * width)
+    node, coefficient = lane // width, lane % width
+    base = coefficient * dr.opaque(mi.UInt32, dr.width(values) // width)
+    first = base + dr.gather(mi.UInt32, start, node)
+    return dr.gather(mi.Float64, prefix, first + dr.gather(mi.UInt32, count, node)) \
+        - dr.gather(mi.Float64, prefix, first)
+
+
 class NodeHarmonics:
     """Node sums of the surfels' area (9 per node) and power (27) harmonics.
 
-    `octree` is a :class:`~mi_pcb.octree.Octree`; `normals` (mi.Vector3f) and `radii`
-    (mi.Float) are the device arrays of its surfels in octree order, `ranges` its nodes'
-    surfel ranges on the device (:func:`mi_pcb.point_cloud.node_ranges`).
+    `normals` (mi.Vector3f) and `radii` (mi.Float) are the device arrays of an octree's
+    surfels in octree order, `ranges` its nodes' surfel ranges on the device
+    (:func:`mi_pcb.point_cloud.node_ranges`).
     """
 
-    def __init__(self, octree, normals, radii, ranges):
-        self.node_count = octree.node_count
+    def __init__(self, normals, radii, ranges):
         self.surfel_count = dr.width(radii)
         # Each node's surfel range [start, start + count) in octree order.
         self.start, self.count = ranges
@@ -38,17 +53,7 @@ class NodeHarmonics:
     def _sum(self, values, width):
         """Per-node sums (mi.Float, node-major: node * width + j) of `width` values per
         surfel, given coefficient-major (j * N + i) as a float32 array."""
-        # One exclusive float64 prefix sum over every coefficient's run of surfels (one
-        # trailing slot so that the last range has an end); float32 would lose the
-        # small nodes' sums in the large partial sums.
-        prefix = dr.prefix_sum(dr.concat([mi.Float64(values), mi.Float64(0.0)]))
-        lane = dr.arange(mi.UInt32, self.node_count * width)
-        node, coefficient = lane // width, lane % width
-        base = coefficient * dr.opaque(mi.UInt32, self.surfel_count)
-        first = base + dr.gather(mi.UInt32, self.start, node)
-        end = dr.gather(mi.Float64, prefix, first + dr.gather(mi.UInt32, self.count, node))
-        start = dr.gather(mi.Float64, prefix, first)
-        sums = mi.Float(end - start)
+        sums = mi.Float(node_sums(values, width, self.start, self.count))
         dr.eval(sums)
         return sums
 

@@ -94,15 +94,14 @@ def node_centroids(positions, radii, start, count):
     [start, start + count), from float64 prefix sums on the device."""
     import drjit as dr
     import mitsuba as mi
+    from .node_harmonics import node_sums
     weight = mi.Float64(radii) * mi.Float64(radii)
-    sums = [mi.Float64(weight * mi.Float64(c)) for c in (positions.x, positions.y, positions.z)]
-    last = start + count - 1
-    totals = []
-    for values in sums + [weight]:
-        before = dr.prefix_sum(values)    # exclusive
-        totals.append(dr.gather(mi.Float64, before, last) + dr.gather(mi.Float64, values, last)
-                      - dr.gather(mi.Float64, before, start))
-    centroid = mi.Point3f(*(mi.Float(t / dr.maximum(totals[3], 1e-300)) for t in totals[:3]))
+    moments = [weight * mi.Float64(c) for c in (positions.x, positions.y, positions.z)]
+    sums = node_sums(dr.concat(moments + [weight]), 4, start, count)
+    node = dr.arange(mi.UInt32, dr.width(start))
+    total = dr.maximum(dr.gather(mi.Float64, sums, node * 4 + 3), 1e-300)
+    centroid = mi.Point3f(*(mi.Float(dr.gather(mi.Float64, sums, node * 4 + j) / total)
+                            for j in range(3)))
     dr.eval(centroid)
     return centroid
 
@@ -215,7 +214,7 @@ class PointCloud:
         device = self.device()      # first: a variant switch uploads anew, harmonics too
         if self._harmonics is None:
             from .node_harmonics import NodeHarmonics
-            self._harmonics = NodeHarmonics(self.octree, device.normals, device.radii,
+            self._harmonics = NodeHarmonics(device.normals, device.radii,
                                             (device.start, device.count))
         return self._harmonics
 

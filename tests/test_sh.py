@@ -69,7 +69,7 @@ def test04_node_sh_matches_brute_force_integration(variants_ad_rgb):
     radiance = rng.random((n, 3))
     t = build_octree(p, nrm, radii, leaf_size=4)
     o = t.order
-    harmonics = NodeHarmonics(t, mi.Vector3f(nrm[o].T.astype(np.float32)),
+    harmonics = NodeHarmonics(mi.Vector3f(nrm[o].T.astype(np.float32)),
                               mi.Float(radii[o].astype(np.float32)), node_ranges(t))
     sh_area = harmonics.area().numpy().reshape(-1, 9)
     sh_power = harmonics.power(mi.Color3f(radiance[o].T.astype(np.float32))).numpy() \
