@@ -368,7 +368,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # empty rest of the box, in front of what lies behind, while the exact cast
         # found the face's surfels where the cap left them open (a block turned 45
         # degrees: +24 % of its top's light; now +5 %, test_gather test13).
-        cap_c = dr.gather(mi.Point3f, cloud.centroid, node, take_n)
+        cap_c = dr.gather(mi.Point3f, cloud.centroid, node, accept)
         cv = cap_c - p
         dist_c = dr.norm(cv)
         toward_p = -cv / dr.maximum(dist_c, 1e-30)
