@@ -97,7 +97,7 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
     from .denoise import INSTALL_HINT, Denoiser, available
     # Box filter: every method and the reference under the one filter OIDN needs.
     scene = cornell_box(resolution, 'box')
-    ref_seconds, ref = timed(lambda: path_reference(scene, max_depth, ref_spp))
+    ref_seconds, (ref, ref_noise) = timed(lambda: path_reference(scene, max_depth, ref_spp))
     # No cloud cache: a fresh integrator bakes, so the warm full render holds the bake.
     props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels, 'cache': ''}
     # First render: JIT compile + bake + bounces + gather.
@@ -115,7 +115,8 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
     error = relmse(image, ref)
     print(f'pcb, Cornell box {resolution}x{resolution} (box filter), max_depth {max_depth}, '
           f'{spp} spp, {surfels} surfels; {mi.variant()} on {device_label()}')
-    print(f'  reference: path {ref_spp} spp, {ref_seconds:.1f} s')
+    print(f'  reference: path {ref_spp} spp, {ref_seconds:.1f} s; its own noise adds relMSE '
+          f'{ref_noise:.2e} to every error below')
     print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
     print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
     print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in full_timings.items()))
@@ -198,7 +199,7 @@ def _launches(scene, integrator, spp):
 def bench_flicker(scene_file, resolution, frames, spp, max_depth, ref_spp):
     from .denoise import Denoiser, available
     scene, _ = load_scene(scene_file, resolution, 'box')
-    ref = np.array(path_reference(scene, max_depth, ref_spp))
+    ref = np.array(path_reference(scene, max_depth, ref_spp)[0])
     weight = 1.0 / (ref ** 2 + 0.01)
     pcb = mi.load_dict({'type': 'pcb', 'max_depth': max_depth})
     mi.render(scene, integrator=pcb, spp=spp)   # bake once, compile

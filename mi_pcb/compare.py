@@ -28,12 +28,14 @@ from .device_info import device_label
 from .atomic_write import atomic_path, write_text
 from .atomic_write import write_csv as write_columns
 from .images import read_exr, write_exr
-from .metrics import METRICS, all_metrics
+from .metrics import METRICS, all_metrics, reference_noise
 from .timing import timed
 
 CSV_COLUMNS = ('scene', 'method', 'run', 'setting', 'spp', 'seconds', 'bake_seconds',
                'render_seconds', 'denoise_seconds', 'first_seconds') + METRICS + (
-                   'image', 'filter', 'variant', 'device')
+                   'image', 'filter', 'variant', 'device', 'reference_noise')
+#: Columns a CSV of an older mi_pcb lacks (read as empty).
+OPTIONAL_COLUMNS = ('reference_noise',)
 TIME_COLUMNS = ('seconds', 'bake_seconds', 'render_seconds', 'denoise_seconds',
                 'first_seconds')
 
@@ -136,16 +138,23 @@ def load_scene(scene_file, res, pixel_filter):
 
 
 def path_reference(scene, max_depth, spp, seed=1000):
-    """A path-traced reference on this device, in passes of at most 1024 spp (a single
-    render of more would overflow the wavefront's 2^32 samples at 2000x2000)."""
+    """A path-traced reference on this device and its own noise: (image, relMSE that the
+    image's noise adds to errors against it, :func:`~mi_pcb.metrics.reference_noise`).
+
+    Rendered in an even number of passes (at least two) of at most 1024 spp each (a
+    single render of more would overflow the wavefront's 2^32 samples at 2000x2000);
+    the noise comes from the mean of the even passes against that of the odd ones."""
+    passes = max(2, -(-spp // 1024))
+    passes += passes % 2
     integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
-    passes = -(-spp // 1024)
-    image = None
+    halves = [None, None]
     for k in range(passes):
-        img = mi.render(scene, integrator=integrator, spp=spp // passes, seed=seed + k)
-        image = img if image is None else image + img
-        dr.eval(image)
-    return image / passes
+        img = mi.render(scene, integrator=integrator, spp=max(1, spp // passes),
+                        seed=seed + k)
+        halves[k % 2] = img if halves[k % 2] is None else halves[k % 2] + img
+        dr.eval(halves[k % 2])
+    a, b = (np.array(h, np.float64) / (passes // 2) for h in halves)
+    return mi.TensorXf(((a + b) / 2).astype(np.float32)), reference_noise(a, b)
 
 
 def evaluate(path, image, ref):
@@ -175,11 +184,13 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
         log(f'  {name}: the scene takes no $rfilter; every method keeps its own pixel '
             'filter' + (' (OIDN needs a box filter)' if denoiser else ''))
     ref_file = reference_path(references, name, max_depth, res, used_filter)
+    noise = None      # a stored reference's own noise is not known here
     if os.path.exists(ref_file):
         ref = read_exr(ref_file)
     else:
         log(f'  {name}: no {ref_file}; rendering a path reference at {ref_spp} spp')
-        ref = path_reference(scene, max_depth, ref_spp, seed=12345)
+        ref, noise = path_reference(scene, max_depth, ref_spp, seed=12345)
+        log(f'  {name}: the reference\'s own noise adds relMSE {noise:.2e} to every error')
         os.makedirs(os.path.join(out, 'images'), exist_ok=True)
         ref_file = os.path.join(out, 'images', f'{name}_reference.exr')
         write_exr(ref_file, ref)
@@ -194,7 +205,8 @@ def compare_scene(scene_file, out, references, res, max_depth, pcb_spp, pcb_ladd
                          seconds=seconds, bake_seconds=bake,
                          render_seconds=seconds - bake - denoise, denoise_seconds=denoise,
                          first_seconds=first, image=os.path.relpath(path, out),
-                         filter=used_filter, variant=variant, device=device, **errors))
+                         filter=used_filter, variant=variant, device=device,
+                         reference_noise=noise, **errors))
         log(f'  {name:>14} {method:>9} {setting:<50} {seconds * 1e3:9.1f} ms  '
             f'relMSE {errors["relmse"]:.3e}')
 
@@ -241,14 +253,16 @@ def write_csv(path, rows):
 def read_csv(path):
     with open(path, newline='') as f:
         reader = csv.DictReader(f)
-        missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or ())]
+        missing = [c for c in CSV_COLUMNS
+                   if c not in (reader.fieldnames or ()) and c not in OPTIONAL_COLUMNS]
         if missing:
             raise ValueError(f"'{path}' is not a compare CSV (no column "
                              f"{', '.join(missing[:3])})")
         rows = list(reader)
     for row in rows:
-        for key in TIME_COLUMNS + METRICS:
-            row[key] = float(row[key]) if row[key] not in ('', 'None') else None
+        for key in TIME_COLUMNS + METRICS + OPTIONAL_COLUMNS:
+            value = row.get(key)
+            row[key] = float(value) if value not in (None, '', 'None') else None
     return rows
 
 
@@ -294,7 +308,12 @@ def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
         methods = [m for m in METHODS if any(r['method'] == m for r in mine)]
         head = ' | '.join(methods)
         rule = ' | '.join('---' for _ in methods)
-        lines += [f'## {scene}', '', f'| relMSE at most | {head} | fastest |',
+        lines += [f'## {scene}', '']
+        noise = mine[0].get('reference_noise')
+        if noise is not None:
+            lines += [f"The reference's own noise adds relMSE {noise:.2e} to every error "
+                      'below: differences smaller than that are not resolved.', '']
+        lines += [f'| relMSE at most | {head} | fastest |',
                   f'| --- | {rule} | --- |']
         for level in error_levels:
             times = {m: _best(mine, m, 'seconds', lambda r: r['relmse'] <= level)

@@ -5,6 +5,9 @@
 * SMAPE  = mean(2 |x - r| / (|x| + |r| + 0.01))
 * PSNR   = 10 log10(1 / MSE) of both images clipped to [0, 1] (dB; inf when equal)
 * FLIP   = NVIDIA's FLIP (HDR mode) when the ``flip_evaluator`` package is installed.
+
+A reference made by Monte Carlo has noise of its own, which adds to every error measured
+against it; :func:`reference_noise` estimates that share from two independent halves.
 """
 
 import math
@@ -24,6 +27,18 @@ def _pair(x, ref):
 def relmse(x, ref):
     x, ref = _pair(x, ref)
     return float(np.mean((x - ref) ** 2 / (ref ** 2 + 0.01)))
+
+
+def reference_noise(half_a, half_b):
+    """The relMSE that the noise of the reference ``(half_a + half_b) / 2`` adds to any
+    image's relMSE against it, from two independent halves of equal sample counts.
+
+    Each pixel's variance of the mean is E[(a - b)^2] / 4, so this is
+    mean(((a - b) / 2)^2 / (r^2 + 0.01)): an image's expected relMSE against the
+    reference is its own plus this, and differences below it are not resolved."""
+    a, b = _pair(half_a, half_b)
+    ref = (a + b) / 2
+    return float(np.mean(((a - b) / 2) ** 2 / (ref ** 2 + 0.01)))
 
 
 def mae(x, ref):

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from mi_pcb import denoise
-from mi_pcb.compare import CSV_COLUMNS, evaluate, load_scene, reference_path, run_compare
+from mi_pcb.compare import (CSV_COLUMNS, evaluate, load_scene, path_reference, read_csv,
+                            reference_path, run_compare)
 from mi_pcb.images import HALF_MAX, read_exr, read_metadata
-from mi_pcb.metrics import all_metrics, mae, psnr, relmse, smape
+from mi_pcb.metrics import all_metrics, mae, psnr, reference_noise, relmse, smape
 
 from paths import REFERENCES, SCENES
 
@@ -73,6 +74,10 @@ def test02_compare_end_to_end(variants_ad_rgb, tmp_path):
             assert 0 < float(row['bake_seconds']) < float(row['seconds'])
     summary = (out / 'summary.md').read_text()
     assert '## cornell_box' in summary and '| 0.01 |' in summary
+    # The reference was rendered here: its own noise is in every row and the summary.
+    noise = {float(r['reference_noise']) for r in rows}
+    assert len(noise) == 1 and noise.pop() > 0
+    assert "The reference's own noise adds relMSE" in summary
     assert (out / 'cornell_box.png').stat().st_size > 1000
     # mi-pcb plot redraws both from the CSV.
     os.remove(out / 'summary.md')
@@ -148,3 +153,42 @@ def test06_cube_furnace_reference_is_its_closed_form(variant_llvm_ad_rgb, res, m
     meta = read_metadata(ref_file)
     assert meta['integrator'] == 'analytic' and meta['max_depth'] == max_depth
     assert meta['radiance'] == pytest.approx([expected] * 3, rel=1e-12) and meta['reason']
+
+
+def test07_reference_noise_of_known_variance():
+    # Two halves with Gaussian noise of variance s^2 about t: their mean has variance
+    # s^2 / 2 per value. The estimate is a mean of n squared Gaussians (relative standard
+    # deviation sqrt(2 / n)): within 5 of those of the exact value.
+    rng = np.random.default_rng(7)
+    truth = rng.uniform(0.0, 2.0, (64, 64, 3))
+    sigma = 0.05
+    a, b = (truth + rng.normal(0.0, sigma, truth.shape) for _ in range(2))
+    exact = np.mean(sigma ** 2 / 2 / (truth ** 2 + 0.01))
+    assert reference_noise(a, b) == pytest.approx(exact, rel=5 * np.sqrt(2 / truth.size))
+    assert reference_noise(truth, truth) == 0.0
+
+
+def test08_path_reference_noise_predicts_two_references_apart(variants_ad_rgb):
+    # Two independent references of the same spp differ by the noise of both:
+    # E[mean((r1 - r2)^2 / (((r1 + r2) / 2)^2 + 0.01))] = noise1 + noise2 (each
+    # reference's noise measured against its own mean). Path's heavy tails put the
+    # standard error of each mean of 64x64x3 terms at 3-6 % (measured over 6 seed pairs:
+    # the ratio within 0.95-1.09); 25 % is above 4 standard errors of the ratio.
+    scene, _ = load_scene(os.path.join(SCENES, 'cornell_box.xml'), 64, 'box')
+    (r1, noise1), (r2, noise2) = (path_reference(scene, 3, 64, seed=s) for s in (10, 60))
+    r1, r2 = np.array(r1, np.float64), np.array(r2, np.float64)
+    apart = np.mean((r1 - r2) ** 2 / (((r1 + r2) / 2) ** 2 + 0.01))
+    assert noise1 > 0 and noise2 > 0
+    assert apart == pytest.approx(noise1 + noise2, rel=0.25)
+
+
+def test09_csv_of_an_older_compare_reads(tmp_path):
+    # A CSV written before the reference_noise column: `mi-pcb plot` still reads it.
+    path = tmp_path / 'compare.csv'
+    columns = [c for c in CSV_COLUMNS if c != 'reference_noise']
+    with open(path, 'w', newline='') as f:
+        writer = csv.DictWriter(f, columns)
+        writer.writeheader()
+        writer.writerow({c: '1' for c in columns})
+    (row,) = read_csv(str(path))
+    assert row['reference_noise'] is None and row['relmse'] == 1.0
