@@ -51,15 +51,42 @@ class SurfelSamples:
         return dr.width(self.area)
 
 
+#: Fewest surfels a shape gets, while those floors take at most FLOOR_SHARE of the
+#: total. N discs on a sphere of radius R (radius r = 2R / sqrt(N)), splatted at 1.5 r,
+#: widen its outline: a disc tangent near the outline overhangs it by (1.5 r)^2 / 2R, so
+#: the outline grows by up to 4 * 1.5^2 / N of its area; 180 keep that within 5 %. By
+#: area alone a 2.5-cm light sphere in a 2-m room got 10 of 30 000, an outline nearly
+#: twice the sphere's, hiding the ceiling above it.
+MIN_SURFELS_PER_SHAPE = 180
+FLOOR_SHARE = 0.25
+
+
 def allocate_counts(areas, total):
-    """Splits `total` over shapes in proportion to area (largest remainder), >= 1 each."""
+    """Splits `total` over shapes in proportion to area (largest remainder), but at least
+    a floor each (MIN_SURFELS_PER_SHAPE, lowered so that the floors take at most
+    FLOOR_SHARE of `total`; at least 1); shapes of zero area get none."""
     areas = np.asarray(areas, np.float64)
-    share = areas / areas.sum() * total
+    has_area = areas > 0
+    floor = max(1, min(MIN_SURFELS_PER_SHAPE,
+                       int(FLOOR_SHARE * total) // max(1, int(has_area.sum()))))
+    # Water-filling: a shape whose share of what the others leave is below the floor
+    # gets the floor, until every other share is above it.
+    at_floor = np.zeros(len(areas), bool)
+    while True:
+        free = has_area & ~at_floor
+        left = total - floor * int(at_floor.sum())
+        share = np.where(free, areas / max(areas[free].sum(), 1e-300) * left, 0.0)
+        below = free & (share < floor)
+        if not below.any():
+            break
+        at_floor |= below
     counts = np.floor(share).astype(np.int64)
-    left = int(total - counts.sum())
-    if left > 0:
-        counts[np.argsort(counts - share)[:left]] += 1
-    return np.where(areas > 0, np.maximum(counts, 1), 0)
+    spare = int(left - counts.sum())
+    if spare > 0 and free.any():
+        order = np.flatnonzero(free)[np.argsort((counts - share)[free], kind='stable')]
+        counts[order[:spare]] += 1
+    counts[at_floor] = floor
+    return np.where(has_area, np.maximum(counts, 1), 0)
 
 
 def systematic_counts(share, spans):

@@ -348,3 +348,45 @@ def test17_area_mode_beside_a_live_instanced_scene(variants_ad_rgb):
     assert len(samples) == 1000
     assert abs(float(dr.sum(samples.area)[0]) - (4 * math.pi + 4)) < 1e-3 * (4 * math.pi + 4)
     del instanced
+
+
+def test18_a_small_sphere_gets_enough_discs_for_its_outline(variants_ad_rgb):
+    # A 2.5-cm sphere beside a 24 m^2 floor: by area alone 10 of 30 000 surfels, whose
+    # discs (drawn at COVER_SCALE times their radius) widened its outline 1.9 times.
+    # With the floor of MIN_SURFELS_PER_SHAPE the outline grows by at most
+    # 4 COVER_SCALE^2 / N of pi R^2 (a disc tangent near the outline overhangs it by
+    # (COVER_SCALE r)^2 / 2R, r = 2R / sqrt(N)), the 5 % the floor is chosen for. The
+    # union of the projected discs is measured by 40 000 uniform points over
+    # [-2R, 2R]^2 (1 % standard error): within 5 % plus 3 standard errors, and not below
+    # pi R^2 by more than those (measured: 1.043-1.044; 1.78-1.81 without the floor).
+    from mi_pcb.gather import COVER_SCALE
+    from mi_pcb.surfels import MIN_SURFELS_PER_SHAPE
+    R, total = 0.025, 30000
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({'type': 'scene',
+                          'floor': {'type': 'rectangle', 'to_world': T().scale([6.0, 1.0, 1.0])},
+                          'ball': {'type': 'sphere', 'radius': R, 'center': [0, 0, 1]}})
+    cloud = mi_pcb.bake(scene, surfels=total, light_samples=1)
+    assert len(cloud) == total
+    on_ball = np.abs(np.linalg.norm(cloud.positions - [0, 0, 1], axis=1) - R) < 1e-4
+    count = int(on_ball.sum())
+    assert count >= MIN_SURFELS_PER_SHAPE
+    p, n = cloud.positions[on_ball] - [0, 0, 1], cloud.normals[on_ball]
+    reach = COVER_SCALE * cloud.radii[on_ball]
+    rng = np.random.default_rng(3)
+    samples = rng.uniform(-2 * R, 2 * R, (40000, 2))
+    bound = 1 + 4 * COVER_SCALE ** 2 / count
+    assert bound <= 1.05
+    for view in ([0, 0, 1], [1, 0, 0], [0.6, 0.8, 0]):
+        v = np.array(view, np.float64)
+        u = np.cross(v, [0, 0, 1] if abs(v[2]) < 0.9 else [1, 0, 0])
+        u /= np.linalg.norm(u)
+        w = np.cross(v, u)
+        q = samples[:, :1] * u + samples[:, 1:] * w                   # points on the image plane
+        # Where the line q + t v meets each disc's plane, and whether it lies within reach.
+        vn = n @ v
+        t = ((p @ n.T).diagonal()[None, :] - q @ n.T) / np.where(np.abs(vn) > 1e-6, vn, 1e-6)
+        hit = q[:, None, :] + t[:, :, None] * v - p[None, :, :]
+        inside = np.sum(hit * hit, axis=2) <= reach[None, :] ** 2
+        area = inside.any(axis=1).mean() * (4 * R) ** 2 / (math.pi * R * R)
+        assert 1 - 0.03 <= area <= 1.05 + 0.03, (view, area, count)
