@@ -10,7 +10,8 @@ indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``;
   cast);
 * a node the lane lies outside of, whose area subtends less than ``max_solid_angle``,
   is accepted as one disc: a cap of directions of its projected area towards the lane
-  (from its area harmonics) about its surfels' area-weighted mean position;
+  (from its area harmonics) about its surfels' area-weighted mean position, shaped as
+  the ellipse of their spread seen from the lane;
 * otherwise the node is opened; a leaf queues its surfels, each a disc tested exactly
   per pixel (ray-disc), which keeps corners and contact regions free of leaks.
 
@@ -152,6 +153,46 @@ def _cap_box(local, cos_alpha, res):
     return i0, i1, j0, j1
 
 
+#: The smallest eigenvalue a cap's projected spread keeps, relative to its trace: a
+#: node of surfels in a line (seen along its plane) still gets an ellipse.
+MIN_SPREAD = 1e-5
+
+
+def _cap_ellipse(cloud, node, active, e_dir, dist, area):
+    """The ellipse of a node's cap, seen along `e_dir` from `dist` away: the node's
+    spread (DeviceCloud.spread) projected on the plane across `e_dir` (basis
+    mi.Frame3f(e_dir).s, .t), scaled so that its area is `area`. Returns its inverse
+    matrix (a, b, c: the cap holds a q_s^2 + 2 b q_s q_t + c q_t^2 <= 1) and the sine of
+    the angle its longest semi-axis spans from p (for its pixel box)."""
+    spread = [dr.gather(mi.Float, cloud.spread, node * 6 + k, active) for k in range(6)]
+    xx, yy, zz, xy, xz, yz = spread
+    f = mi.Frame3f(e_dir)
+
+    def form(u, v):                   # u^T C v
+        return (u.x * (xx * v.x + xy * v.y + xz * v.z) + u.y * (xy * v.x + yy * v.y + yz * v.z)
+                + u.z * (xz * v.x + yz * v.y + zz * v.z))
+    a, b, c = form(f.s, f.s), form(f.s, f.t), form(f.t, f.t)
+    floor = MIN_SPREAD * dr.maximum(a + c, 1e-30)
+    a, c = a + floor, c + floor
+    det = dr.maximum(a * c - b * b, 1e-30)
+    # Area pi sqrt(det(k C)) = area: k = area / (pi sqrt(det)).
+    k = area / (dr.pi * dr.sqrt(det))
+    inverse = mi.Vector3f(c, -b, a) / (k * det)
+    longest = k * (0.5 * (a + c) + dr.sqrt(dr.square(0.5 * (a - c)) + b * b))
+    return inverse, dr.minimum(1.0, dr.sqrt(longest) / dr.maximum(dist, 1e-30))
+
+
+def _in_ellipse(d, cos_d, e_dir, dist, inverse):
+    """Whether the ray along `d` (cos_d = d . e_dir) from p meets the plane across
+    `e_dir` at `dist` inside the cap ellipse of inverse matrix `inverse`
+    (:func:`_cap_ellipse`)."""
+    f = mi.Frame3f(e_dir)
+    t = dist / dr.maximum(cos_d, 1e-30)
+    qs, qt = t * dr.dot(d, f.s), t * dr.dot(d, f.t)
+    return (cos_d > 0) & (inverse.x * qs * qs + 2.0 * inverse.y * qs * qt
+                          + inverse.z * qt * qt <= 1.0)
+
+
 def _sh_at(coeffs, node, offset, stride, basis, active):
     """sum_k coeffs[node * stride + offset + k] basis[k]."""
     base = node * stride + offset
@@ -273,7 +314,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                  e_id=mi.UInt32(zero_u), e_is_node=dr.zeros(mi.Bool, width),
                  e_pos=dr.zeros(mi.Point3f, width), e_nrm=dr.zeros(mi.Vector3f, width),
                  e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
-                 e_cos=mi.Float(zero_f),
+                 e_ell=dr.zeros(mi.Vector3f, width),
                  e_dist=mi.Float(zero_f), e_half=dr.zeros(mi.Vector3f, width),
                  e_boxc=dr.zeros(mi.Point3f, width),
                  **{'e_' + name: dr.zeros(mi.Vector3f, width) for name in CLIP_ARRAYS},
@@ -347,7 +388,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # Clusters carry a bias against reference_gather, bounded by tests (test_gather):
         # the node harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0
         # at grazing per unit area), and a cap stands for its node's surfels as one
-        # round patch (see the splat below). Accepting only nodes whose normal cone faces
+        # elliptic patch (see the splat below). Accepting only nodes whose normal cone faces
         # p wholly (their harmonics are then linear) doubled the gather's time for 0.2 %
         # of the image means.
         accept = take_n & ~cull & small
@@ -375,7 +416,12 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         area_p = _sh_at(cloud.sh_area, node, 0, SH_COEFFS,
                         sh_basis(toward_p.x, toward_p.y, toward_p.z), accept)
         ok_n = accept & (area_p > 0)
-        omega = area_p / dr.maximum(dist_c * dist_c, 1e-30)
+        # The cap's shape: the ellipse of its surfels' spread as seen from p (their
+        # covariance projected on the plane across the view), scaled to the projected
+        # area. A round cap held by its node's box covered only a disc's width of a
+        # thin node's strip (a block's vertical side seen from above: -6.6 % of its
+        # light, the pixels left to the floor's caps behind it).
+        e_ell, cap_sin = _cap_ellipse(cloud, node, ok_n, -toward_p, dist_c, area_p)
 
         # New element (surfel or node): set it up and queue the pixel box of its cap (a
         # node) or of its disc's rim (a surfel).
@@ -383,9 +429,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         ev = dr.select(ok_n, cv, sv)
         e_dist = dr.norm(ev)
         e_dir = ev / dr.maximum(e_dist, 1e-30)
-        sin_s = dr.minimum(1.0, sr / dr.maximum(e_dist, 1e-30))
-        e_cos = dr.maximum(1.0 - omega / (2.0 * dr.pi), -1.0)
-        box_cos = dr.select(ok_n, e_cos, dr.safe_sqrt(1.0 - sin_s * sin_s))
+        sin_s = dr.select(ok_n, cap_sin, dr.minimum(1.0, sr / dr.maximum(e_dist, 1e-30)))
+        box_cos = dr.safe_sqrt(1.0 - sin_s * sin_s)
         i0, i1, j0, j1 = _cap_box(frame.to_local(e_dir), box_cos, res)
         box_w = mi.UInt32(j1 - j0 + 1)
         s['box_i'] = dr.select(new, mi.UInt32(i0), s['box_i'])
@@ -401,7 +446,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_nrm'] = dr.select(new, sm, s['e_nrm'])
         s['e_r'] = dr.select(new, sr, s['e_r'])
         s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
-        s['e_cos'] = dr.select(new, e_cos, s['e_cos'])
+        s['e_ell'] = dr.select(ok_n, e_ell, s['e_ell'])
         s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
         s['e_half'] = dr.select(new, half, s['e_half'])
         # A disc stops at its mesh's edges (a cap has none).
@@ -431,8 +476,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         cos_k = dr.dot(d_k, s['e_dir'])
         is_node = s['e_is_node']
         valid = splat & (w_k > 0)
-        # A cap (a round stand-in of its node's projected area) is solid only where the
-        # pixel's ray passes through its node's box, and its whole box is its rim. Round
+        # A cap (an elliptic stand-in of its node's projected area) is solid only where
+        # the pixel's ray passes through its node's box, and its whole box is its rim. Round
         # caps spilled past a tall wall node's corner onto the ceiling beyond, and left
         # the corners of a block's faces open to the caps behind it: bleeding_room's
         # surfel light with clusters was +1.0..1.4 % in red and -2 % in blue against
@@ -442,7 +487,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         to_hi = (s['e_boxc'] + s['e_half'] - p) * dr.rcp(d_k)
         box_near = dr.max(dr.minimum(to_lo, to_hi))
         in_box = dr.min(dr.maximum(to_lo, to_hi)) >= dr.maximum(box_near, 0.0)
-        core = valid & dr.select(is_node, (cos_k >= s['e_cos']) & in_box, core_s)
+        core = valid & dr.select(is_node, _in_ellipse(d_k, cos_k, s['e_dir'], s['e_dist'],
+                                                      s['e_ell']) & in_box, core_s)
         in_rim = valid & ~core & dr.select(is_node, in_box, rim_s)
         # A disc seen from behind is pushed back a little, as in the exact cast: the
         # inward twin of a two-sided solid's surfel lies on it, and the first of the two

@@ -56,6 +56,7 @@ class DeviceCloud:
     bbox_min: object     # mi.Point3f
     bbox_max: object     # mi.Point3f
     centroid: object     # mi.Point3f: area-weighted mean position of the subtree's surfels
+    spread: object       # mi.Float, 6 per node: their covariance (node_moments)
     skip: object         # mi.UInt32
     start: object        # mi.UInt32
     count: object        # mi.UInt32
@@ -89,21 +90,42 @@ def node_ranges(octree):
             to_device(mi.UInt32, octree.count.astype(np.uint32), 'count'))
 
 
-def node_centroids(positions, radii, start, count):
-    """Per node (mi.Point3f): the area-weighted mean position of its surfels
-    [start, start + count), from float64 prefix sums on the device."""
+#: The second moments a node's cap ellipse is drawn from: xx, yy, zz, xy, xz, yz.
+SPREAD_TERMS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+
+
+def node_moments(positions, normals, radii, start, count, origin):
+    """Per node, from one float64 prefix sum over its surfels [start, start + count) on
+    the device, area-weighted: the mean position (mi.Point3f, its cap's centre) and the
+    spread about it (mi.Float, 6 per node, SPREAD_TERMS: the covariance of its discs'
+    points, each disc of radius r adding r^2 / 4 (I - n n^T) about its centre; the cap's
+    ellipse). Positions are taken relative to `origin` (the root box's centre), so that
+    the spread of a small node far from the world's origin keeps its digits."""
     import drjit as dr
     import mitsuba as mi
     from .node_harmonics import node_sums
-    weight = mi.Float64(radii) * mi.Float64(radii)
-    moments = [weight * mi.Float64(c) for c in (positions.x, positions.y, positions.z)]
-    sums = node_sums(dr.concat(moments + [weight]), 4, start, count)
+    r2 = mi.Float64(radii) * mi.Float64(radii)
+    x = [mi.Float64(c) - o for c, o in zip((positions.x, positions.y, positions.z), origin)]
+    n = [mi.Float64(c) for c in (normals.x, normals.y, normals.z)]
+    spread = [r2 * (x[a] * x[b] + 0.25 * r2 * ((1.0 if a == b else 0.0) - n[a] * n[b]))
+              for a, b in SPREAD_TERMS]
+    width = 4 + len(SPREAD_TERMS)
+    sums = node_sums(dr.concat([r2 * c for c in x] + [r2] + spread), width, start, count)
     node = dr.arange(mi.UInt32, dr.width(start))
-    total = dr.maximum(dr.gather(mi.Float64, sums, node * 4 + 3), 1e-300)
-    centroid = mi.Point3f(*(mi.Float(dr.gather(mi.Float64, sums, node * 4 + j) / total)
-                            for j in range(3)))
-    dr.eval(centroid)
-    return centroid
+    total = dr.maximum(dr.gather(mi.Float64, sums, node * width + 3), 1e-300)
+    mean = [dr.gather(mi.Float64, sums, node * width + j) / total for j in range(3)]
+    # Covariance = E[x x^T] - mean mean^T, node-major like the harmonics.
+    lane = dr.arange(mi.UInt32, dr.width(start) * len(SPREAD_TERMS))
+    of_node, term = lane // len(SPREAD_TERMS), lane % len(SPREAD_TERMS)
+    means = dr.concat(mean)
+    first, second = (dr.gather(mi.Float64, means, dr.gather(
+        mi.UInt32, mi.UInt32([pair[axis] for pair in SPREAD_TERMS]), term)
+        * dr.width(start) + of_node) for axis in (0, 1))
+    covariance = mi.Float(dr.gather(mi.Float64, sums, of_node * width + 4 + term)
+                          / dr.gather(mi.Float64, total, of_node) - first * second)
+    centroid = mi.Point3f(*(mi.Float(m + o) for m, o in zip(mean, origin)))
+    dr.eval(centroid, covariance)
+    return centroid, covariance
 
 
 def device_cloud(surfels, octree, sh_area, sh_power, ranges=None):
@@ -114,12 +136,16 @@ def device_cloud(surfels, octree, sh_area, sh_power, ranges=None):
     import mitsuba as mi
     start, count = node_ranges(octree) if ranges is None else ranges
     cone_angle = to_device(mi.Float, octree.cone_angle, 'cone_angle')
+    origin = [float(c) for c in 0.5 * (octree.bbox_min[0].astype(np.float64)
+                                       + octree.bbox_max[0].astype(np.float64))]
+    centroid, spread = node_moments(surfels['positions'], surfels['normals'],
+                                    surfels['radii'], start, count, origin)
     return DeviceCloud(
         variant=mi.variant(), surfel_count=len(octree.order), node_count=octree.node_count,
         extent=tuple(float(e) for e in octree.bbox_max[0] - octree.bbox_min[0]), **surfels,
         bbox_min=to_device(mi.Point3f, octree.bbox_min, 'bbox_min'),
         bbox_max=to_device(mi.Point3f, octree.bbox_max, 'bbox_max'),
-        centroid=node_centroids(surfels['positions'], surfels['radii'], start, count),
+        centroid=centroid, spread=spread,
         skip=to_device(mi.UInt32, octree.skip.astype(np.uint32), 'skip'),
         start=start, count=count,
         is_leaf=to_device(mi.Bool, octree.is_leaf, 'is_leaf'),

@@ -377,36 +377,53 @@ def test11_nearness_is_the_mean_inverse_distance(variants_ad_rgb):
     assert g.nearness.numpy().mean() == pytest.approx(np.mean(exact), rel=0.03)
 
 
-def test12_node_centroids_are_the_area_weighted_means(variants_ad_rgb, cornell_cloud):
-    # The caps' centres (DeviceCloud.centroid, float64 prefix sums on the device) against
-    # numpy's area-weighted mean over each node's surfel range. float32 positions of a
-    # 2-m box: 1e-6 m bounds the rounding.
+def test12_node_moments_are_the_area_weighted_means(variants_ad_rgb, cornell_cloud):
+    # The caps' centres (DeviceCloud.centroid) and spreads (DeviceCloud.spread: the
+    # covariance of the discs' points, each disc adding r^2 / 4 (I - n n^T)), float64
+    # prefix sums on the device, against numpy over each node's surfel range. float32
+    # positions of a 2-m box: 1e-6 m bounds the centres' rounding, 1e-5 of the trace
+    # the spreads' (float32 of a difference of float64 moments).
+    from mi_pcb.point_cloud import SPREAD_TERMS
     host = cornell_cloud[0]
     cloud = host.device()
     start, count = cloud.start.numpy().astype(np.int64), cloud.count.numpy().astype(np.int64)
     p, area = host.positions.astype(np.float64), host.radii.astype(np.float64) ** 2
+    normals = host.normals.astype(np.float64)
     expected = np.array([np.average(p[s:s + c], axis=0, weights=area[s:s + c])
                          for s, c in zip(start, count)])
     assert np.allclose(cloud.centroid.numpy().T, expected, atol=1e-6)
+    spread = cloud.spread.numpy().reshape(-1, len(SPREAD_TERMS))
+    for node in range(0, len(start), 7):
+        s, c = start[node], count[node]
+        w, x, n = area[s:s + c], p[s:s + c] - expected[node], normals[s:s + c]
+        covariance = (np.einsum('i,ij,ik->jk', w, x, x)
+                      + np.einsum('i,jk->jk', w * w / 4, np.eye(3))
+                      - np.einsum('i,ij,ik->jk', w * w / 4, n, n)) / w.sum()
+        got = np.array([covariance[a, b] for a, b in SPREAD_TERMS])
+        assert np.all(np.abs(spread[node] - got) <= 1e-5 * np.trace(covariance))
 
 
-def test13_caps_of_a_turned_block_keep_its_light(variants_ad_rgb):
-    # A block turned 45 degrees about the vertical on a floor: its octree nodes' boxes
-    # are axis-aligned, so its top and side faces fill half of many of them. Only the
-    # block sends light (1 from its top, or from its sides), seen from 1 024 points of a
-    # plane above, facing down: the default clusters against every surfel splatted as a
-    # disc. Caps centred on their boxes spilled onto the empty halves, in front of the
-    # dark floor behind, while the exact cast found the faces' own surfels in the parts
-    # the caps left open: +24 % (top), -14 % (sides). Centred on the area-weighted mean
-    # of their surfels, a cap of a node that an edge cuts in half (a right triangle of
-    # its box) spills 15 % of its area past that edge (a circle of the triangle's area
-    # about its centroid; computed), and only the nodes along the faces' edges are cut:
-    # 10 % bounds each face's light. Measured: +5.4 % (top), +4.4 % (sides).
+@pytest.mark.parametrize('angle', (0, 45))
+def test13_caps_of_a_turned_block_keep_its_light(variants_ad_rgb, angle):
+    # A block on a floor, turned about the vertical: its octree nodes' boxes are
+    # axis-aligned, so at 45 degrees its top and side faces fill half of many of them.
+    # Only the block sends light (1 from its top, or from its sides), seen from 1 024
+    # points of a plane above, facing down: the default clusters against every surfel
+    # splatted as a disc. Caps centred on their boxes spilled onto the empty halves, in
+    # front of the dark floor behind, while the exact cast found the faces' own surfels
+    # in the parts the caps left open: +24 % (top), -14 % (sides). Round caps about the
+    # surfels' mean covered a disc's width of each thin strip a vertical face's node
+    # shows from above: the sides at 0 degrees -6.6 %. Caps are now the ellipses of
+    # their surfels' spread within their boxes: of a node its face fills, one holds
+    # 0.906 (test14), and a node an edge cuts in half (a right triangle) spills past it
+    # a part of that order; only the nodes along the faces' edges are cut: 10 % bounds
+    # each face's light. Measured: 0 degrees +0.6 % (top), -1.2 % (sides); 45 degrees
+    # +2.8 %, -0.1 %.
     T = mi.ScalarTransform4f
     scene = mi.load_dict({
         'type': 'scene', 'floor': {'type': 'rectangle', 'to_world': T().scale(2)},
         'block': {'type': 'cube', 'to_world': T().translate([0, 0, 0.3])
-                  @ T().rotate([0, 0, 1], 45) @ T().scale(0.3)},
+                  @ T().rotate([0, 0, 1], angle) @ T().scale(0.3)},
         'light': {'type': 'point', 'position': [0, 0, 3]}})
     host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
     cloud = host.device()
@@ -424,3 +441,42 @@ def test13_caps_of_a_turned_block_keep_its_light(variants_ad_rgb):
                         radiance=radiance, sh_power=power, rotation=rotation).radiance.numpy()[0].sum()
                  for max_solid_angle in (GatherSettings().max_solid_angle, 0.0)]
         assert light[0] == pytest.approx(light[1], rel=0.10)
+
+
+@pytest.mark.parametrize('aspect', (1.0, 10.0))
+def test14_cap_ellipse_holds_its_nodes_rectangle(variants_ad_rgb, aspect):
+    # A node whose surfels fill a rectangle L x w (covariance L^2 / 12, w^2 / 12 in its
+    # plane), seen face-on from 10 L away, turned 30 degrees in its plane: the cap is the
+    # ellipse of that covariance with the rectangle's area. Such an ellipse (semi-axes
+    # L / sqrt(pi), w / sqrt(pi)) holds pi - 4 (acos(h) - h sqrt(1 - h^2)), h =
+    # sqrt(pi) / 2, of pi: 0.906 of the rectangle (corners counted twice: at least
+    # that), whatever the aspect. A round cap of that area holds 2 sqrt(1 / (pi a)) of
+    # a thin one (a = 10: 0.36): the vertical faces seen from above, -6.6 %. Measured
+    # by 200 000 directions uniform over the rectangle (0.1 % standard error).
+    from types import SimpleNamespace
+    from mi_pcb.gather import _cap_ellipse, _in_ellipse
+    L = 1.0
+    w = L / aspect
+    turn = np.radians(30.0)
+    u = np.array([np.cos(turn), np.sin(turn), 0.0])
+    v = np.array([-np.sin(turn), np.cos(turn), 0.0])
+    C = L * L / 12 * np.outer(u, u) + w * w / 12 * np.outer(v, v)
+    cloud = SimpleNamespace(spread=mi.Float(np.array([C[0, 0], C[1, 1], C[2, 2], C[0, 1],
+                                                      C[0, 2], C[1, 2]], np.float32)))
+    dist = 10.0 * L
+    e_dir = mi.Vector3f(0, 0, 1)
+    inverse, cap_sin = _cap_ellipse(cloud, mi.UInt32(0), mi.Bool(True), e_dir,
+                                    mi.Float(dist), mi.Float(L * w))
+    rng = np.random.default_rng(5)
+    a, b = rng.uniform(-0.5, 0.5, (2, 200000))
+    points = a[:, None] * L * u + b[:, None] * w * v + [0.0, 0.0, dist]
+    d = points / np.linalg.norm(points, axis=1)[:, None]
+    d_k = mi.Vector3f(d.T.astype(np.float32))
+    inside = _in_ellipse(d_k, d_k.z, dr.zeros(mi.Vector3f, len(d)) + e_dir, mi.Float(dist),
+                         dr.zeros(mi.Vector3f, len(d)) + inverse).numpy()
+    h = np.sqrt(np.pi) / 2
+    held = (np.pi - 4 * (np.arccos(h) - h * np.sqrt(1 - h * h))) / np.pi
+    assert inside.mean() >= held - 0.005
+    # Its pixel box reaches the longest semi-axis, L / sqrt(pi) (to MIN_SPREAD's
+    # widening of a thin ellipse: 1e-5 of the trace on each axis).
+    assert cap_sin.numpy()[0] == pytest.approx(L / np.sqrt(np.pi) / dist, rel=2e-3)
