@@ -40,6 +40,30 @@ def _max_surfels_reason():
             f'{host_memory_bytes() / 2**30:.1f} GiB of memory')
 
 
+# Surfel counts (mi_pcb.surfels.allocate_counts, and the default of `surfels`).
+#: Fewest surfels a shape gets, while those floors take at most FLOOR_SHARE of the
+#: total. N discs on a sphere of radius R (radius r = 2R / sqrt(N)), splatted at 1.5 r,
+#: widen its outline: a disc tangent near the outline overhangs it by (1.5 r)^2 / 2R, so
+#: the outline grows by up to 4 * 1.5^2 / N of its area; 180 keep that within 5 %. By
+#: area alone a 2.5-cm light sphere in a 2-m room got 10 of 30 000, an outline nearly
+#: twice the sphere's, hiding the ceiling above it.
+MIN_SURFELS_PER_SHAPE = 180
+FLOOR_SHARE = 0.25
+
+#: The surfel count of a bake that names none (``surfels=0``): the Cornell box kept its
+#: error from 200 000 surfels down to 20 000 at 512x512 (issue 9), and the suite's
+#: rooms theirs at 256x256 from 30 000 down to 20 000 (docs/RESULTS.md); raised
+#: so that every shape's floor fits in FLOOR_SHARE, at most AUTO_SURFELS_MAX.
+AUTO_SURFELS = 20_000
+AUTO_SURFELS_MAX = 200_000
+
+
+def auto_surfel_count(shape_count):
+    """The surfels of a bake of `shape_count` shapes that names no count."""
+    floors = math.ceil(MIN_SURFELS_PER_SHAPE * shape_count / FLOOR_SHARE)
+    return min(AUTO_SURFELS_MAX, max(AUTO_SURFELS, floors))
+
+
 TYPES = {'int': '|int|', 'float': '|float|', 'bool': '|bool|', 'string': '|string|'}
 
 
@@ -115,10 +139,13 @@ def _p(*args, **kwargs):
 
 PARAMETERS = (
     # The point cloud (mi_pcb.bake and every plugin).
-    _p('surfels', 'int', 200_000, 'Target surfel count. ``area`` mode places exactly this '
+    _p('surfels', 'int', 0, 'Target surfel count. ``area`` mode places exactly this '
        'many (plus a back-facing twin per surfel of a two-sided material); ``camera`` mode '
-       'reaches it by a pilot pass.', ('bake',), low=1, high=max_surfels,
-       high_reason=_max_surfels_reason),
+       f'reaches it by a pilot pass. 0: chosen from the scene: {AUTO_SURFELS}, or '
+       f'{round(MIN_SURFELS_PER_SHAPE / FLOOR_SHARE)} per shape where that is more (each '
+       f'shape gets at least {MIN_SURFELS_PER_SHAPE}), at most {AUTO_SURFELS_MAX}.',
+       ('bake',), low=0, high=max_surfels, high_reason=_max_surfels_reason,
+       default_doc='0 (from the scene)'),
     _p('surfel_mode', 'string', 'area', '``area``: stratified, area-proportional placement '
        'over every shape. ``camera``: rays from the sensor through a frustum enlarged by '
        '``frustum_scale`` and bundles of parallel lines, a surfel at every surface each '

@@ -13,6 +13,7 @@ import mitsuba as mi
 import numpy as np
 
 from .edge_clips import CLIP_ARRAYS, MAX_CLIPS, edge_clips
+from .parameters import FLOOR_SHARE, MIN_SURFELS_PER_SHAPE, auto_surfel_count
 from .transfers import to_device
 
 #: Most surfaces one camera ray is followed through.
@@ -49,16 +50,6 @@ class SurfelSamples:
 
     def __len__(self):
         return dr.width(self.area)
-
-
-#: Fewest surfels a shape gets, while those floors take at most FLOOR_SHARE of the
-#: total. N discs on a sphere of radius R (radius r = 2R / sqrt(N)), splatted at 1.5 r,
-#: widen its outline: a disc tangent near the outline overhangs it by (1.5 r)^2 / 2R, so
-#: the outline grows by up to 4 * 1.5^2 / N of its area; 180 keep that within 5 %. By
-#: area alone a 2.5-cm light sphere in a 2-m room got 10 of 30 000, an outline nearly
-#: twice the sphere's, hiding the ceiling above it.
-MIN_SURFELS_PER_SHAPE = 180
-FLOOR_SHARE = 0.25
 
 
 def allocate_counts(areas, total):
@@ -578,7 +569,7 @@ def sample_area(scene, count):
     shapes, areas = _usable(shapes)
     if not shapes:
         return None
-    counts = allocate_counts(areas, count)
+    counts = allocate_counts(areas, count or auto_surfel_count(len(shapes)))
     is_mesh = np.array([shape.is_mesh() for shape in shapes])
     meshes = _StackedMeshes.of([shape for shape in shapes if shape.is_mesh()]) \
         if is_mesh.any() else None
@@ -912,7 +903,8 @@ def sample_surfels(scene, settings):
     if settings.surfel_mode == 'area':
         s = sample_area(scene, settings.surfels)
     else:
-        s = sample_camera(scene, settings.surfels, settings.frustum_scale, settings.seed)
+        s = sample_camera(scene, settings.surfels or auto_surfel_count(len(scene.shapes())),
+                          settings.frustum_scale, settings.seed)
     if s is not None:
         dr.eval(s.p, s.n, s.n_geo, s.uv, s.area, s.shape)
     return s

@@ -129,7 +129,7 @@ def test06_delta_and_black_surfaces_occlude_but_do_not_bleed(variants_ad_rgb):
 
 def test07_settings_are_validated(variants_ad_rgb):
     scene, _ = shapes_scene()
-    for bad, name in (({'surfels': 0}, 'surfels'), ({'surfel_mode': 'grid'}, 'surfel_mode'),
+    for bad, name in (({'surfels': -1}, 'surfels'), ({'surfel_mode': 'grid'}, 'surfel_mode'),
                       ({'leaf_size': 0}, 'leaf_size'), ({'light_samples': 0}, 'light_samples'),
                       ({'frustum_scale': 0.5}, 'frustum_scale')):
         with pytest.raises(ValueError, match=f"'{name}'"):
@@ -360,7 +360,7 @@ def test18_a_small_sphere_gets_enough_discs_for_its_outline(variants_ad_rgb):
     # [-2R, 2R]^2 (1 % standard error): within 5 % plus 3 standard errors, and not below
     # pi R^2 by more than those (measured: 1.043-1.044; 1.78-1.81 without the floor).
     from mi_pcb.gather import COVER_SCALE
-    from mi_pcb.surfels import MIN_SURFELS_PER_SHAPE
+    from mi_pcb.parameters import MIN_SURFELS_PER_SHAPE
     R, total = 0.025, 30000
     T = mi.ScalarTransform4f
     scene = mi.load_dict({'type': 'scene',
@@ -390,3 +390,25 @@ def test18_a_small_sphere_gets_enough_discs_for_its_outline(variants_ad_rgb):
         inside = np.sum(hit * hit, axis=2) <= reach[None, :] ** 2
         area = inside.any(axis=1).mean() * (4 * R) ** 2 / (math.pi * R * R)
         assert 1 - 0.03 <= area <= 1.05 + 0.03, (view, area, count)
+
+
+def test19_a_bake_without_a_count_chooses_it_from_the_scene(variants_ad_rgb):
+    # surfels=0 (the default): AUTO_SURFELS, or 1 / FLOOR_SHARE times every shape's
+    # floor where the scene has many shapes (so each gets MIN_SURFELS_PER_SHAPE), at
+    # most AUTO_SURFELS_MAX. Area mode places exactly the count (one-sided shapes here).
+    from mi_pcb.parameters import (AUTO_SURFELS, AUTO_SURFELS_MAX, FLOOR_SHARE,
+                                   MIN_SURFELS_PER_SHAPE, auto_surfel_count)
+    T = mi.ScalarTransform4f
+    floor = {'type': 'rectangle', 'to_world': T().scale([3.0, 3.0, 1.0])}
+    few = mi.load_dict({'type': 'scene', 'floor': floor})
+    assert len(mi_pcb.bake(few, light_samples=1)) == AUTO_SURFELS
+    shapes = {f'ball{k}': {'type': 'sphere', 'radius': 0.05, 'center': [k % 8 - 4, k // 8, 1]}
+              for k in range(40)}
+    many = mi.load_dict({'type': 'scene', 'floor': floor, **shapes})
+    expected = int(np.ceil(41 * MIN_SURFELS_PER_SHAPE / FLOOR_SHARE))
+    assert expected > AUTO_SURFELS
+    cloud = mi_pcb.bake(many, light_samples=1)
+    assert len(cloud) == expected
+    on_ball = cloud.positions[:, 2] > 0.5
+    assert on_ball.sum() >= 40 * MIN_SURFELS_PER_SHAPE
+    assert auto_surfel_count(10 ** 6) == AUTO_SURFELS_MAX
