@@ -46,6 +46,7 @@ import numpy as np
 
 from .node_harmonics import node_sums
 from .parameters import parameter
+from .point_cloud import SPREAD_TERMS
 from .raster import make_raster
 from .edge_clips import CLIP_ARRAYS
 from .raycast import (BACKFACE_BIAS, NO_HIT, PLANE_TOLERANCE, opaque_constant,
@@ -164,8 +165,9 @@ def _cap_ellipse(cloud, node, active, e_dir, dist, area):
     mi.Frame3f(e_dir).s, .t), scaled so that its area is `area`. Returns its inverse
     matrix (a, b, c: the cap holds a q_s^2 + 2 b q_s q_t + c q_t^2 <= 1) and the sine of
     the angle its longest semi-axis spans from p (for its pixel box)."""
-    spread = [dr.gather(mi.Float, cloud.spread, node * 6 + k, active) for k in range(6)]
-    xx, yy, zz, xy, xz, yz = spread
+    terms = len(SPREAD_TERMS)
+    xx, yy, zz, xy, xz, yz = (dr.gather(mi.Float, cloud.spread, node * terms + k, active)
+                              for k in range(terms))
     f = mi.Frame3f(e_dir)
 
     def form(u, v):                   # u^T C v
