@@ -43,6 +43,7 @@ from .device_info import device_label
 from .images import read_exr, write_exr
 from .metrics import relmse
 from .parameters import parameter
+from .surfels import surfel_count
 from .timing import timed
 
 #: Exact versions of the cloud's approximations, as multiples of the render's settings
@@ -95,13 +96,14 @@ def pcb_properties(integrator, max_depth):
     return props
 
 
-def exact_settings(props):
-    """Per cloud source, the settings that replace its approximation."""
+def exact_settings(props, scene):
+    """Per cloud source, the settings that replace its approximation (the density's
+    from the count the default bakes, where the scene names none)."""
     def value(name):
         return props.get(name, parameter('pcb', name).default)
     raster = parameter('pcb', 'raster_res')
     return {'light': {'light_samples': value('light_samples') * LIGHT_SAMPLES_FACTOR},
-            'density': {'surfels': value('surfels') * SURFELS_FACTOR},
+            'density': {'surfels': surfel_count(scene, value('surfels')) * SURFELS_FACTOR},
             'raster': {'raster_res': min(raster.high, value('raster_res') * RASTER_RES_FACTOR)},
             'clusters': {'max_solid_angle': 0.0}}
 
@@ -195,7 +197,7 @@ def diagnose_scene(scene_file, res=64, spp=64, max_depth=-1, defines=None, refer
         render('camera_pass', camera_pass_integrator(props))
         render('camera_pass_converged', camera_pass_integrator(props), direct_spp,
                seed=CONVERGED_SEED)
-    default, settings = images['default'], exact_settings(props)
+    default, settings = images['default'], exact_settings(props, scene)
     if 'direct' in sources:
         images['direct'] = default - images['camera_pass'] + images['camera_pass_converged']
     # The cloud rows: fresh integrators (and bakes), the same camera samples.

@@ -163,8 +163,9 @@ def _cap_ellipse(cloud, node, active, e_dir, dist, area):
     """The ellipse of a node's cap, seen along `e_dir` from `dist` away: the node's
     spread (DeviceCloud.spread) projected on the plane across `e_dir` (basis
     mi.Frame3f(e_dir).s, .t), scaled so that its area is `area`. Returns its inverse
-    matrix (a, b, c: the cap holds a q_s^2 + 2 b q_s q_t + c q_t^2 <= 1) and the sine of
-    the angle its longest semi-axis spans from p (for its pixel box)."""
+    matrix (a, b, c: the cap holds a q_s^2 + 2 b q_s q_t + c q_t^2 <= 1) and its longest
+    semi-axis over `dist` (at most 1): a bound of the sine of the angle it spans from p,
+    for its pixel box."""
     terms = len(SPREAD_TERMS)
     xx, yy, zz, xy, xz, yz = (dr.gather(mi.Float, cloud.spread, node * terms + k, active)
                               for k in range(terms))
@@ -173,7 +174,10 @@ def _cap_ellipse(cloud, node, active, e_dir, dist, area):
     def form(u, v):                   # u^T C v
         return (u.x * (xx * v.x + xy * v.y + xz * v.z) + u.y * (xy * v.x + yy * v.y + yz * v.z)
                 + u.z * (xz * v.x + yz * v.y + zz * v.z))
-    a, b, c = form(f.s, f.s), form(f.s, f.t), form(f.t, f.t)
+    # Positive semi-definite whatever the float32 rounding, then no thinner than
+    # MIN_SPREAD allows.
+    a, c = dr.maximum(form(f.s, f.s), 0.0), dr.maximum(form(f.t, f.t), 0.0)
+    b = dr.clip(form(f.s, f.t), -dr.sqrt(a * c), dr.sqrt(a * c))
     floor = MIN_SPREAD * dr.maximum(a + c, 1e-30)
     a, c = a + floor, c + floor
     det = dr.maximum(a * c - b * b, 1e-30)
@@ -424,6 +428,9 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # thin node's strip (a block's vertical side seen from above: -6.6 % of its
         # light, the pixels left to the floor's caps behind it).
         e_ell, cap_sin = _cap_ellipse(cloud, node, ok_n, -toward_p, dist_c, area_p)
+        # Its solid pixels lie in its box, within the box's diameter of the centroid:
+        # that bounds the pixel box too (a grazing flat node's ellipse is long).
+        cap_sin = dr.minimum(cap_sin, 2.0 * radius_n / dr.maximum(dist_c, 1e-30))
 
         # New element (surfel or node): set it up and queue the pixel box of its cap (a
         # node) or of its disc's rim (a surfel).

@@ -140,14 +140,16 @@ def _p(*args, **kwargs):
 PARAMETERS = (
     # The point cloud (mi_pcb.bake and every plugin).
     _p('surfels', 'int', 0, 'Target surfel count. ``area`` mode places exactly this '
-       'many (plus a back-facing twin per surfel of a two-sided material); ``camera`` mode '
-       f'reaches it by a pilot pass. 0: chosen from the scene: {AUTO_SURFELS}, or '
-       f'{round(MIN_SURFELS_PER_SHAPE / FLOOR_SHARE)} per shape where that is more (each '
-       f'shape gets at least {MIN_SURFELS_PER_SHAPE}), at most {AUTO_SURFELS_MAX}.',
+       'many (plus a back-facing twin per surfel of a two-sided material; at least one per '
+       'shape); ``camera`` mode reaches it by a pilot pass. 0: chosen from the number of '
+       f'the scene\'s shapes: {AUTO_SURFELS}, or {round(MIN_SURFELS_PER_SHAPE / FLOOR_SHARE)} '
+       f'per shape where that is more (room for {MIN_SURFELS_PER_SHAPE} a shape in area '
+       f'mode), at most {AUTO_SURFELS_MAX}.',
        ('bake',), low=0, high=max_surfels, high_reason=_max_surfels_reason,
        default_doc='0 (from the scene)'),
     _p('surfel_mode', 'string', 'area', '``area``: stratified, area-proportional placement '
-       'over every shape. ``camera``: rays from the sensor through a frustum enlarged by '
+       f'over every shape, with at least {MIN_SURFELS_PER_SHAPE} a shape while those take at '
+       f'most {FLOOR_SHARE:.0%} of the count. ``camera``: rays from the sensor through a frustum enlarged by '
        '``frustum_scale`` and bundles of parallel lines, a surfel at every surface each '
        'crosses (use it for scenes with instances, which area mode cannot sample).',
        ('bake',), choices=('area', 'camera')),

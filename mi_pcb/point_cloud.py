@@ -93,6 +93,13 @@ def node_ranges(octree):
 #: The second moments a node's cap ellipse is drawn from: xx, yy, zz, xy, xz, yz.
 SPREAD_TERMS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
+#: A node's spread is E[x x^T] - mean mean^T of float64 prefix sums over all surfels:
+#: its error is about this times the whole cloud's sum of r^2 |x|^2 over the node's sum
+#: of r^2 (some 4 500 float64 roundings). A spread whose trace is not above that is
+#: replaced by a round one (a 2.5-cm sphere beside a 300-m ground plane: leaves of
+#: negative variance).
+SPREAD_PRECISION = 1e-12
+
 
 def node_moments(positions, normals, radii, start, count, origin):
     """Per node, from one float64 prefix sum over its surfels [start, start + count) on
@@ -100,7 +107,8 @@ def node_moments(positions, normals, radii, start, count, origin):
     spread about it (mi.Float, 6 per node, SPREAD_TERMS: the covariance of its discs'
     points, each disc of radius r adding r^2 / 4 (I - n n^T) about its centre; the cap's
     ellipse). Positions are taken relative to `origin` (the root box's centre), so that
-    the spread of a small node far from the world's origin keeps its digits."""
+    the spread of a small node far from the world's origin keeps its digits; one that
+    SPREAD_PRECISION says is lost in the sums' rounding is round (the identity)."""
     import drjit as dr
     import mitsuba as mi
     from .node_harmonics import node_sums
@@ -121,8 +129,13 @@ def node_moments(positions, normals, radii, start, count, origin):
     first, second = (dr.gather(mi.Float64, means, dr.gather(
         mi.UInt32, mi.UInt32([pair[axis] for pair in SPREAD_TERMS]), term)
         * dr.width(start) + of_node) for axis in (0, 1))
-    covariance = mi.Float(dr.gather(mi.Float64, sums, of_node * width + 4 + term)
-                          / dr.gather(mi.Float64, total, of_node) - first * second)
+    covariance = dr.gather(mi.Float64, sums, of_node * width + 4 + term) \
+        / dr.gather(mi.Float64, total, of_node) - first * second
+    trace = sum(dr.gather(mi.Float64, covariance, node * len(SPREAD_TERMS) + k)
+                for k in range(3))
+    whole = dr.sum(r2 * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]))
+    kept = dr.gather(mi.Bool, trace > SPREAD_PRECISION * whole / total, of_node)
+    covariance = mi.Float(dr.select(kept, covariance, dr.select(term < 3, 1.0, 0.0)))
     centroid = mi.Point3f(*(mi.Float(m + o) for m, o in zip(mean, origin)))
     dr.eval(centroid, covariance)
     return centroid, covariance

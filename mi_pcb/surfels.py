@@ -55,7 +55,8 @@ class SurfelSamples:
 def allocate_counts(areas, total):
     """Splits `total` over shapes in proportion to area (largest remainder), but at least
     a floor each (MIN_SURFELS_PER_SHAPE, lowered so that the floors take at most
-    FLOOR_SHARE of `total`; at least 1); shapes of zero area get none."""
+    FLOOR_SHARE of `total`; at least 1, so more than `total` where it is below the number
+    of shapes); shapes of zero area get none."""
     areas = np.asarray(areas, np.float64)
     has_area = areas > 0
     floor = max(1, min(MIN_SURFELS_PER_SHAPE,
@@ -550,9 +551,10 @@ def _mesh_surface(meshes, triangle, barycentric, kind, on_mesh):
 
 
 def sample_area(scene, count):
-    """Surfels over every shape in proportion to area (``area`` mode): on meshes a
-    lattice of rows per quad or triangle that reaches its edges, elsewhere Hammersley
-    points through the shape's sample_position. None where the scene has no area.
+    """Surfels over every shape in proportion to area, with a floor per shape
+    (:func:`allocate_counts`; ``area`` mode): on meshes a lattice of rows per quad or
+    triangle that reaches its edges, elsewhere Hammersley points through the shape's
+    sample_position. None where the scene has no area.
 
     The placement is computed on the host for all shapes at once, then one kernel
     evaluates it for all of them (meshes by their stacked buffers, other shapes through
@@ -569,7 +571,7 @@ def sample_area(scene, count):
     shapes, areas = _usable(shapes)
     if not shapes:
         return None
-    counts = allocate_counts(areas, count or auto_surfel_count(len(shapes)))
+    counts = allocate_counts(areas, count)
     is_mesh = np.array([shape.is_mesh() for shape in shapes])
     meshes = _StackedMeshes.of([shape for shape in shapes if shape.is_mesh()]) \
         if is_mesh.any() else None
@@ -898,13 +900,20 @@ def sample_camera(scene, count, frustum_scale, seed=0):
     return _with_back_twins(s)
 
 
+def surfel_count(scene, surfels):
+    """The surfels a bake of `scene` places: `surfels`, or where that is 0 (the
+    default) the count chosen from the number of the scene's shapes
+    (:func:`~mi_pcb.parameters.auto_surfel_count`)."""
+    return surfels or auto_surfel_count(len(scene.shapes()))
+
+
 def sample_surfels(scene, settings):
     """Surfels of `scene` by settings.surfel_mode (None where the scene has no area)."""
+    count = surfel_count(scene, settings.surfels)
     if settings.surfel_mode == 'area':
-        s = sample_area(scene, settings.surfels)
+        s = sample_area(scene, count)
     else:
-        s = sample_camera(scene, settings.surfels or auto_surfel_count(len(scene.shapes())),
-                          settings.frustum_scale, settings.seed)
+        s = sample_camera(scene, count, settings.frustum_scale, settings.seed)
     if s is not None:
         dr.eval(s.p, s.n, s.n_geo, s.uv, s.area, s.shape)
     return s

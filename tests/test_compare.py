@@ -157,14 +157,17 @@ def test06_cube_furnace_reference_is_its_closed_form(variant_llvm_ad_rgb, res, m
 
 def test07_reference_noise_of_known_variance():
     # Two halves with Gaussian noise of variance s^2 about t: their mean has variance
-    # s^2 / 2 per value. The estimate is a mean of n squared Gaussians (relative standard
-    # deviation sqrt(2 / n)): within 5 of those of the exact value.
+    # s^2 / 2 per value, and each term ((a - b) / 2)^2 / (r^2 + 0.01) a variance of about
+    # 2 (s^2 / 2)^2 / (t^2 + 0.01)^2 (a squared Gaussian's). The estimate lies within 5
+    # standard errors of their mean of the exact value.
     rng = np.random.default_rng(7)
     truth = rng.uniform(0.0, 2.0, (64, 64, 3))
     sigma = 0.05
     a, b = (truth + rng.normal(0.0, sigma, truth.shape) for _ in range(2))
-    exact = np.mean(sigma ** 2 / 2 / (truth ** 2 + 0.01))
-    assert reference_noise(a, b) == pytest.approx(exact, rel=5 * np.sqrt(2 / truth.size))
+    weight = 1 / (truth ** 2 + 0.01)
+    exact = np.mean(sigma ** 2 / 2 * weight)
+    error = np.sqrt(np.sum(2 * (sigma ** 2 / 2 * weight) ** 2)) / truth.size
+    assert reference_noise(a, b) == pytest.approx(exact, abs=5 * error)
     assert reference_noise(truth, truth) == 0.0
 
 

@@ -116,3 +116,17 @@ def test04_command_writes_the_csv(variants_ad_rgb, tmp_path, capsys):
         rows = list(reader)
     assert [r['source'] for r in rows] == ['direct', 'indirect']
     assert not [f for f in os.listdir(out.parent) if f.startswith('.diagnose-')]
+
+
+def test05_density_row_of_a_scene_naming_no_count(variants_ad_rgb):
+    # A scene whose pcb names no surfel count bakes the count chosen from the scene;
+    # the density row must bake SURFELS_FACTOR times that, not times the 0 that stands
+    # for it (which baked the default again and measured nothing).
+    from mi_pcb.diagnose import SURFELS_FACTOR, exact_settings, pcb_properties
+    from mi_pcb.parameters import auto_surfel_count
+    scene = mi.load_file(os.path.join(SCENES, 'cornell_box.xml'), res=8)
+    props = pcb_properties(mi.load_dict({'type': 'pcb'}), -1)
+    expected = SURFELS_FACTOR * auto_surfel_count(len(scene.shapes()))
+    assert exact_settings(props, scene)['density']['surfels'] == expected > 0
+    named = dict(props, surfels=30000)
+    assert exact_settings(named, scene)['density']['surfels'] == SURFELS_FACTOR * 30000

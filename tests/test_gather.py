@@ -59,8 +59,9 @@ def test01_octree_gather_converges_to_brute_force(variants_ad_rgb, cornell_cloud
                 ref_radiance.mean(axis=1), rel=5e-3)
         if max_solid_angle == 0.03:
             # The default clusters' bias (see the comment at `accept` in gather.py):
-            # -1.0..+0.2 % per channel here over raster_res 8 to 12 (+2.1..+2.4 % when
-            # caps had rims, which sent pixels to the exact cast); 1.5 % bounds that plus
+            # -1.0..+0.2 % per channel here over raster_res 8 to 12 with round caps
+            # (5ddc260; +2.1..+2.4 % when caps had rims, which sent pixels to the exact
+            # cast); 1.5 % bounds that plus
             # the tie swaps' 0.5 %.
             assert g.radiance.numpy().mean(axis=1) == pytest.approx(
                 ref_radiance.mean(axis=1), rel=0.015)
@@ -292,8 +293,8 @@ def test09_clusters_keep_the_floor_light_of_a_room(variants_ad_rgb):
     # bleeding_room (walls lit mostly by the red floor's bounce): the surfels' converged
     # light with the default clusters against every surfel splatted as a disc
     # (max_solid_angle 0), area-weighted means per channel. 1 % is what the accuracy
-    # target allows the image mean, of which this light is the indirect part. Measured:
-    # -0.43 / -0.16 / +0.01 %. Round caps without rims: +1.29 / +0.13 / -0.59 % (with the
+    # target allows the image mean, of which this light is the indirect part. Measured
+    # with round caps (5ddc260): -0.43 / -0.16 / +0.01 %. Round caps without rims: +1.29 / +0.13 / -0.59 % (with the
     # covered surfels left out, which had hidden the excess in red; blue -1.2 % before).
     from mi_pcb.bounces import solve_bounces
     scene = mi.load_file(os.path.join(SCENES, 'bleeding_room.xml'), res=16, max_depth=-1)
@@ -363,7 +364,7 @@ def test11_nearness_is_the_mean_inverse_distance(variants_ad_rgb):
     # Mitsuba's rays at the square give it. The raster's pixels take the distance of the
     # disc or cluster they see: a cluster's centre stands for its extent, an error of
     # second order in its angular size, up to (size / distance)^2 = max_solid_angle
-    # (0.03): 3 % bounds it (measured +1.6 %).
+    # (0.03): 3 % bounds it (measured +1.6 % with round caps, 5ddc260).
     scene = strip_mesh(20.0, 20.0)
     count = 64
     rng = np.random.default_rng(1)
@@ -377,6 +378,21 @@ def test11_nearness_is_the_mean_inverse_distance(variants_ad_rgb):
     assert g.nearness.numpy().mean() == pytest.approx(np.mean(exact), rel=0.03)
 
 
+def numpy_spread(host, start, count):
+    """Per node, numpy's area-weighted covariance of its discs' points (the centres'
+    spread plus r^2 / 4 (I - n n^T) per disc), as DeviceCloud.spread defines it."""
+    p = host.positions.astype(np.float64)
+    w, normals = host.radii.astype(np.float64) ** 2, host.normals.astype(np.float64)
+    spreads = []
+    for s, c in zip(start, count):
+        x = p[s:s + c] - np.average(p[s:s + c], axis=0, weights=w[s:s + c])
+        n, ws = normals[s:s + c], w[s:s + c]
+        spreads.append((np.einsum('i,ij,ik->jk', ws, x, x)
+                        + np.einsum('i,jk->jk', ws * ws / 4, np.eye(3))
+                        - np.einsum('i,ij,ik->jk', ws * ws / 4, n, n)) / ws.sum())
+    return np.array(spreads)
+
+
 def test12_node_moments_are_the_area_weighted_means(variants_ad_rgb, cornell_cloud):
     # The caps' centres (DeviceCloud.centroid) and spreads (DeviceCloud.spread: the
     # covariance of the discs' points, each disc adding r^2 / 4 (I - n n^T)), float64
@@ -388,19 +404,14 @@ def test12_node_moments_are_the_area_weighted_means(variants_ad_rgb, cornell_clo
     cloud = host.device()
     start, count = cloud.start.numpy().astype(np.int64), cloud.count.numpy().astype(np.int64)
     p, area = host.positions.astype(np.float64), host.radii.astype(np.float64) ** 2
-    normals = host.normals.astype(np.float64)
     expected = np.array([np.average(p[s:s + c], axis=0, weights=area[s:s + c])
                          for s, c in zip(start, count)])
     assert np.allclose(cloud.centroid.numpy().T, expected, atol=1e-6)
     spread = cloud.spread.numpy().reshape(-1, len(SPREAD_TERMS))
-    for node in range(0, len(start), 7):
-        s, c = start[node], count[node]
-        w, x, n = area[s:s + c], p[s:s + c] - expected[node], normals[s:s + c]
-        covariance = (np.einsum('i,ij,ik->jk', w, x, x)
-                      + np.einsum('i,jk->jk', w * w / 4, np.eye(3))
-                      - np.einsum('i,ij,ik->jk', w * w / 4, n, n)) / w.sum()
-        got = np.array([covariance[a, b] for a, b in SPREAD_TERMS])
-        assert np.all(np.abs(spread[node] - got) <= 1e-5 * np.trace(covariance))
+    expected = numpy_spread(host, start, count)
+    for a, (j, k) in enumerate(SPREAD_TERMS):
+        assert np.all(np.abs(spread[:, a] - expected[:, j, k])
+                      <= 1e-5 * np.trace(expected, axis1=1, axis2=2))
 
 
 @pytest.mark.parametrize('angle', (0, 45))
@@ -415,10 +426,11 @@ def test13_caps_of_a_turned_block_keep_its_light(variants_ad_rgb, angle):
     # surfels' mean covered a disc's width of each thin strip a vertical face's node
     # shows from above: the sides at 0 degrees -6.6 %. Caps are now the ellipses of
     # their surfels' spread within their boxes: of a node its face fills, one holds
-    # 0.906 (test14), and a node an edge cuts in half (a right triangle) spills past it
+    # 0.9095 (test14), and a node an edge cuts in half (a right triangle) spills past it
     # a part of that order; only the nodes along the faces' edges are cut: 10 % bounds
     # each face's light. Measured: 0 degrees +0.6 % (top), -1.2 % (sides); 45 degrees
-    # +2.8 %, -0.1 %.
+    # +2.8 %, -0.1 %. The bound does not separate the round caps at 0 degrees (-6.6 %):
+    # test14 checks the ellipse itself.
     T = mi.ScalarTransform4f
     scene = mi.load_dict({
         'type': 'scene', 'floor': {'type': 'rectangle', 'to_world': T().scale(2)},
@@ -449,10 +461,11 @@ def test14_cap_ellipse_holds_its_nodes_rectangle(variants_ad_rgb, aspect):
     # plane), seen face-on from 10 L away, turned 30 degrees in its plane: the cap is the
     # ellipse of that covariance with the rectangle's area. Such an ellipse (semi-axes
     # L / sqrt(pi), w / sqrt(pi)) holds pi - 4 (acos(h) - h sqrt(1 - h^2)), h =
-    # sqrt(pi) / 2, of pi: 0.906 of the rectangle (corners counted twice: at least
-    # that), whatever the aspect. A round cap of that area holds 2 sqrt(1 / (pi a)) of
-    # a thin one (a = 10: 0.36): the vertical faces seen from above, -6.6 %. Measured
-    # by 200 000 directions uniform over the rectangle (0.1 % standard error).
+    # sqrt(pi) / 2, of pi: 0.9095 of the rectangle, exactly (its four overhanging
+    # segments do not meet: the semi-axes are below the half-diagonals), whatever the
+    # aspect. A round cap of that area holds 2 sqrt(1 / (pi a)) of a thin one (a = 10:
+    # 0.36): the vertical faces seen from above, -6.6 %. Measured by 200 000 directions
+    # uniform over the rectangle (standard error 6.4e-4): within 0.005 either way.
     from types import SimpleNamespace
     from mi_pcb.gather import _cap_ellipse, _in_ellipse
     L = 1.0
@@ -476,7 +489,39 @@ def test14_cap_ellipse_holds_its_nodes_rectangle(variants_ad_rgb, aspect):
                          dr.zeros(mi.Vector3f, len(d)) + inverse).numpy()
     h = np.sqrt(np.pi) / 2
     held = (np.pi - 4 * (np.arccos(h) - h * np.sqrt(1 - h * h))) / np.pi
-    assert inside.mean() >= held - 0.005
+    assert inside.mean() == pytest.approx(held, abs=0.005)
     # Its pixel box reaches the longest semi-axis, L / sqrt(pi) (to MIN_SPREAD's
     # widening of a thin ellipse: 1e-5 of the trace on each axis).
     assert cap_sin.numpy()[0] == pytest.approx(L / np.sqrt(np.pi) / dist, rel=2e-3)
+
+
+@pytest.mark.parametrize('size', (2.0, 300.0))
+def test15_spreads_lost_to_rounding_are_round(variants_ad_rgb, size):
+    # A 2.5-cm sphere beside a ground plane of `size` metres. The spreads are
+    # differences of float64 prefix sums over the whole cloud: beside a 300-m plane a
+    # sphere leaf's variance came out negative. Every spread is finite, and either
+    # numpy's to 1e-3 of its trace or, where SPREAD_PRECISION says the sums lost it,
+    # round (the identity); beside the 2-m plane none of the sphere's are lost.
+    from mi_pcb.point_cloud import SPREAD_TERMS
+    T = mi.ScalarTransform4f
+    centre = np.array([0.3, 0.2, 0.5])
+    scene = mi.load_dict({'type': 'scene',
+                          'floor': {'type': 'rectangle', 'to_world': T().scale(size / 2)},
+                          'ball': {'type': 'sphere', 'radius': 0.025, 'center': centre.tolist()}})
+    host = mi_pcb.bake(scene, surfels=30000, light_samples=1)
+    cloud = host.device()
+    start, count = cloud.start.numpy().astype(np.int64), cloud.count.numpy().astype(np.int64)
+    on_ball = np.abs(np.linalg.norm(host.positions - centre, axis=1) - 0.025) < 1e-3
+    ball_nodes = np.array([on_ball[s:s + c].all() for s, c in zip(start, count)])
+    got = cloud.spread.numpy().reshape(-1, len(SPREAD_TERMS))
+    assert np.isfinite(got).all()
+    expected = numpy_spread(host, start, count)
+    expected = np.stack([expected[:, a, b] for a, b in SPREAD_TERMS], axis=1)
+    round_ = np.all(got == [1, 1, 1, 0, 0, 0], axis=1)
+    trace = expected[:, :3].sum(axis=1)
+    close = np.all(np.abs(got - expected) <= 1e-3 * trace[:, None], axis=1)
+    assert np.all(round_ | close)
+    if size == 2.0:
+        assert not round_[ball_nodes].any()
+    else:
+        assert round_[ball_nodes].any()
