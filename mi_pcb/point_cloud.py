@@ -122,20 +122,16 @@ def node_moments(positions, normals, radii, start, count, origin):
     node = dr.arange(mi.UInt32, dr.width(start))
     total = dr.maximum(dr.gather(mi.Float64, sums, node * width + 3), 1e-300)
     mean = [dr.gather(mi.Float64, sums, node * width + j) / total for j in range(3)]
-    # Covariance = E[x x^T] - mean mean^T, node-major like the harmonics.
-    lane = dr.arange(mi.UInt32, dr.width(start) * len(SPREAD_TERMS))
-    of_node, term = lane // len(SPREAD_TERMS), lane % len(SPREAD_TERMS)
-    means = dr.concat(mean)
-    first, second = (dr.gather(mi.Float64, means, dr.gather(
-        mi.UInt32, mi.UInt32([pair[axis] for pair in SPREAD_TERMS]), term)
-        * dr.width(start) + of_node) for axis in (0, 1))
-    covariance = dr.gather(mi.Float64, sums, of_node * width + 4 + term) \
-        / dr.gather(mi.Float64, total, of_node) - first * second
-    trace = sum(dr.gather(mi.Float64, covariance, node * len(SPREAD_TERMS) + k)
-                for k in range(3))
+    # Covariance = E[x x^T] - mean mean^T per term, kept where the sums resolve it.
+    terms = [dr.gather(mi.Float64, sums, node * width + 4 + k) / total - mean[a] * mean[b]
+             for k, (a, b) in enumerate(SPREAD_TERMS)]
     whole = dr.sum(r2 * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]))
-    kept = dr.gather(mi.Bool, trace > SPREAD_PRECISION * whole / total, of_node)
-    covariance = mi.Float(dr.select(kept, covariance, dr.select(term < 3, 1.0, 0.0)))
+    kept = terms[0] + terms[1] + terms[2] > SPREAD_PRECISION * whole / total
+    # Node-major like the harmonics: node * 6 + term.
+    covariance = dr.zeros(mi.Float, dr.width(start) * len(SPREAD_TERMS))
+    for k, (a, b) in enumerate(SPREAD_TERMS):
+        dr.scatter(covariance, mi.Float(dr.select(kept, terms[k], 1.0 if a == b else 0.0)),
+                   node * len(SPREAD_TERMS) + k)
     centroid = mi.Point3f(*(mi.Float(m + o) for m, o in zip(mean, origin)))
     dr.eval(centroid, covariance)
     return centroid, covariance
