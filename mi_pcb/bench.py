@@ -199,7 +199,7 @@ def _launches(scene, integrator, spp):
 def bench_flicker(scene_file, resolution, frames, spp, max_depth, ref_spp):
     from .denoise import Denoiser, available
     scene, _ = load_scene(scene_file, resolution, 'box')
-    ref = np.array(path_reference(scene, max_depth, ref_spp)[0])
+    ref = path_reference(scene, max_depth, ref_spp)[0]
     weight = 1.0 / (ref ** 2 + 0.01)
     pcb = mi.load_dict({'type': 'pcb', 'max_depth': max_depth})
     mi.render(scene, integrator=pcb, spp=spp)   # bake once, compile

@@ -138,8 +138,9 @@ def load_scene(scene_file, res, pixel_filter):
 
 
 def path_reference(scene, max_depth, spp, seed=1000):
-    """A path-traced reference on this device and its own noise: (image, relMSE that the
-    image's noise adds to errors against it, :func:`~mi_pcb.metrics.reference_noise`).
+    """A path-traced reference on this device and its own noise: (image as a float32
+    (H, W, 3) array, relMSE that the image's noise adds to errors against it,
+    :func:`~mi_pcb.metrics.reference_noise`).
 
     Rendered in an even number of passes (at least two) of at most 1024 spp each (a
     single render of more would overflow the wavefront's 2^32 samples at 2000x2000);
@@ -154,7 +155,7 @@ def path_reference(scene, max_depth, spp, seed=1000):
         halves[k % 2] = img if halves[k % 2] is None else halves[k % 2] + img
         dr.eval(halves[k % 2])
     a, b = (np.array(h, np.float64) / (passes // 2) for h in halves)
-    return mi.TensorXf(((a + b) / 2).astype(np.float32)), reference_noise(a, b)
+    return ((a + b) / 2).astype(np.float32), reference_noise(a, b)
 
 
 def evaluate(path, image, ref):
