@@ -2,9 +2,10 @@
 
     mi-pcb render SCENE.xml [-o OUT.exr] [-m VARIANT] [-D key=value]... [--ply CLOUD.ply]
     mi-pcb compare [SCENE.xml ...] [-m VARIANT] [-o DIR] [--res 256] [--max-depth -1]
+                   [--budget DIAGNOSE.csv]...
     mi-pcb frames SCENE.xml (--orbit N | --sensors) -o DIR [--workers K] [--address ADDR]
     mi-pcb diagnose SCENE.xml ... [-m VARIANT] [--res 64] [--spp 64] [-o CSV]
-    mi-pcb plot DIR/compare.csv
+    mi-pcb plot DIR/compare.csv [--budget DIAGNOSE.csv]...
 
 ``render`` writes an EXR (float32 RGB) and a PNG preview beside it, and prints stage
 timings. ``compare`` measures error against run time for pcb and path (see
@@ -158,11 +159,12 @@ def compare_command(args):
     inputs = set().union(*(scene_inputs(s) for s in scenes))
     if os.path.realpath(args.output) in inputs or os.path.isfile(args.output):
         raise UsageError(f"-o '{args.output}' must be a folder, not a file")
+    budget_rows = _budget_rows(args.budget)
     select_variant(args.variant)
     check_ladder(ladder, args.max_depth)
     run_compare(scenes, args.output, args.references, res=args.res, max_depth=args.max_depth,
                 pcb_spp=args.pcb_spp, pcb_ladder=ladder, path_spp=spp, ref_spp=args.ref_spp,
-                oidn=not args.no_oidn, pixel_filter=args.filter)
+                oidn=not args.no_oidn, pixel_filter=args.filter, budget_rows=budget_rows)
     return 0
 
 
@@ -185,13 +187,27 @@ def frames_command(args):
     return 0
 
 
+def _budget_rows(paths):
+    """The rows of every diagnose CSV given by --budget; UsageError naming a bad one."""
+    rows = []
+    for path in paths:
+        if not os.path.isfile(path):
+            raise UsageError(f"--budget '{path}' is not a file")
+        try:
+            rows += diagnose.read_csv(path)
+        except (ValueError, KeyError) as error:
+            raise UsageError(f'--budget: {error}') from None
+    return rows
+
+
 def plot_command(args):
     from .compare import matplotlib_available, read_csv, write_report
+    budget_rows = _budget_rows(args.budget)
     rows = read_csv(args.csv)
     if not rows:
         raise UsageError(f"'{args.csv}' holds no result rows; nothing written")
     out = os.path.dirname(os.path.abspath(args.csv))
-    written = write_report(rows, out)
+    written = write_report(rows, out, budget_rows)
     print(f'mi-pcb: wrote {os.path.join(out, "summary.md")} and {len(written)} plots'
           + ('' if matplotlib_available() else ' (matplotlib is not installed)'))
     return 0
@@ -250,6 +266,9 @@ def make_parser():
     compare.add_argument('--filter', choices=('box', 'scene'), default='box',
                          help="pixel filter of every method and the reference: box (OIDN "
                          "needs it; the scene must take $rfilter) or the scene's own")
+    compare.add_argument('--budget', action='append', default=[], metavar='CSV',
+                         help="a CSV of `mi-pcb diagnose` (repeatable): the summary's verdicts name "
+                         "the sources that lead each scene's error budget")
     frames = sub.add_parser('frames', help='bake once, render a camera orbit or every '
                             'sensor, optionally on Ray workers', parents=[common])
     frames.add_argument('scene', help='Mitsuba XML scene with a pcb or pcb_surfels integrator')
@@ -269,6 +288,9 @@ def make_parser():
     plot_cmd = sub.add_parser('plot', help='redraw plots and summary from a compare CSV',
                               parents=[common])
     plot_cmd.add_argument('csv')
+    plot_cmd.add_argument('--budget', action='append', default=[], metavar='CSV',
+                          help="a CSV of `mi-pcb diagnose` (repeatable): the summary's verdicts name "
+                          "the sources that lead each scene's error budget")
     return parser
 
 

@@ -8,8 +8,9 @@ For each scene, on one variant and device, warm and synchronised:
 * ``path`` over an spp ladder;
 * every image is saved, and its errors against the scene's reference (relMSE, MAE,
   SMAPE, PSNR, FLIP where the ``flip_evaluator`` package exists) go to a CSV;
-* a Markdown summary says per scene when each method reaches given error levels and
-  which is ahead at given time budgets; a log-log plot of relMSE against time per
+* a Markdown summary says per scene whether pcb's curve lies below path's up to 100 ms,
+  and if not by how much and why (:mod:`mi_pcb.verdict`), when each method reaches
+  given error levels and which is ahead at given time budgets; a log-log plot of relMSE against time per
   scene is drawn when matplotlib is installed (``mi-pcb plot`` draws it later).
 """
 
@@ -30,6 +31,7 @@ from .atomic_write import write_csv as write_columns
 from .images import read_exr, write_exr
 from .metrics import METRICS, all_metrics, reference_noise
 from .timing import timed
+from .verdict import verdict
 
 CSV_COLUMNS = ('scene', 'method', 'run', 'setting', 'spp', 'seconds', 'bake_seconds',
                'render_seconds', 'denoise_seconds', 'first_seconds') + METRICS + (
@@ -296,9 +298,10 @@ def _best(rows, method, value, within):
     return min(values) if values else None
 
 
-def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
-    """Markdown: per scene, each method's time to reach each error level, and its best
-    error within each time budget."""
+def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS, budget_rows=()):
+    """Markdown: per scene, the verdict of :func:`mi_pcb.verdict.verdict` (with the
+    scene's error budget where `budget_rows`, diagnose CSV rows, hold one), each method's
+    time to reach each error level, and its best error within each time budget."""
     lines = ['# pcb against path (and both denoised): relMSE against warm run time', '']
     if rows:
         lines += [f"Variant {rows[0]['variant']} on {rows[0]['device']}, pixel filter "
@@ -314,6 +317,7 @@ def summary(rows, error_levels=ERROR_LEVELS, budgets=TIME_BUDGETS):
         if noise is not None:
             lines += [f"The reference's own noise adds relMSE {noise:.2e} to every error "
                       'below: differences smaller than that are not resolved.', '']
+        lines += verdict(mine, budget_rows) + ['']
         lines += [f'| relMSE at most | {head} | fastest |',
                   f'| --- | {rule} | --- |']
         for level in error_levels:
@@ -370,9 +374,10 @@ def plot(rows, out):
     return written
 
 
-def write_report(rows, out):
-    """summary.md and the plots under `out`; returns the plot files written."""
-    write_text(os.path.join(out, 'summary.md'), summary(rows))
+def write_report(rows, out, budget_rows=()):
+    """summary.md (with the verdicts' error budgets from `budget_rows`) and the plots
+    under `out`; returns the plot files written."""
+    write_text(os.path.join(out, 'summary.md'), summary(rows, budget_rows=budget_rows))
     return plot(rows, out)
 
 
@@ -390,8 +395,9 @@ def _publish(staging, out):
 
 def run_compare(scene_files, out, references, res=256, max_depth=-1, pcb_spp=64,
                 pcb_ladder=PCB_LADDER, path_spp=PATH_SPP, ref_spp=4096, oidn=True,
-                pixel_filter='box', log=print):
-    """The whole comparison; writes compare.csv, summary.md and plots under `out`. With
+                pixel_filter='box', budget_rows=(), log=print):
+    """The whole comparison; writes compare.csv, summary.md and plots under `out`
+    (`budget_rows`: diagnose CSV rows whose lead sources the verdicts name). With
     `oidn` (and pyoidn installed) every image is also denoised: the pcb+oidn and
     path+oidn methods. Every method and the reference use one pixel filter: a box
     (OIDN needs it) unless `pixel_filter` is 'scene'.
@@ -416,7 +422,7 @@ def run_compare(scene_files, out, references, res=256, max_depth=-1, pcb_spp=64,
                                   pcb_ladder, path_spp, ref_spp, denoiser, pixel_filter,
                                   log)
             write_csv(os.path.join(staging, 'compare.csv'), rows)
-        plots = write_report(rows, staging)
+        plots = write_report(rows, staging, budget_rows)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise

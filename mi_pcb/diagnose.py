@@ -29,6 +29,7 @@ image. The converged pass C_N is the same pass at ``direct_spp``; path's indirec
 is then R - C_N, which splits path's light the same way at every delta surface.
 """
 
+import csv
 import os
 import time
 
@@ -253,6 +254,29 @@ def table(rows):
 
 def write_csv(path, rows):
     write_columns(path, CSV_COLUMNS, rows)
+
+
+#: Columns read back as numbers by :func:`read_csv`.
+NUMBER_COLUMNS = ('relmse_before', 'relmse_after', 'reduction', 'reduction_fraction',
+                  'bias_before', 'bias_after', 'seconds', 'res', 'spp', 'max_depth')
+
+
+def read_csv(path):
+    """The rows of a CSV that :func:`write_csv` wrote, numbers as floats (``res``, ``spp``
+    and ``max_depth`` as ints); ValueError naming the file if it is not one."""
+    with open(path, newline='') as f:
+        reader = csv.DictReader(f)
+        missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or ())]
+        if missing:
+            raise ValueError(f"'{path}' is not a diagnose CSV (no column "
+                             f"{', '.join(missing[:3])})")
+        rows = list(reader)
+    for row in rows:
+        for key in NUMBER_COLUMNS:
+            row[key] = float(row[key])
+        for key in ('res', 'spp', 'max_depth'):
+            row[key] = int(row[key])
+    return rows
 
 
 def add_parser(subparsers, parents=()):
