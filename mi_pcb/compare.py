@@ -139,15 +139,16 @@ def load_scene(scene_file, res, pixel_filter):
     return mi.load_file(scene_file, res=res), 'scene'
 
 
-def path_reference(scene, max_depth, spp, seed=1000):
+def path_reference(scene, max_depth, spp, seed=1000, per_pass=1024):
     """A path-traced reference on this device and its own noise: (image as a float32
     (H, W, 3) array, relMSE that the image's noise adds to errors against it,
     :func:`~mi_pcb.metrics.reference_noise`).
 
-    Rendered in an even number of passes (at least two) of at most 1024 spp each (a
-    single render of more would overflow the wavefront's 2^32 samples at 2000x2000);
-    the noise comes from the mean of the even passes against that of the odd ones."""
-    passes = max(2, -(-spp // 1024))
+    Rendered in an even number of passes (at least two) of at most `per_pass` spp each
+    (a single render of more than 1024 would overflow the wavefront's 2^32 samples at
+    2000x2000); the noise comes from the mean of the even passes against that of the
+    odd ones."""
+    passes = max(2, -(-spp // per_pass))
     passes += passes % 2
     integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
     halves = [None, None]

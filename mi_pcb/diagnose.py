@@ -39,7 +39,7 @@ import numpy as np
 
 from . import SUPPORTED_VARIANTS
 from .atomic_write import write_csv as write_columns
-from .compare import reference_path
+from .compare import path_reference, reference_path
 from .device_info import device_label
 from .images import read_exr, write_exr
 from .metrics import relmse
@@ -70,7 +70,9 @@ LANES_PER_PASS = 1 << 22
 CSV_COLUMNS = ('scene', 'source', 'setting', 'baseline', 'relmse_before', 'relmse_after',
                'reduction', 'reduction_fraction', 'bias_before', 'bias_after',
                'bias_before_rgb', 'bias_after_rgb', 'seconds', 'res', 'spp',
-               'max_depth', 'reference', 'variant', 'device')
+               'max_depth', 'reference', 'variant', 'device', 'reference_noise')
+#: Columns a CSV of an older mi_pcb lacks (read as empty).
+OPTIONAL_COLUMNS = ('reference_noise',)
 
 
 def channel_bias(image, ref):
@@ -148,23 +150,29 @@ def render_passes(scene, integrator, spp, seed):
 
 
 def load_reference(scene, name, max_depth, res, reference, ref_spp, out_dir, log):
-    """(image, description): --reference, else the stored one, else a path render
-    (written to `out_dir` so that the next run can pass it as --reference)."""
+    """(image, description, its own noise or None): --reference, else the stored one,
+    else a path render (written to `out_dir` so that the next run can pass it as
+    --reference), whose noise :func:`mi_pcb.compare.path_reference` estimates."""
     from .cli import REFERENCE_DIR
     if reference:
-        return read_exr(reference), reference
+        return read_exr(reference), reference, None
     stored = reference_path(REFERENCE_DIR, name, max_depth, res)
     if os.path.exists(stored):
-        return read_exr(stored), os.path.relpath(stored, os.path.dirname(REFERENCE_DIR))
+        return (read_exr(stored), os.path.relpath(stored, os.path.dirname(REFERENCE_DIR)),
+                None)
     log(f'  {name}: no stored {os.path.basename(stored)}; rendering path at {ref_spp} spp')
-    seconds, image = timed(lambda: render_passes(
-        scene, mi.load_dict({'type': 'path', 'max_depth': max_depth}), ref_spp, REFERENCE_SEED))
+    size = scene.sensors()[0].film().crop_size()
+    per_pass = max(1, LANES_PER_PASS // int(size[0] * size[1]))
+    seconds, (image, noise) = timed(lambda: path_reference(scene, max_depth, ref_spp,
+                                                           REFERENCE_SEED, per_pass))
     os.makedirs(out_dir, exist_ok=True)
     path = reference_path(out_dir, name, max_depth, res)
     write_exr(path, image, metadata=dict(spp=ref_spp, variant=mi.variant(),
-                                         device=device_label(), seconds=seconds))
-    log(f'  {name}: reference {seconds:.1f} s -> {path}')
-    return read_exr(path), f'path {ref_spp} spp ({os.path.basename(path)})'
+                                         device=device_label(), seconds=seconds,
+                                         noise=noise))
+    log(f"  {name}: reference {seconds:.1f} s -> {path}; its own noise adds relMSE "
+        f'{noise:.2e} to every error')
+    return read_exr(path), f'path {ref_spp} spp ({os.path.basename(path)})', noise
 
 
 def diagnose_scene(scene_file, res=64, spp=64, max_depth=-1, defines=None, reference=None,
@@ -174,8 +182,8 @@ def diagnose_scene(scene_file, res=64, spp=64, max_depth=-1, defines=None, refer
     source to its (H, W, 3) float64 image."""
     name = os.path.splitext(os.path.basename(scene_file))[0]
     scene = mi.load_file(scene_file, **dict(defines or {}, res=res))
-    ref, ref_label = load_reference(scene, name, max_depth, res, reference, ref_spp,
-                                    out_dir, log)
+    ref, ref_label, ref_noise = load_reference(scene, name, max_depth, res, reference,
+                                               ref_spp, out_dir, log)
     ref = np.asarray(ref, np.float64)
     props = pcb_properties(scene.integrator(), max_depth)
     has_cloud = max_depth == -1 or max_depth >= 3
@@ -234,8 +242,8 @@ def diagnose_scene(scene_file, res=64, spp=64, max_depth=-1, defines=None, refer
                          bias_before_rgb=' '.join(f'{b:+.4f}' for b in b0),
                          bias_after_rgb=' '.join(f'{b:+.4f}' for b in b1),
                          seconds=seconds.get(source, 0.0), res=res, spp=spp,
-                         max_depth=max_depth, reference=ref_label, variant=variant,
-                         device=device))
+                         max_depth=max_depth, reference=ref_label,
+                         reference_noise=ref_noise, variant=variant, device=device))
     return rows, images
 
 
@@ -266,7 +274,8 @@ def read_csv(path):
     and ``max_depth`` as ints); ValueError naming the file if it is not one."""
     with open(path, newline='') as f:
         reader = csv.DictReader(f)
-        missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or ())]
+        missing = [c for c in CSV_COLUMNS
+                   if c not in (reader.fieldnames or ()) and c not in OPTIONAL_COLUMNS]
         if missing:
             raise ValueError(f"'{path}' is not a diagnose CSV (no column "
                              f"{', '.join(missing[:3])})")
@@ -276,6 +285,8 @@ def read_csv(path):
             row[key] = float(row[key])
         for key in ('res', 'spp', 'max_depth'):
             row[key] = int(row[key])
+        noise = row.get('reference_noise')
+        row['reference_noise'] = float(noise) if noise not in (None, '', 'None') else None
     return rows
 
 

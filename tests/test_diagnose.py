@@ -116,6 +116,8 @@ def test04_command_writes_the_csv(variants_ad_rgb, tmp_path, capsys):
         rows = list(reader)
     assert [r['source'] for r in rows] == ['direct', 'indirect']
     assert not [f for f in os.listdir(out.parent) if f.startswith('.diagnose-')]
+    # A reference given by --reference has no known noise of its own.
+    assert [r['reference_noise'] for r in diagnose.read_csv(str(out))] == [None, None]
 
 
 def test05_density_row_of_a_scene_naming_no_count(variants_ad_rgb):
@@ -130,3 +132,19 @@ def test05_density_row_of_a_scene_naming_no_count(variants_ad_rgb):
     assert exact_settings(props, scene)['density']['surfels'] == expected > 0
     named = dict(props, surfels=30000)
     assert exact_settings(named, scene)['density']['surfels'] == SURFELS_FACTOR * 30000
+
+
+def test06_rendered_reference_says_its_own_noise(variants_ad_rgb, tmp_path):
+    # No stored reference at 12x12: diagnose renders path in passes and estimates the
+    # noise that reference adds to every error (compare.path_reference, whose estimate
+    # test_compare test07-08 check); it is in every row and in the EXR's metadata.
+    from mi_pcb.images import read_metadata
+    rows, _ = diagnose.diagnose_scene(CORNELL, res=12, spp=2, max_depth=2, ref_spp=64,
+                                      direct_spp=8, sources=['direct'],
+                                      out_dir=str(tmp_path), log=lambda line: None)
+    noise = rows[0]['reference_noise']
+    assert noise > 0 and np.isfinite(noise)
+    # The noise of a 64-spp render against its own error: below that of a 2-spp pcb.
+    assert noise < rows[0]['relmse_before']
+    written = [f for f in os.listdir(tmp_path) if f.endswith('.exr')]
+    assert read_metadata(str(tmp_path / written[0]))['noise'] == pytest.approx(noise)
