@@ -94,11 +94,38 @@ def node_ranges(octree):
 SPREAD_TERMS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
 #: A node's spread is E[x x^T] - mean mean^T of float64 prefix sums over all surfels:
-#: its error is about this times the whole cloud's sum of r^2 |x|^2 over the node's sum
-#: of r^2 (some 4 500 float64 roundings). A spread whose trace is not above that is
-#: replaced by a round one (a 2.5-cm sphere beside a 300-m ground plane: leaves of
-#: negative variance).
-SPREAD_PRECISION = 1e-12
+#: its error is about 5e-13 times the whole cloud's sum of r^2 |x|^2 over the node's sum
+#: of r^2 (some 4 500 float64 roundings). A spread whose trace is not above this times
+#: that ratio (error above about 5e-4 of it) is summed again over the node's own
+#: surfels about its mean (a 2.5-cm sphere beside a 300-m ground plane: the prefix sums
+#: gave its leaves negative variances).
+SPREAD_PRECISION = 1e-9
+
+
+def _direct_spread(nodes, mean, x, n, r2, start, count):
+    """The spread terms (SPREAD_TERMS, mi.Float64 each) of `nodes` (mi.UInt32), summed
+    over each node's own surfels about its `mean` (per node, mi.Float64 x 3, relative to
+    the same origin as `x`): no cancellation, one loop step per surfel of a node."""
+    import drjit as dr
+    import mitsuba as mi
+    m = [dr.gather(mi.Float64, c, nodes) for c in mean]
+    first = dr.gather(mi.UInt32, start, nodes)
+    end = first + dr.gather(mi.UInt32, count, nodes)
+    zero = dr.zeros(mi.Float64, dr.width(nodes))
+
+    def body(j, total, *terms):
+        w = dr.gather(mi.Float64, r2, j)
+        d = [dr.gather(mi.Float64, x[a], j) - m[a] for a in range(3)]
+        e = [dr.gather(mi.Float64, n[a], j) for a in range(3)]
+        return (j + 1, total + w) + tuple(
+            t + w * (d[a] * d[b] + 0.25 * w * ((1.0 if a == b else 0.0) - e[a] * e[b]))
+            for t, (a, b) in zip(terms, SPREAD_TERMS))
+
+    _, total, *terms = dr.while_loop(
+        state=(first, zero) + tuple(zero for _ in SPREAD_TERMS),
+        cond=lambda j, *rest: j < end, body=body, label='mi_pcb.direct_spread')
+    total = dr.maximum(total, 1e-300)
+    return [t / total for t in terms]
 
 
 def node_moments(positions, normals, radii, start, count, origin):
@@ -106,15 +133,17 @@ def node_moments(positions, normals, radii, start, count, origin):
     the device, area-weighted: the mean position (mi.Point3f, its cap's centre) and the
     spread about it (mi.Float, 6 per node, SPREAD_TERMS: the covariance of its discs'
     points, each disc of radius r adding r^2 / 4 (I - n n^T) about its centre; the cap's
-    ellipse). Positions are taken relative to `origin` (the root box's centre), so that
-    the spread of a small node far from the world's origin keeps its digits; one that
-    SPREAD_PRECISION says is lost in the sums' rounding is round (the identity)."""
+    ellipse). Positions are taken relative to `origin` (the root box's centre); a
+    spread that SPREAD_PRECISION says the prefix sums do not resolve is summed again
+    over the node's own surfels (:func:`_direct_spread`); one of no extent is round (the
+    identity)."""
     import drjit as dr
     import mitsuba as mi
     from .node_harmonics import node_sums
     r2 = mi.Float64(radii) * mi.Float64(radii)
     x = [mi.Float64(c) - o for c, o in zip((positions.x, positions.y, positions.z), origin)]
     n = [mi.Float64(c) for c in (normals.x, normals.y, normals.z)]
+    dr.eval(r2, *x, *n)
     spread = [r2 * (x[a] * x[b] + 0.25 * r2 * ((1.0 if a == b else 0.0) - n[a] * n[b]))
               for a, b in SPREAD_TERMS]
     width = 4 + len(SPREAD_TERMS)
@@ -122,15 +151,23 @@ def node_moments(positions, normals, radii, start, count, origin):
     node = dr.arange(mi.UInt32, dr.width(start))
     total = dr.maximum(dr.gather(mi.Float64, sums, node * width + 3), 1e-300)
     mean = [dr.gather(mi.Float64, sums, node * width + j) / total for j in range(3)]
-    # Covariance = E[x x^T] - mean mean^T per term, kept where the sums resolve it.
+    # Covariance = E[x x^T] - mean mean^T per term, where the sums resolve it.
     terms = [dr.gather(mi.Float64, sums, node * width + 4 + k) / total - mean[a] * mean[b]
              for k, (a, b) in enumerate(SPREAD_TERMS)]
     whole = dr.sum(r2 * (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]))
-    kept = terms[0] + terms[1] + terms[2] > SPREAD_PRECISION * whole / total
+    resolved = terms[0] + terms[1] + terms[2] > SPREAD_PRECISION * whole / total
+    dr.eval(mean, terms, resolved)
+    # The others, summed again about their means.
+    lost = dr.compress(~resolved)
+    if dr.width(lost) > 0:
+        again = _direct_spread(lost, mean, x, n, r2, start, count)
+        for t, value in zip(terms, again):
+            dr.scatter(t, value, lost)
     # Node-major like the harmonics: node * 6 + term.
+    extent = terms[0] + terms[1] + terms[2] > 0.0
     covariance = dr.zeros(mi.Float, dr.width(start) * len(SPREAD_TERMS))
     for k, (a, b) in enumerate(SPREAD_TERMS):
-        dr.scatter(covariance, mi.Float(dr.select(kept, terms[k], 1.0 if a == b else 0.0)),
+        dr.scatter(covariance, mi.Float(dr.select(extent, terms[k], 1.0 if a == b else 0.0)),
                    node * len(SPREAD_TERMS) + k)
     centroid = mi.Point3f(*(mi.Float(m + o) for m, o in zip(mean, origin)))
     dr.eval(centroid, covariance)

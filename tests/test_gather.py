@@ -496,13 +496,14 @@ def test14_cap_ellipse_holds_its_nodes_rectangle(variants_ad_rgb, aspect):
 
 
 @pytest.mark.parametrize('size', (2.0, 300.0))
-def test15_spreads_lost_to_rounding_are_round(variants_ad_rgb, size):
+def test15_spreads_that_prefix_sums_lose_are_summed_again(variants_ad_rgb, size):
     # A 2.5-cm sphere beside a ground plane of `size` metres. The spreads are
     # differences of float64 prefix sums over the whole cloud: beside a 300-m plane a
-    # sphere leaf's variance came out negative. Every spread is finite, and either
-    # numpy's to 1e-3 of its trace or, where SPREAD_PRECISION says the sums lost it,
-    # round (the identity); beside the 2-m plane none of the sphere's are lost.
-    from mi_pcb.point_cloud import SPREAD_TERMS
+    # sphere leaf's variance came out negative. Where SPREAD_PRECISION says the sums do
+    # not resolve a spread, it is summed again over the node's own surfels. Every spread
+    # is finite and numpy's to 1e-3 of its trace; some of the sphere's nodes took the
+    # second sum beside either plane (the bound is set for 5e-4 of a trace).
+    from mi_pcb.point_cloud import SPREAD_PRECISION, SPREAD_TERMS
     T = mi.ScalarTransform4f
     centre = np.array([0.3, 0.2, 0.5])
     scene = mi.load_dict({'type': 'scene',
@@ -517,11 +518,12 @@ def test15_spreads_lost_to_rounding_are_round(variants_ad_rgb, size):
     assert np.isfinite(got).all()
     expected = numpy_spread(host, start, count)
     expected = np.stack([expected[:, a, b] for a, b in SPREAD_TERMS], axis=1)
-    round_ = np.all(got == [1, 1, 1, 0, 0, 0], axis=1)
     trace = expected[:, :3].sum(axis=1)
-    close = np.all(np.abs(got - expected) <= 1e-3 * trace[:, None], axis=1)
-    assert np.all(round_ | close)
-    if size == 2.0:
-        assert not round_[ball_nodes].any()
-    else:
-        assert round_[ball_nodes].any()
+    assert np.all(np.abs(got - expected) <= 1e-3 * trace[:, None])
+    # The nodes whose spread the prefix sums do not resolve (about the root box's centre).
+    x = host.positions.astype(np.float64) - 0.5 * (host.positions.min(0) + host.positions.max(0))
+    r2 = host.radii.astype(np.float64) ** 2
+    whole = np.sum(r2 * np.sum(x * x, axis=1))
+    node_r2 = np.array([r2[s:s + c].sum() for s, c in zip(start, count)])
+    again = trace <= SPREAD_PRECISION * whole / node_r2
+    assert again[ball_nodes].any()
