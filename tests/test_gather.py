@@ -414,8 +414,8 @@ def test12_node_moments_are_the_area_weighted_means(variants_ad_rgb, cornell_clo
                       <= 1e-5 * np.trace(expected, axis1=1, axis2=2))
 
 
-@pytest.mark.parametrize('angle', (0, 45))
-def test13_caps_of_a_turned_block_keep_its_light(variants_ad_rgb, angle):
+@pytest.mark.parametrize('angle, size, floor', ((0, 1.0, 4.0), (45, 1.0, 4.0), (0, 0.05, 300.0)))
+def test13_caps_of_a_turned_block_keep_its_light(variants_ad_rgb, angle, size, floor):
     # A block on a floor, turned about the vertical: its octree nodes' boxes are
     # axis-aligned, so at 45 degrees its top and side faces fill half of many of them.
     # Only the block sends light (1 from its top, or from its sides), seen from 1 024
@@ -430,22 +430,25 @@ def test13_caps_of_a_turned_block_keep_its_light(variants_ad_rgb, angle):
     # a part of that order; only the nodes along the faces' edges are cut: 10 % bounds
     # each face's light. Measured: 0 degrees +0.6 % (top), -1.2 % (sides); 45 degrees
     # +2.8 %, -0.1 %. The bound does not separate the round caps at 0 degrees (-6.6 %):
-    # test14 checks the ellipse itself.
+    # test14 checks the ellipse itself. The same block at `size` 0.05 on a 300-m
+    # `floor`: its nodes' spreads are lost in the float64 prefix sums over the floor,
+    # and made round they sent -14.9 % (sides); summed again, -2.9 % (test15).
     T = mi.ScalarTransform4f
     scene = mi.load_dict({
-        'type': 'scene', 'floor': {'type': 'rectangle', 'to_world': T().scale(2)},
-        'block': {'type': 'cube', 'to_world': T().translate([0, 0, 0.3])
-                  @ T().rotate([0, 0, 1], angle) @ T().scale(0.3)},
+        'type': 'scene', 'floor': {'type': 'rectangle', 'to_world': T().scale(floor / 2)},
+        'block': {'type': 'cube', 'to_world': T().translate([0, 0, 0.3 * size])
+                  @ T().rotate([0, 0, 1], angle) @ T().scale(0.3 * size)},
         'light': {'type': 'point', 'position': [0, 0, 3]}})
     host = mi_pcb.bake(scene, surfels=20000, light_samples=1)
     cloud = host.device()
     count = 1024
     rng = np.random.default_rng(1)
-    points = np.concatenate([rng.uniform(-1.5, 1.5, (count, 2)), np.full((count, 1), 2.0)], 1)
+    points = size * np.concatenate([rng.uniform(-1.5, 1.5, (count, 2)),
+                                    np.full((count, 1), 2.0)], 1)
     p = mi.Point3f(points.T.astype(np.float32))
     n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
     rotation = index_rotation(dr.arange(mi.UInt32, count))
-    block = host.positions[:, 2] > 1e-3
+    block = (host.positions[:, 2] > 1e-3 * size) & (np.abs(host.positions[:, 0]) < size)
     for face in (block & (host.normals[:, 2] > 0.99), block & (np.abs(host.normals[:, 2]) < 0.01)):
         radiance = mi.Color3f(np.repeat(face[None].astype(np.float32), 3, axis=0))
         power = host.node_harmonics().power(radiance)
