@@ -113,10 +113,13 @@ def verdict(rows, budget_rows=(), budget=VERDICT_BUDGET):
                  f"bake and bounce solve {_ms(fastest['bake_seconds'])}.")
     same = [r for r in rows if r['method'] == 'pcb+oidn' and r['run'] == best['run']]
     raw = [r for r in rows if r['method'] == 'pcb' and r['run'] == best['run']]
-    if same and raw:
+    if same and raw and same[0]['relmse'] < raw[0]['relmse']:
         lines.append(f"* Error: denoising takes that run from {raw[0]['relmse']:.2e} to "
                      f"{same[0]['relmse']:.2e}; the rest is mostly pcb's bias, which "
                      'more samples per pixel do not remove.')
+    elif same and raw:
+        lines.append(f"* Error: denoising raises that run's error from "
+                     f"{raw[0]['relmse']:.2e} to {same[0]['relmse']:.2e}.")
     lead = budget_lead(budget_rows, rows[0]['scene'])
     if lead:
         lines.append('* Error budget (mi-pcb diagnose: the relMSE each source removes; '

@@ -56,6 +56,11 @@ def test03_verdict_below_and_without_runs():
     rows = [run('path', 20, 1e-2), run('path', 80, 4e-3), run('pcb', 5, 1e-3, bake_ms=2)]
     assert verdict(rows) == ["**Up to 100 ms:** pcb's curve is below path's and path + "
                              'OIDN\'s at every budget from 5 ms on.']
+    # Denoising that raises pcb's error is said as such, not called its bias.
+    worse = [run('path', 20, 1e-2), run('pcb', 40, 2e-2, number=1),
+             run('pcb+oidn', 45, 3e-2, number=1)]
+    assert verdict(worse)[-1] == "* Error: denoising raises that run's error from " \
+        '2.00e-02 to 3.00e-02.'
     late = [run('path', 200, 1e-3), run('pcb', 300, 1e-3)]
     assert verdict(late) == ['**Up to 100 ms:** no run of either finished within it.']
     # pcb has no image within the budget at all, and no path run reaches its error.
