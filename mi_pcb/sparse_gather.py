@@ -11,8 +11,9 @@ point's own albedo, so textures stay sharp. A sample gathers itself instead wher
 interpolation cannot be trusted: a glossy BSDF (its gather depends on the view), grid
 points around it that cannot stand in for it (a silhouette, a crease, another surface)
 where the others lie too far to lend their light from one side, or grid points whose
-light differs too much (contact shadows, light boundaries). Such samples of one pixel
-share the gather of the pixel's first one (of their kind).
+light differs too much (contact shadows, light boundaries) where it can: where they lie
+near what they saw. Such samples of one pixel share the gather of the pixel's first one
+(of their kind).
 
 :func:`sparse_indirect` needs the per-lane state evaluated (it gathers from it) and
 returns the indirect light, ambient occlusion and cost of every lane.
@@ -29,7 +30,13 @@ PLANE_TOLERANCE = 0.05
 #: when the grid points with a share of the bilinear weight that stand in carry at least
 #: this share of it,
 MIN_WEIGHT = 0.5
-#: and their light differs by at most this contrast, (max - min) / (max + min).
+#: and their light differs by at most this contrast, (max - min) / (max + min), or they
+#: lie within EXTRAPOLATION of their gathers' harmonic mean distance R (below): by an
+#: irradiance cache's bound (Ward 1988) their light then varies by less than that over
+#: the cell, so a larger difference is the gather raster's noise, which the sample's own
+#: gather would only replace with its own. (Counted at any distance, that noise sent
+#: 18 % of the Cornell box's pixels at 256x256 to gather alone; now 12.7 %, and 11.7 %
+#: with a raster of 32.)
 MAX_CONTRAST = 0.1
 #: Where some grid point cannot stand in, the others lend their light from one side:
 #: its error is then the light's gradient times the distance, which an irradiance cache
@@ -104,7 +111,7 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
         lo = dr.select(counted, dr.minimum(lo, level), lo)
         hi = dr.select(counted, dr.maximum(hi, level), hi)
     contrast = dr.select(hi > 0, (hi - lo) / (hi + lo), 0.0)
-    ok = (every | (near & (weight >= MIN_WEIGHT))) & (contrast <= MAX_CONTRAST)
+    ok = (every | (near & (weight >= MIN_WEIGHT))) & ((contrast <= MAX_CONTRAST) | near)
     inv = dr.select(weight > 0, dr.rcp(weight), 0.0)
     return total * inv, ao * inv, cost * inv, ok
 

@@ -287,6 +287,25 @@ def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
     assert pcb.cloud() is cloud
 
 
+def floor_and_box_seen_from_above():
+    """A box on a floor under an orthographic camera looking down (37x37, one sample at
+    each pixel's centre): positions on a plane are linear in the pixel."""
+    return mi.load_dict({
+        'type': 'scene',
+        'sensor': {'type': 'orthographic',
+                   'to_world': mi.ScalarTransform4f().look_at([0, 5, 0], [0, 0, 0], [0, 0, 1])
+                   @ mi.ScalarTransform4f().scale([2, 2, 1]),
+                   'film': {'type': 'hdrfilm', 'width': 37, 'height': 37,
+                            'rfilter': {'type': 'box'}},
+                   # Pixel centres: positions exactly linear in the pixel.
+                   'sampler': {'type': 'stratified', 'sample_count': 1, 'jitter': False}},
+        'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
+                  'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90).scale(3)},
+        'box': {'type': 'cube', 'bsdf': {'type': 'diffuse', 'reflectance': 0.8},
+                'to_world': mi.ScalarTransform4f().translate([0.3, 0.5, -0.2]).scale(0.5)},
+        'light': {'type': 'constant', 'radiance': 1.0}})
+
+
 @pytest.mark.parametrize('nearness', [None, 1e3, 0.0])
 def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeypatch,
                                                          nearness):
@@ -315,20 +334,7 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
                             nearness=None if nearness is None else dr.full(mi.Float, nearness,
                                                                            width))
 
-    scene = mi.load_dict({
-        'type': 'scene',
-        'sensor': {'type': 'orthographic',
-                   'to_world': mi.ScalarTransform4f().look_at([0, 5, 0], [0, 0, 0], [0, 0, 1])
-                   @ mi.ScalarTransform4f().scale([2, 2, 1]),
-                   'film': {'type': 'hdrfilm', 'width': 37, 'height': 37,
-                            'rfilter': {'type': 'box'}},
-                   # Pixel centres: positions exactly linear in the pixel.
-                   'sampler': {'type': 'stratified', 'sample_count': 1, 'jitter': False}},
-        'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
-                  'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90).scale(3)},
-        'box': {'type': 'cube', 'bsdf': {'type': 'diffuse', 'reflectance': 0.8},
-                'to_world': mi.ScalarTransform4f().translate([0.3, 0.5, -0.2]).scale(0.5)},
-        'light': {'type': 'constant', 'radiance': 1.0}})
+    scene = floor_and_box_seen_from_above()
     images = {}
     for spacing in (1, 4):
         pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3,
@@ -348,3 +354,36 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
         assert 1e-3 < error.max() <= MAX_CONTRAST  # some pixels were lent light
     else:
         assert error.max() < 1e-4
+
+
+@pytest.mark.parametrize('nearness', [1e-3, 1e3])
+def test13_noise_far_from_what_a_gather_saw_is_interpolated(variants_ad_rgb, monkeypatch,
+                                                            nearness):
+    # A stand-in gather whose light is noise: 1 +- 0.3 hashed from the position, as a
+    # raster's error is hashed from its turn. Neighbouring grid points then differ by more
+    # than MAX_CONTRAST almost everywhere. Where what the gathers saw lies far (1 km:
+    # nearness 1e-3), light cannot vary that fast (an irradiance cache's bound), so the
+    # difference is noise and the pixels interpolate: only the box's edges gather alone
+    # (under 15 % of the pixels, as in test12). Where it lies near (1 mm), the difference
+    # may be light and most pixels gather for themselves.
+    from mi_pcb.gather import GatherResult, point_rotation
+
+    alone = []
+
+    def noisy_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
+        if not unit_albedo:
+            alone.append(dr.width(si.p))
+        level = 1.0 + 0.6 * (point_rotation(si.p) - 0.5)
+        width = dr.width(si.p)
+        return GatherResult(radiance=dr.select(active, mi.Color3f(level), 0.0),
+                            occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
+                            nearness=dr.full(mi.Float, nearness, width))
+
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3, 'gather_spacing': 4,
+                        'aovs': 'indirect'})
+    monkeypatch.setattr(type(pcb), 'gather_at', noisy_light)
+    mi.render(floor_and_box_seen_from_above(), integrator=pcb, spp=1)
+    if nearness < 1:
+        assert sum(alone) < 0.15 * 37 * 37
+    else:
+        assert sum(alone) > 0.5 * 37 * 37
