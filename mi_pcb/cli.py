@@ -187,6 +187,11 @@ def frames_command(args):
     return 0
 
 
+#: --budget of compare and plot.
+BUDGET_HELP = ("a CSV of `mi-pcb diagnose` (repeatable): the summary's verdicts name the "
+               "sources that lead each scene's error budget")
+
+
 def _budget_rows(paths):
     """The rows of every diagnose CSV given by --budget; UsageError naming a bad one."""
     rows = []
@@ -196,7 +201,7 @@ def _budget_rows(paths):
         try:
             rows += diagnose.read_csv(path)
         except (ValueError, KeyError) as error:
-            raise UsageError(f'--budget: {error}') from None
+            raise UsageError(f"--budget '{path}': {error}") from None
     return rows
 
 
@@ -267,8 +272,7 @@ def make_parser():
                          help="pixel filter of every method and the reference: box (OIDN "
                          "needs it; the scene must take $rfilter) or the scene's own")
     compare.add_argument('--budget', action='append', default=[], metavar='CSV',
-                         help="a CSV of `mi-pcb diagnose` (repeatable): the summary's verdicts name "
-                         "the sources that lead each scene's error budget")
+                         help=BUDGET_HELP)
     frames = sub.add_parser('frames', help='bake once, render a camera orbit or every '
                             'sensor, optionally on Ray workers', parents=[common])
     frames.add_argument('scene', help='Mitsuba XML scene with a pcb or pcb_surfels integrator')
@@ -289,8 +293,7 @@ def make_parser():
                               parents=[common])
     plot_cmd.add_argument('csv')
     plot_cmd.add_argument('--budget', action='append', default=[], metavar='CSV',
-                          help="a CSV of `mi-pcb diagnose` (repeatable): the summary's verdicts name "
-                          "the sources that lead each scene's error budget")
+                          help=BUDGET_HELP)
     return parser
 
 

@@ -8,16 +8,19 @@ budget where, at every run's time within it, pcb's lowest error is below path's 
 budget where path has an image and pcb none counts as not below).
 
 Why, from the compare rows alone: pcb's time floor (its fastest run, and what its bake
-and bounce solve take of it), and what denoising leaves of pcb's error (its bias).
-With an error budget of the scene (the CSV of ``mi-pcb diagnose``), the sources that
-lead it.
+and bounce solve take of it), and what denoising leaves of pcb's error. With an error
+budget of the scene (the CSV of ``mi-pcb diagnose``), the sources that lead it. A run
+whose relMSE is not finite counts as no image.
 """
+
+import math
 
 #: The time budget the verdict is taken up to, in seconds (issue 9: 100 ms).
 VERDICT_BUDGET = 0.1
 
-#: Error-budget rows that are sums of others (``mi_pcb.diagnose``), left out of the lead.
-COMPOSITE_SOURCES = ('cloud', 'indirect')
+#: Error-budget rows that are sums of others (``mi_pcb.diagnose``), left out of the lead
+#: (the transport row is measured from the cloud row's render, not from pcb's default).
+COMPOSITE_SOURCES = ('cloud', 'indirect', 'transport')
 
 
 def family(method):
@@ -60,8 +63,8 @@ def budget_lead(budget_rows, scene, count=3):
     """'source +share %, ...' of the `count` sources that remove most of the scene's
     relMSE in its diagnose rows, then the gathered light's share as a whole, or None."""
     mine = [r for r in budget_rows if r['scene'] == scene]
-    parts = sorted((r for r in mine if r['source'] not in COMPOSITE_SOURCES),
-                   key=lambda r: -r['reduction_fraction'])
+    parts = sorted((r for r in mine if r['source'] not in COMPOSITE_SOURCES
+                    and r['reduction_fraction'] > 0), key=lambda r: -r['reduction_fraction'])
     if not parts:
         return None
     text = ', '.join(f"{r['source']} {_percent(r)}" for r in parts[:count])
@@ -75,13 +78,18 @@ def verdict(rows, budget_rows=(), budget=VERDICT_BUDGET):
     """Markdown lines: the verdict for one scene's compare rows (dicts with method,
     seconds, bake_seconds, relmse) and, where given, its diagnose rows."""
     head = f'**Up to {_ms(budget)}:**'
-    if not any(r['seconds'] <= budget for r in rows):
-        return [f'{head} no run of either finished within it.']
+    rows = [r for r in rows if r['relmse'] is not None and math.isfinite(r['relmse'])]
+    denoised = any(r['method'].endswith('+oidn') for r in rows)
+    peers = "path's and path + OIDN's" if denoised else "path's"
+    if not any(family(r['method']) == 'pcb' for r in rows):
+        return [f'{head} no pcb run with a finite error.']
+    if not any(r['seconds'] <= budget and family(r['method']) == 'path' for r in rows):
+        return [f'{head} no path run finished within it: nothing to compare.']
     late = behind(rows, budget)
     if not late:
         start = min(r['seconds'] for r in rows if family(r['method']) == 'pcb')
-        return [f"{head} pcb's curve is below path's and path + OIDN's at every budget "
-                f'from {_ms(start)} on.']
+        return [f"{head} pcb's curve is below {peers} at every budget from "
+                f'{_ms(start)} on.']
     t, pcb, path = late[-1]
     times = len({r['seconds'] for r in rows if r['seconds'] <= budget})
     lines = [f"{head} pcb's curve is **not** below path's: at {len(late)} of the {times} "
@@ -115,13 +123,14 @@ def verdict(rows, budget_rows=(), budget=VERDICT_BUDGET):
     raw = [r for r in rows if r['method'] == 'pcb' and r['run'] == best['run']]
     if same and raw and same[0]['relmse'] < raw[0]['relmse']:
         lines.append(f"* Error: denoising takes that run from {raw[0]['relmse']:.2e} to "
-                     f"{same[0]['relmse']:.2e}; the rest is mostly pcb's bias, which "
-                     'more samples per pixel do not remove.')
+                     f"{same[0]['relmse']:.2e} (the rest: pcb's bias, OIDN's own error, "
+                     "the reference's noise and any noise OIDN leaves).")
     elif same and raw:
-        lines.append(f"* Error: denoising raises that run's error from "
-                     f"{raw[0]['relmse']:.2e} to {same[0]['relmse']:.2e}.")
+        lines.append(f"* Error: denoising does not lower that run's error "
+                     f"({raw[0]['relmse']:.2e} -> {same[0]['relmse']:.2e}).")
     lead = budget_lead(budget_rows, rows[0]['scene'])
     if lead:
+        oidn = ', most of which OIDN removes' if denoised else ''
         lines.append('* Error budget (mi-pcb diagnose: the relMSE each source removes; '
-                     f'direct is the camera pass noise, most of which OIDN removes): {lead}.')
+                     f'direct is the camera pass noise{oidn}): {lead}.')
     return lines

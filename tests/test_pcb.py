@@ -316,8 +316,9 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     # lies near (nearness 1e3: 1 mm off), or do not say (None), its pixels gather
     # themselves (exact too): none extrapolates from the grid points of one side, which
     # errs by the light's gradient times the distance. Where it lies far (nearness 0),
-    # the grid points of one side lend their light, within the contrast the
-    # interpolation accepts (MAX_CONTRAST), which bounds the error there.
+    # Ward's bound lets the grid points of one side lend their light at any distance and
+    # contrast: the error is then the gradient (0.1 per metre) times the distance (cells
+    # of 0.43 m), below MAX_CONTRAST.
     from mi_pcb.gather import GatherResult
     from mi_pcb.sparse_gather import MAX_CONTRAST
 

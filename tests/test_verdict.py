@@ -53,16 +53,23 @@ def test02_verdict_says_by_how_much_and_why():
 
 
 def test03_verdict_below_and_without_runs():
+    # Without OIDN runs the verdict names path alone.
     rows = [run('path', 20, 1e-2), run('path', 80, 4e-3), run('pcb', 5, 1e-3, bake_ms=2)]
-    assert verdict(rows) == ["**Up to 100 ms:** pcb's curve is below path's and path + "
-                             'OIDN\'s at every budget from 5 ms on.']
+    assert verdict(rows) == ["**Up to 100 ms:** pcb's curve is below path's at every budget "
+                             'from 5 ms on.']
+    # A pcb run whose error is not finite is no image, and cannot count as below.
+    broken = [run('path', 20, 1e-2), run('pcb', 5, float('nan'))]
+    assert verdict(broken) == ['**Up to 100 ms:** no pcb run with a finite error.']
+    assert verdict([run('path', 200, 1e-2), run('pcb', 5, 1e-3)]) == [
+        '**Up to 100 ms:** no path run finished within it: nothing to compare.']
     # Denoising that raises pcb's error is said as such, not called its bias.
     worse = [run('path', 20, 1e-2), run('pcb', 40, 2e-2, number=1),
              run('pcb+oidn', 45, 3e-2, number=1)]
-    assert verdict(worse)[-1] == "* Error: denoising raises that run's error from " \
-        '2.00e-02 to 3.00e-02.'
+    assert verdict(worse)[-1] == "* Error: denoising does not lower that run's error " \
+        '(2.00e-02 -> 3.00e-02).'
     late = [run('path', 200, 1e-3), run('pcb', 300, 1e-3)]
-    assert verdict(late) == ['**Up to 100 ms:** no run of either finished within it.']
+    assert verdict(late) == ['**Up to 100 ms:** no path run finished within it: nothing to '
+                             'compare.']
     # pcb has no image within the budget at all, and no path run reaches its error.
     slow = [run('path', 20, 1e-2), run('pcb', 150, 1e-4, bake_ms=120)]
     lines = verdict(slow)
@@ -73,12 +80,14 @@ def test03_verdict_below_and_without_runs():
 def test04_budget_lead_from_a_diagnose_csv(tmp_path):
     rows = [budget_row('direct', 0.31), budget_row('raster', 0.39),
             budget_row('clusters', -0.05), budget_row('density', 0.06),
-            budget_row('cloud', 0.5), budget_row('indirect', 0.66)]
+            budget_row('cloud', 0.5), budget_row('indirect', 0.66),
+            budget_row('transport', 0.9)]
     path = tmp_path / 'budget.csv'
     diagnose.write_csv(str(path), rows)
     back = diagnose.read_csv(str(path))
     assert back[1]['reduction_fraction'] == pytest.approx(0.39) and back[1]['res'] == 64
-    # Composite rows (cloud, indirect) are not leads; indirect is said as a whole.
+    # Composite rows (cloud, indirect; transport, measured from the cloud row) and
+    # sources that remove nothing are not leads; indirect is said as a whole.
     assert budget_lead(back, 'room') == ('raster +39 %, direct +31 %, density +6 %; the '
                                          'gathered light as a whole (indirect) +66 % '
                                          '(64x64, CPU)')
