@@ -254,20 +254,30 @@ def write_csv(path, rows):
     write_columns(path, CSV_COLUMNS, rows)
 
 
-def read_csv(path):
+def read_rows(path, columns, optional, kind, numbers=(), maybe_numbers=()):
+    """The rows of a CSV of `columns` (those in `optional` may be missing: read as empty),
+    `numbers` as floats and `maybe_numbers` as floats or None where empty; ValueError
+    naming the file where it is not a `kind` CSV. compare's and diagnose's readers."""
     with open(path, newline='') as f:
         reader = csv.DictReader(f)
-        missing = [c for c in CSV_COLUMNS
-                   if c not in (reader.fieldnames or ()) and c not in OPTIONAL_COLUMNS]
+        missing = [c for c in columns
+                   if c not in (reader.fieldnames or ()) and c not in optional]
         if missing:
-            raise ValueError(f"'{path}' is not a compare CSV (no column "
+            raise ValueError(f"'{path}' is not a {kind} CSV (no column "
                              f"{', '.join(missing[:3])})")
         rows = list(reader)
     for row in rows:
-        for key in TIME_COLUMNS + METRICS + OPTIONAL_COLUMNS:
+        for key in numbers:
+            row[key] = float(row[key])
+        for key in maybe_numbers:
             value = row.get(key)
             row[key] = float(value) if value not in (None, '', 'None') else None
     return rows
+
+
+def read_csv(path):
+    return read_rows(path, CSV_COLUMNS, OPTIONAL_COLUMNS, 'compare',
+                     maybe_numbers=TIME_COLUMNS + METRICS + OPTIONAL_COLUMNS)
 
 
 def _fmt_time(seconds):

@@ -29,7 +29,6 @@ image. The converged pass C_N is the same pass at ``direct_spp``; path's indirec
 is then R - C_N, which splits path's light the same way at every delta surface.
 """
 
-import csv
 import os
 import time
 
@@ -39,7 +38,7 @@ import numpy as np
 
 from . import SUPPORTED_VARIANTS
 from .atomic_write import write_csv as write_columns
-from .compare import path_reference, reference_path
+from .compare import path_reference, read_rows, reference_path
 from .device_info import device_label
 from .images import read_exr, write_exr
 from .metrics import relmse
@@ -272,21 +271,11 @@ NUMBER_COLUMNS = ('relmse_before', 'relmse_after', 'reduction', 'reduction_fract
 def read_csv(path):
     """The rows of a CSV that :func:`write_csv` wrote, numbers as floats (``res``, ``spp``
     and ``max_depth`` as ints); ValueError naming the file if it is not one."""
-    with open(path, newline='') as f:
-        reader = csv.DictReader(f)
-        missing = [c for c in CSV_COLUMNS
-                   if c not in (reader.fieldnames or ()) and c not in OPTIONAL_COLUMNS]
-        if missing:
-            raise ValueError(f"'{path}' is not a diagnose CSV (no column "
-                             f"{', '.join(missing[:3])})")
-        rows = list(reader)
+    rows = read_rows(path, CSV_COLUMNS, OPTIONAL_COLUMNS, 'diagnose', NUMBER_COLUMNS,
+                     OPTIONAL_COLUMNS)
     for row in rows:
-        for key in NUMBER_COLUMNS:
-            row[key] = float(row[key])
         for key in ('res', 'spp', 'max_depth'):
             row[key] = int(row[key])
-        noise = row.get('reference_noise')
-        row['reference_noise'] = float(noise) if noise not in (None, '', 'None') else None
     return rows
 
 
