@@ -452,7 +452,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         s['e_is_node'] = dr.select(new, ok_n, s['e_is_node'])
         s['e_pos'] = dr.select(new, dr.select(ok_n, cap_c, sp), s['e_pos'])
         s['e_boxc'] = dr.select(new, centre, s['e_boxc'])
-        s['e_nrm'] = dr.select(new, sm, s['e_nrm'])
+        s['e_nrm'] = dr.select(new, dr.select(ok_n, axis, sm), s['e_nrm'])
         s['e_r'] = dr.select(new, sr, s['e_r'])
         s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
         s['e_ell'] = dr.select(ok_n, e_ell, s['e_ell'])
@@ -478,7 +478,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         t_s = dr.dot(s['e_pos'] - p, s['e_nrm']) / cos_m
         q_k = p + t_s * d_k - s['e_pos']
         q2 = dr.squared_norm(q_k)
-        front = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
+        on_plane = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
+        front = on_plane
         r2 = s['e_r'] * s['e_r']
         front &= within_edges(q_k, [s['e_' + name] for name in CLIP_ARRAYS])   # its edges
         core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
@@ -495,7 +496,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         to_lo = (s['e_boxc'] - s['e_half'] - p) * dr.rcp(d_k)
         to_hi = (s['e_boxc'] + s['e_half'] - p) * dr.rcp(d_k)
         box_near = dr.max(dr.minimum(to_lo, to_hi))
-        in_box = dr.min(dr.maximum(to_lo, to_hi)) >= dr.maximum(box_near, 0.0)
+        box_far = dr.min(dr.maximum(to_lo, to_hi))
+        in_box = box_far >= dr.maximum(box_near, 0.0)
         core = valid & dr.select(is_node, _in_ellipse(d_k, cos_k, s['e_dir'], s['e_dist'],
                                                       s['e_ell']) & in_box, core_s)
         in_rim = valid & ~core & dr.select(is_node, in_box, rim_s)
@@ -503,7 +505,12 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # inward twin of a two-sided solid's surfel lies on it, and the first of the two
         # splatted took the pixel (black where the twin came first: its order is the
         # octree's, in which the twins are two normal classes apart).
-        t_hit = dr.select(is_node, s['e_dist'],
+        # A cap lies on its node's mean plane through the centroid, within its box along
+        # the pixel's ray: at the centroid's distance for every pixel, a cap of the
+        # ceiling hidden 1 cm behind a light panel (another layer, mi_pcb.octree) took
+        # the pixels where its centroid lay nearer than the panel cap's.
+        t_cap = dr.clip(dr.select(on_plane, t_s, box_near), dr.maximum(box_near, 0.0), box_far)
+        t_hit = dr.select(is_node, t_cap,
                           t_s + dr.select(s['e_id'] == BACK_FACE, BACKFACE_BIAS * s['e_r'], 0.0))
         win = core & (t_hit < depth.read(k, core))
         depth.write(t_hit, k, win)

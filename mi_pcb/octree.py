@@ -6,7 +6,11 @@ code of their position: the root's children split the surfels by facing, and eve
 node below holds surfels of one class. A node that held both faces of a thin wall had one
 clamped-cosine lobe sum for both, so its light leaked through the wall: a closed room
 of walls 2 cm thick under a sky of radiance 10 showed 0.15 inside, where nothing is right
-(tests/test_leaks.py). Between two neighbours in that order lies a node
+(tests/test_leaks.py). Where some surfels lie under a cover of their own facing (the
+ceiling above a light panel hung 1 cm below it), the key's second digit is their layer,
+so that no node holds both them and the cover's face: a node of both sent the mean of
+the lit face and the dark one hidden behind it (bleeding_room at 120 000 surfels: the
+floor's red -1.4 % against path). Between two neighbours in that order lies a node
 boundary of every depth from the first digit in which their keys differ; a
 surfel's leaf is its shallowest node of at most ``leaf_size`` surfels, which sliding
 minima and maxima of those boundary depths give for all surfels at once. A surfel that
@@ -61,10 +65,16 @@ def normal_classes(normals):
     return (2 * axis + negative).astype(np.uint64)
 
 
-def sort_keys(codes, classes):
+def sort_keys(codes, classes, layers=None):
     """63-bit sort keys: the normal class as the first digit, then the Morton code's
-    first MORTON_BITS - 1 digits."""
-    return (classes << np.uint64(3 * (MORTON_BITS - 1))) | (codes >> np.uint64(3))
+    first MORTON_BITS - 1 digits. With `layers` (N,) bool of which any is set, the
+    second digit is the layer (0 or 1) and the Morton code's first MORTON_BITS - 2 digits
+    follow it."""
+    head = classes << np.uint64(3 * (MORTON_BITS - 1))
+    if layers is None or not np.any(layers):
+        return head | (codes >> np.uint64(3))
+    return head | (np.asarray(layers, np.uint64) << np.uint64(3 * (MORTON_BITS - 2))) \
+        | (codes >> np.uint64(6))
 
 
 def morton_codes(positions, lo, extent):
@@ -112,8 +122,12 @@ class Octree:
               'bbox_max', 'area', 'radius_max', 'normal', 'cone_angle', 'sh_area', 'sh_power')
 
 
-def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, stopwatch=None):
+def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, layers=None,
+                 stopwatch=None):
     """Builds the octree of N surfels (arrays of shape (N, 3), (N, 3), (N,)).
+
+    `layers` (N,) bool, optional: surfels under a cover of their own facing
+    (:func:`mi_pcb.solids.hidden_surfels`), which no node shares with the others.
 
     `stopwatch` (a :class:`~mi_pcb.timing.Stopwatch`) receives the stage 'octree' (sort,
     topology, bounds, normal cones). The spherical harmonics are left as None: the
@@ -137,7 +151,7 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, st
         # One sort by key, then the nodes from the keys alone.
         surfels = _Surfels(positions, normals, radii)
         order, codes = _morton_order(sort_keys(surfels.morton_codes(),
-                                               normal_classes(surfels.normals)))
+                                               normal_classes(surfels.normals), layers))
         tree = _Topology(_boundary_depths(codes, max_depth, leaf_size), leaf_size, max_depth)
         leaf = np.empty(n, np.int32)                    # the leaf of each input surfel
         leaf[order] = tree.leaf_of_sorted

@@ -1,4 +1,5 @@
-"""Surfels inside closed solids or under a near cover, which the bake leaves out.
+"""Surfels inside closed solids or under a near cover, which the bake leaves out, and
+surfels under a farther cover of their own facing, which the octree keeps apart.
 
 Where solids overlap (walls modelled as boxes that run into each other at a room's
 edges), part of one's surface lies inside the other. Surfels there cannot be seen and
@@ -30,6 +31,18 @@ shares the octree's nodes with the lit cover (one normal class): glossy's floor 
 light), and the gold sphere standing on it reflected them 16 % dark (24 % with four
 times the surfels: more of the nodes' light then came from clusters); without clusters
 -0.7 %, with the covered surfels left out +2.1 % (tests/test_leaks.py test06, test07).
+
+A surfel whose cover lies farther than its disc's radius stays: the disc resolves the
+slit. It is under a cover of its own facing when the ray along its normal first meets a
+one-sided opaque surface from behind, or a two-sided one (whose surfels include a face
+turned as its own): the floor under a panel 10 cm up, the ceiling above a light hung
+1 cm below once the discs are smaller than that (bleeding_room at 120 000 surfels). The
+octree keeps such surfels in nodes of their own (:mod:`mi_pcb.octree`): in the cover's
+nodes they made its clusters send the mean of its lit face and their dark one (the
+panel seen from 2.5 m: -35 % against the exact cast, test_leaks test08; bleeding_room's
+floor -1.4 % in red against path). A cover met from the front (a closed solid's near
+face, a table top's underside) does not count: its face of the surfel's facing lies
+beyond it, and so does the ceiling a floor sees.
 """
 
 import drjit as dr
@@ -99,34 +112,37 @@ def _sensor_enclosed(scene, tables):
     return bool(dr.any(any_opaque == 6))
 
 
-def _covered(scene, tables, origin, frame, reach):
+def _covers(scene, tables, origin, frame, reach):
     """Whether all COVER_RAYS rays from `origin` (along frame.n, and tilted from it by
     45 degrees towards +-s and +-t) meet an opaque surface, from either side, within
-    `reach` (mi.Float per lane)."""
-    _, opaque = tables
+    `reach` (mi.Float per lane); and whether the one along frame.n first meets, at any
+    distance, an opaque surface with a face turned as frame.n is (a one-sided surface
+    met from behind, or a two-sided one)."""
+    one_sided, opaque = tables
     tilt = dr.sqrt(0.5)
 
-    def body(k, covered):
+    def body(k, covered, under):
         side = dr.select(k < 3, frame.s, frame.t) * dr.select((k & 1) == 0, tilt, -tilt)
         direction = dr.select(k == 0, frame.n, frame.n * tilt + side)
-        ray = mi.Ray3f(origin, direction)
-        ray.maxt = reach
-        si = scene.ray_intersect(ray, mi.RayFlags.Minimal, False)
+        si = scene.ray_intersect(mi.Ray3f(origin, direction), mi.RayFlags.Minimal, False)
         shape = dr.reinterpret_array(mi.UInt32, si.shape)
         hit = si.is_valid() & (shape < dr.width(opaque))
         hit &= dr.gather(mi.Bool, opaque, shape, hit)
-        return k + 1, covered & hit
+        turned = ~dr.gather(mi.Bool, one_sided, shape, hit) | (dr.dot(si.n, direction) > 0)
+        under = dr.select(k == 0, hit & turned, under)
+        return k + 1, covered & hit & (si.t <= reach), under
 
-    _, covered = dr.while_loop(
-        state=(mi.UInt32(0), dr.full(mi.Bool, True, dr.width(origin))),
-        cond=lambda k, covered: k < COVER_RAYS, body=body, labels=('k', 'covered'),
-        label='mi_pcb.covered_surfels')
-    return covered
+    every = dr.full(mi.Bool, True, dr.width(origin))
+    _, covered, under = dr.while_loop(
+        state=(mi.UInt32(0), every, mi.Bool(every)), cond=lambda k, covered, under: k < COVER_RAYS,
+        body=body, labels=('k', 'covered', 'under'), label='mi_pcb.covered_surfels')
+    return covered, under
 
 
 def hidden_surfels(scene, samples):
-    """Per surfel (mi.Bool) of `samples` (:class:`~mi_pcb.surfels.SurfelSamples`):
-    whether it lies inside a closed solid or is covered."""
+    """Per surfel of `samples` (:class:`~mi_pcb.surfels.SurfelSamples`), two mi.Bool:
+    whether it lies inside a closed solid or is covered (hidden), and whether it lies
+    under a cover of its own facing (the octree keeps it apart from the cover's face)."""
     tables = _side_tables(scene)
     origin = samples.p + samples.n * surfel_offset(samples)
     frame = mi.Frame3f(samples.n)
@@ -134,4 +150,5 @@ def hidden_surfels(scene, samples):
     inside = one >= INSIDE_VOTES
     if not _sensor_enclosed(scene, tables):
         inside |= any_opaque == 6
-    return inside | _covered(scene, tables, origin, frame, dr.sqrt(samples.area / dr.pi))
+    covered, under = _covers(scene, tables, origin, frame, dr.sqrt(samples.area / dr.pi))
+    return inside | covered, under

@@ -205,3 +205,38 @@ def test07_a_covered_floor_leaves_the_cover_its_light(variants_ad_rgb):
     seen = np.array(g.radiance)[:, 0] / (np.pi * np.array(g.occlusion)[0])
     assert np.array(g.occlusion)[0] > 0.05
     assert seen == pytest.approx(0.5 / np.pi, rel=0.02)
+
+
+def test08_a_cover_farther_than_a_disc_keeps_its_light(variants_ad_rgb):
+    # The panel 10 cm above the floor (over three disc radii): the unlit floor under it
+    # stays, under a cover of its own facing. Seen from 2.5 m (the default
+    # max_solid_angle: clusters), the gather must send what the exact cast against every
+    # disc sends (reference_gather): within 5 %, the clusters' harmonics' bound of
+    # test_gather test01 (measured: -1.6 %). The floor under the panel shared the
+    # panel's nodes, whose caps sent the mean of the lit panel and the dark floor (-35 %).
+    # Kept apart, but with every pixel of a cap at its centroid's distance, the floor's
+    # caps behind took some of the panel caps' pixels (-4.8 %).
+    from mi_pcb.gather import GatherSettings, gather, reference_gather
+    scene, placed, host = covered_floor(0.1)
+    cloud = host.device()
+    kept = np.array(cloud.positions).T                     # in octree order
+    assert len(kept) == len(placed)
+    # No node below the classes (depth 2 on) holds both the floor under the panel and the
+    # panel (brute force by position).
+    under = (np.abs(kept[:, 1]) < 1e-6) & np.all(np.abs(kept[:, [0, 2]]) < 0.8, axis=1)
+    panel = np.abs(kept[:, 1] - 0.1) < 1e-6
+    tree = host.octree
+    for start, count in zip(tree.start[tree.depth >= 2], tree.count[tree.depth >= 2]):
+        assert not (under[start:start + count].any() and panel[start:start + count].any())
+    assert under.sum() > 1000
+    rng = np.random.default_rng(5)
+    up = rng.uniform(0.5, 1.0, 64)                       # elevations 30-90 degrees
+    phi = rng.uniform(0, 2 * np.pi, 64)
+    eye = 2.5 * np.column_stack([np.sqrt(1 - up * up) * np.cos(phi), up,
+                                 np.sqrt(1 - up * up) * np.sin(phi)])
+    p = mi.Point3f(*eye.T.astype(np.float32))
+    n = dr.normalize(-mi.Vector3f(p))
+    g = gather(cloud, p, n, GatherSettings())
+    ref = reference_gather(cloud, p, n, GatherSettings())
+    assert np.array(ref.radiance).mean() > 0.01
+    assert np.array(g.radiance).mean() == pytest.approx(np.array(ref.radiance).mean(), rel=0.05)

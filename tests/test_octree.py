@@ -127,8 +127,9 @@ def test09_single_surfel_and_bad_input():
         build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], leaf_size=0)
 
 
-def reference_octree(p, nrm, radii, leaf_size=8, max_depth=MAX_DEPTH):
-    """The slow, obvious build: sort keys (normal class, Morton code) bit by bit, a stable sort, a recursion that
+def reference_octree(p, nrm, radii, leaf_size=8, max_depth=MAX_DEPTH, layers=None):
+    """The slow, obvious build: sort keys (normal class, layer where any surfel has one,
+    Morton code) bit by bit, a stable sort, a recursion that
     splits a node of more than leaf_size surfels into its octants (leaf-sized chunks
     at the depth cap) and per-node aggregates over its surfels, in float64."""
     p = np.asarray(p, np.float32).astype(np.float64)
@@ -145,10 +146,15 @@ def reference_octree(p, nrm, radii, leaf_size=8, max_depth=MAX_DEPTH):
         morton = sum(((cell[axis] >> b) & 1) << (3 * b + 2 - axis)
                      for b in range(bits) for axis in range(3))
         # The first digit is the normal's class: the axis of its largest component, and
-        # its sign; the Morton code's last digit makes room for it.
+        # its sign; the Morton code's last digit makes room for it. Where surfels have
+        # layers, the second is the layer, for which the Morton code gives another digit.
         normal = nrm[len(codes)]
         axis = max(range(3), key=lambda a: abs(normal[a]))
-        codes.append((2 * axis + int(normal[axis] < 0)) << (3 * (bits - 1)) | morton >> 3)
+        head = (2 * axis + int(normal[axis] < 0)) << (3 * (bits - 1))
+        if layers is not None and any(layers):
+            codes.append(head | int(layers[len(codes)]) << (3 * (bits - 2)) | morton >> 6)
+        else:
+            codes.append(head | morton >> 3)
     order = sorted(range(n), key=lambda i: (codes[i], i))
     nodes = []
 
@@ -219,16 +225,25 @@ def with_coincident(cloud, copies=60):
             np.concatenate([radii, np.full(copies, radii[0])]))
 
 
+def layered(cloud, seed=4):
+    """The cloud with about a third of its surfels in layer 1, at random."""
+    return cloud + (np.random.default_rng(seed).random(len(cloud[0])) < 0.3,)
+
+
 @pytest.mark.parametrize('cloud, leaf_size, max_depth', [
     ('clustered', 8, MAX_DEPTH), ('clustered', 1, MAX_DEPTH), ('clustered', 20, 4),
-    ('flat twins', 8, MAX_DEPTH), ('flat twins', 3, 6), ('coincident', 5, 2)])
+    ('flat twins', 8, MAX_DEPTH), ('flat twins', 3, 6), ('coincident', 5, 2),
+    ('layered', 8, MAX_DEPTH), ('layered', 2, 5)])
 def test10_matches_the_reference_build(cloud, leaf_size, max_depth):
-    p, nrm, radii = {'clustered': lambda: with_coincident(clustered_cloud(3000)),
-                     'flat twins': lambda: flat_twins(800),
-                     'coincident': lambda: (np.full((300, 3), 0.5), clustered_cloud(300)[1],
-                                            np.full(300, 0.01))}[cloud]()
-    tree = build_octree(p, nrm, radii, leaf_size=leaf_size, max_depth=max_depth)
-    order, ref = reference_octree(p, nrm, radii, leaf_size, max_depth)
+    p, nrm, radii, *layers = {
+        'clustered': lambda: with_coincident(clustered_cloud(3000)),
+        'flat twins': lambda: flat_twins(800),
+        'coincident': lambda: (np.full((300, 3), 0.5), clustered_cloud(300)[1],
+                               np.full(300, 0.01)),
+        'layered': lambda: layered(with_coincident(clustered_cloud(2000)))}[cloud]()
+    layers = layers[0] if layers else None
+    tree = build_octree(p, nrm, radii, leaf_size=leaf_size, max_depth=max_depth, layers=layers)
+    order, ref = reference_octree(p, nrm, radii, leaf_size, max_depth, layers)
     assert np.array_equal(tree.order, order)
     for key in ('start', 'count', 'skip', 'parent', 'depth', 'is_leaf'):
         assert np.array_equal(getattr(tree, key), ref[key]), key
@@ -263,3 +278,20 @@ def test11_no_node_below_the_root_mixes_facings():
     assert np.all(normal_classes(nrm) != normal_classes(-nrm))
     axis = np.eye(3)[normal_classes(nrm) // 2] * np.where(normal_classes(nrm) % 2, -1, 1)[:, None]
     assert np.all(np.sum(axis * nrm, axis=1) >= 1 / np.sqrt(3) - 1e-6)
+
+
+def test12_no_node_below_the_classes_mixes_layers():
+    # Surfels under a cover of their own facing (layer 1) share no node with the cover's
+    # face: a node of both sent the mean of the lit face and the dark one behind it.
+    p, nrm, radii, layers = layered(flat_twins(500))
+    tree = build_octree(p, nrm, radii, layers=layers)
+    classes = normal_classes(nrm)[tree.order] * 2 + layers[tree.order]
+    for node in np.flatnonzero(tree.depth >= 2):
+        members = classes[tree.start[node]:tree.start[node] + tree.count[node]]
+        assert np.all(members == members[0]), node
+    assert np.ptp(classes) > 0
+    # Without any layer set, the octree is the one built without layers.
+    plain = build_octree(p, nrm, radii)
+    unset = build_octree(p, nrm, radii, layers=np.zeros(len(p), bool))
+    assert all(np.array_equal(getattr(plain, key), getattr(unset, key))
+               for key in ('order', 'start', 'skip', 'depth'))

@@ -15,12 +15,12 @@ from mi_pcb.point_cloud import PointCloud
 from mi_pcb.scenes import cornell_box
 from mi_pcb.settings import BakeSettings
 
-#: What a bake copies: the surfels' geometry down (the host builds the octree), the
+#: What a bake copies: the surfels' geometry and layers down (the host builds the octree), the
 #: octree's order and node arrays up (its surfel ranges once, for the traversals and the
 #: node harmonics alike), besides the placement's inputs, made on the host (its lattice
 #: and the meshes' buffers), and the shapes' one-sidedness and opacity, which the test
 #: for surfels inside solids reads.
-DOWN = {'positions', 'normals', 'radii'}
+DOWN = {'positions', 'normals', 'radii', 'layers'}
 UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'is_leaf', 'area',
       'radius_max', 'normal', 'cone_angle'}
 PLACEMENT = {'mesh_faces', 'mesh_vertices', 'mesh_texcoords', 'surfel_shape', 'surfel_kind',
