@@ -146,14 +146,15 @@ def path_reference(scene, max_depth, spp, seed=1000, per_pass=1024):
 
     Rendered in an even number of passes (at least two) of at most `per_pass` spp each
     (a single render of more than 1024 would overflow the wavefront's 2^32 samples at
-    2000x2000); the noise comes from the mean of the even passes against that of the
-    odd ones."""
+    2000x2000), each of `spp` over the passes rounded up (never fewer samples than
+    asked); the noise comes from the mean of the even passes against that of the odd
+    ones."""
     passes = max(2, -(-spp // per_pass))
     passes += passes % 2
     integrator = mi.load_dict({'type': 'path', 'max_depth': max_depth})
     halves = [None, None]
     for k in range(passes):
-        img = mi.render(scene, integrator=integrator, spp=max(1, spp // passes),
+        img = mi.render(scene, integrator=integrator, spp=max(1, -(-spp // passes)),
                         seed=seed + k)
         halves[k % 2] = img if halves[k % 2] is None else halves[k % 2] + img
         dr.eval(halves[k % 2])

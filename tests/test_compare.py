@@ -6,6 +6,7 @@ import re
 import subprocess
 import sys
 
+import mitsuba as mi
 import numpy as np
 import pytest
 
@@ -195,3 +196,17 @@ def test09_csv_of_an_older_compare_reads(tmp_path):
         writer.writerow({c: '1' for c in columns})
     (row,) = read_csv(str(path))
     assert row['reference_noise'] is None and row['relmse'] == 1.0
+
+
+@pytest.mark.parametrize('spp, per_pass', [(5, 2), (7, 1024), (2048, 1024)])
+def test10_path_reference_renders_at_least_the_samples_asked(variants_ad_rgb, monkeypatch,
+                                                              spp, per_pass):
+    # An even number of passes of at most per_pass spp each, together at least spp
+    # (5 over 4 passes of 1 each rendered 4) and less than one more per pass.
+    rendered = []
+    monkeypatch.setattr(mi, 'render', lambda scene, integrator, spp, seed:
+                        rendered.append(spp) or mi.TensorXf(np.ones((2, 2, 3), np.float32)))
+    image, noise = path_reference(None, 3, spp, per_pass=per_pass)
+    assert len(rendered) % 2 == 0 and max(rendered) <= per_pass
+    assert spp <= sum(rendered) < spp + len(rendered)
+    assert np.all(image == 1.0) and noise == 0.0
