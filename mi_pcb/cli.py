@@ -188,20 +188,26 @@ def frames_command(args):
 
 
 #: --budget of compare and plot.
-BUDGET_HELP = ("a CSV of `mi-pcb diagnose` (repeatable): the summary's verdicts name the "
-               "sources that lead each scene's error budget")
+BUDGET_HELP = ("a CSV of `mi-pcb diagnose` (repeatable, one per scene): the summary's "
+               "verdicts name the sources that lead each scene's error budget")
 
 
 def _budget_rows(paths):
-    """The rows of every diagnose CSV given by --budget; UsageError naming a bad one."""
-    rows = []
+    """The rows of every diagnose CSV given by --budget; UsageError naming a bad one, or
+    a scene that two of them hold (its leads would mix two budgets)."""
+    rows, source_of = [], {}
     for path in paths:
         if not os.path.isfile(path):
             raise UsageError(f"--budget '{path}' is not a file")
         try:
-            rows += diagnose.read_csv(path)
+            mine = diagnose.read_csv(path)
         except (ValueError, KeyError) as error:
             raise UsageError(f"--budget '{path}': {error}") from None
+        for scene in {row['scene'] for row in mine}:
+            if source_of.setdefault(scene, path) != path:
+                raise UsageError(f"--budget: scene '{scene}' is in both '{source_of[scene]}' "
+                                 f"and '{path}'; give one budget per scene")
+        rows += mine
     return rows
 
 

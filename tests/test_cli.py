@@ -198,3 +198,19 @@ def test11_atomic_files_get_the_permissions_of_a_plain_open(tmp_path):
         os.umask(mask)
     mode = os.stat(tmp_path / 'a.exr').st_mode & 0o777
     assert mode == 0o644 == os.stat(tmp_path / 'plain.exr').st_mode & 0o777
+
+
+def test12_two_budgets_of_one_scene_are_refused(tmp_path, capsys):
+    # Each scene's verdict names the leads of one error budget: two files that hold the
+    # same scene (two resolutions, say) would mix their sources into one list.
+    from mi_pcb import diagnose
+    row = {c: '1' for c in diagnose.CSV_COLUMNS}
+    for name, scene in (('a.csv', 'cornell_box'), ('b.csv', 'glossy'), ('c.csv', 'cornell_box')):
+        diagnose.write_csv(str(tmp_path / name), [dict(row, scene=scene)])
+    (tmp_path / 'summary.md').write_text('earlier summary')
+    argv = ['plot', str(tmp_path / 'compare.csv')]
+    err = _one_line_error(capsys, argv + ['--budget', str(tmp_path / 'a.csv'),
+                                          '--budget', str(tmp_path / 'b.csv'),
+                                          '--budget', str(tmp_path / 'c.csv')])
+    assert 'cornell_box' in err and 'a.csv' in err and 'c.csv' in err and 'b.csv' not in err
+    assert (tmp_path / 'summary.md').read_text() == 'earlier summary'
