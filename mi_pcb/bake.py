@@ -46,9 +46,9 @@ def bake(scene, settings=None, **params):
         placement = sample_surfels(scene, settings)
         if placement is not None:
             # Surfels inside solids (where walls overlap) or under a near cover are
-            # neither seen nor lit; those under a farther cover of their own facing are
-            # kept apart from it in the octree.
-            placement, under_cover = _unhidden(scene, _finite(placement))
+            # neither seen nor lit; those under farther covers of their own facing are
+            # kept apart from them in the octree, by layer.
+            placement, layers = _unhidden(scene, _finite(placement))
     if placement is None:   # no shape has any area: no cloud
         return None
     with watch.stage('direct light', sync_device=True):
@@ -59,7 +59,7 @@ def bake(scene, settings=None, **params):
         radii = dr.sqrt(placement.area * (1.0 / dr.pi))
         host = dict(positions=to_host(placement.p, 'positions'),
                     normals=to_host(placement.n, 'normals'), radii=to_host(radii, 'radii'))
-        layers = to_host(under_cover, 'layers')
+        layers = to_host(layers, 'layers')
     octree = build_octree(host['positions'], host['normals'], host['radii'],
                           settings.leaf_size, layers=layers, stopwatch=watch)
     # Its order and node arrays go up once; the surfels are sorted on the device.
@@ -109,13 +109,13 @@ def _finite(placement):
 def _unhidden(scene, placement):
     """The placement without its surfels inside closed solids or under a near cover
     (:mod:`mi_pcb.solids`), or all of it where every surfel is hidden (nothing else to
-    keep); and per surfel kept (mi.Bool) whether it lies under a cover of its own
-    facing."""
-    hidden, under_cover = hidden_surfels(scene, placement)
+    keep); and the layer of each surfel kept (mi.UInt32: the covers of its own facing
+    over it)."""
+    hidden, layers = hidden_surfels(scene, placement)
     if not bool(dr.any(hidden)) or bool(dr.all(hidden)):
-        return placement, under_cover
+        return placement, layers
     kept = dr.compress(~hidden)
-    return _kept(placement, kept), dr.gather(mi.Bool, under_cover, kept)
+    return _kept(placement, kept), dr.gather(mi.UInt32, layers, kept)
 
 
 def _kept(placement, kept):

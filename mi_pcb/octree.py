@@ -6,9 +6,9 @@ code of their position: the root's children split the surfels by facing, and eve
 node below holds surfels of one class. A node that held both faces of a thin wall had one
 clamped-cosine lobe sum for both, so its light leaked through the wall: a closed room
 of walls 2 cm thick under a sky of radiance 10 showed 0.15 inside, where nothing is right
-(tests/test_leaks.py). Where some surfels lie under a cover of their own facing (the
-ceiling above a light panel hung 1 cm below it), the key's second digit is their layer,
-so that no node holds both them and the cover's face: a node of both sent the mean of
+(tests/test_leaks.py). Where some surfels lie under covers of their own facing (the
+ceiling above a light panel hung 1 cm below it), the key's second digit is the count of
+such covers, their layer, so that no node holds both them and a cover's face: a node of both sent the mean of
 the lit face and the dark one hidden behind it (bleeding_room at 120 000 surfels: the
 floor's red -1.4 % against path). Between two neighbours in that order lies a node
 boundary of every depth from the first digit in which their keys differ; a
@@ -67,9 +67,8 @@ def normal_classes(normals):
 
 def sort_keys(codes, classes, layers=None):
     """63-bit sort keys: the normal class as the first digit, then the Morton code's
-    first MORTON_BITS - 1 digits. With `layers` (N,) bool of which any is set, the
-    second digit is the layer (0 or 1) and the Morton code's first MORTON_BITS - 2 digits
-    follow it."""
+    first MORTON_BITS - 1 digits. With `layers` (N,) integers 0-7 not all 0, the second
+    digit is the layer and the Morton code's first MORTON_BITS - 2 digits follow it."""
     head = classes << np.uint64(3 * (MORTON_BITS - 1))
     if layers is None or not np.any(layers):
         return head | (codes >> np.uint64(3))
@@ -126,8 +125,8 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, la
                  stopwatch=None):
     """Builds the octree of N surfels (arrays of shape (N, 3), (N, 3), (N,)).
 
-    `layers` (N,) bool, optional: surfels under a cover of their own facing
-    (:func:`mi_pcb.solids.hidden_surfels`), which no node shares with the others.
+    `layers` (N,) integers 0-7, optional: the covers of its own facing over each surfel
+    (:func:`mi_pcb.solids.hidden_surfels`); no node below the classes holds two layers.
 
     `stopwatch` (a :class:`~mi_pcb.timing.Stopwatch`) receives the stage 'octree' (sort,
     topology, bounds, normal cones). The spherical harmonics are left as None: the

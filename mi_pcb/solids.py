@@ -1,5 +1,6 @@
-"""Surfels inside closed solids or under a near cover, which the bake leaves out, and
-surfels under a farther cover of their own facing, which the octree keeps apart.
+"""Surfels inside closed solids or under a near cover, which the bake leaves out, and the
+layers of the others (the covers of their own facing over them), which the octree keeps
+apart.
 
 Where solids overlap (walls modelled as boxes that run into each other at a room's
 edges), part of one's surface lies inside the other. Surfels there cannot be seen and
@@ -33,16 +34,18 @@ times the surfels: more of the nodes' light then came from clusters); without cl
 -0.7 %, with the covered surfels left out +2.1 % (tests/test_leaks.py test06, test07).
 
 A surfel whose cover lies farther than its disc's radius stays: the disc resolves the
-slit. It is under a cover of its own facing when the ray along its normal first meets a
-one-sided opaque surface from behind, or a two-sided one (whose surfels include a face
-turned as its own): the floor under a panel 10 cm up, the ceiling above a light hung
-1 cm below once the discs are smaller than that (bleeding_room at 120 000 surfels). The
-octree keeps such surfels in nodes of their own (:mod:`mi_pcb.octree`): in the cover's
-nodes they made its clusters send the mean of its lit face and their dark one (the
-panel seen from 2.5 m: -35 % against the exact cast, test_leaks test08; bleeding_room's
-floor -1.4 % in red against path). A cover met from the front (a closed solid's near
-face, a table top's underside) does not count: its face of the surfel's facing lies
-beyond it, and so does the ceiling a floor sees.
+slit. Its layer counts the covers of its own facing over it: the opaque surfaces with a
+face turned as its own (one-sided ones met from behind, two-sided ones) that the ray
+along its normal crosses, continued past every surface it meets. The floor under a panel
+10 cm up is in layer 1, as is the floor under a box (whose top the ray crosses after its
+bottom) and the ceiling above a light hung 1 cm below it once the discs are smaller than
+that (bleeding_room at 120 000 surfels). The octree keeps layers apart
+(:mod:`mi_pcb.octree`): in the cover's nodes such surfels made its clusters send the
+mean of its lit face and their dark one (the panel seen from 2.5 m: -35 % against the
+exact cast, the box -34 %, test_leaks test08; bleeding_room's floor -1.4 % in red
+against path). A layer apart costs nodes, not light: the ceiling above a box standing
+on the floor is in layer 1 too (the box's bottom faces down), though nothing sees it
+from below the box.
 """
 
 import drjit as dr
@@ -58,6 +61,26 @@ INSIDE_VOTES = 4
 
 #: Rays that must meet a surface within a surfel's radius for it to be covered.
 COVER_RAYS = 5
+
+#: Largest layer (the octree's layer digit holds 0-7).
+MAX_LAYER = 7
+
+#: Surfaces a ray is continued past while a surfel's layer is counted.
+LAYER_HITS = 16
+
+#: A surfel has a layer only where a cover of its facing reaches past it, two ways at
+#: least, as far as LAYER_TILT_COS allows: where it lies in a slit, from which it sees at
+#: most 1/16 of its cosine-weighted hemisphere (cos^2) if the cover reaches so far all
+#: around. The rim of a panel's slit (one way open) and its corners (two) count. A light
+#: or an object less than about eight times as wide as its height over a surface does
+#: not, nor a row of them (the votes count the first cover's shape only): in
+#: layers of their own, many_lights' ceiling above each small sphere light and the Cornell
+#: box's walls behind its boxes (lit, seen from the side) left holes that their
+#: neighbours' caps did not keep (many_lights relMSE +9 %).
+LAYER_VOTES = 2
+
+#: Cosine of the tilt from the normal of the four rays that vote on a surfel's layer.
+LAYER_TILT_COS = 0.25
 
 
 def _side_tables(scene):
@@ -112,37 +135,88 @@ def _sensor_enclosed(scene, tables):
     return bool(dr.any(any_opaque == 6))
 
 
-def _covers(scene, tables, origin, frame, reach):
+def _covered(scene, tables, origin, frame, reach):
     """Whether all COVER_RAYS rays from `origin` (along frame.n, and tilted from it by
     45 degrees towards +-s and +-t) meet an opaque surface, from either side, within
-    `reach` (mi.Float per lane); and whether the one along frame.n first meets, at any
-    distance, an opaque surface with a face turned as frame.n is (a one-sided surface
-    met from behind, or a two-sided one)."""
-    one_sided, opaque = tables
+    `reach` (mi.Float per lane)."""
+    _, opaque = tables
     tilt = dr.sqrt(0.5)
 
-    def body(k, covered, under):
+    def body(k, covered):
         side = dr.select(k < 3, frame.s, frame.t) * dr.select((k & 1) == 0, tilt, -tilt)
         direction = dr.select(k == 0, frame.n, frame.n * tilt + side)
-        si = scene.ray_intersect(mi.Ray3f(origin, direction), mi.RayFlags.Minimal, False)
+        ray = mi.Ray3f(origin, direction)
+        ray.maxt = reach
+        si = scene.ray_intersect(ray, mi.RayFlags.Minimal, False)
         shape = dr.reinterpret_array(mi.UInt32, si.shape)
         hit = si.is_valid() & (shape < dr.width(opaque))
         hit &= dr.gather(mi.Bool, opaque, shape, hit)
-        turned = ~dr.gather(mi.Bool, one_sided, shape, hit) | (dr.dot(si.n, direction) > 0)
-        under = dr.select(k == 0, hit & turned, under)
-        return k + 1, covered & hit & (si.t <= reach), under
+        return k + 1, covered & hit
 
-    every = dr.full(mi.Bool, True, dr.width(origin))
-    _, covered, under = dr.while_loop(
-        state=(mi.UInt32(0), every, mi.Bool(every)), cond=lambda k, covered, under: k < COVER_RAYS,
-        body=body, labels=('k', 'covered', 'under'), label='mi_pcb.covered_surfels')
-    return covered, under
+    _, covered = dr.while_loop(
+        state=(mi.UInt32(0), dr.full(mi.Bool, True, dr.width(origin))),
+        cond=lambda k, covered: k < COVER_RAYS, body=body, labels=('k', 'covered'),
+        label='mi_pcb.covered_surfels')
+    return covered
+
+
+def _layers(scene, tables, origin, frame):
+    """Per lane (mi.UInt32, at most MAX_LAYER): how many opaque surfaces with a face
+    turned as frame.n is (one-sided ones met from behind, two-sided ones) the ray from
+    `origin` along frame.n crosses, of the first LAYER_HITS surfaces it meets; 0 unless
+    at least LAYER_VOTES of the four rays tilted from it to LAYER_TILT_COS (towards +-s,
+    +-t) cross the same shape, with the same turn, within sqrt(2) times the distance at
+    which they would meet it if it were flat and parallel to the surfel."""
+    one_sided, opaque = tables
+    cos_t = LAYER_TILT_COS
+    sin_t = (1.0 - cos_t * cos_t) ** 0.5
+    width = dr.width(origin)
+
+    # One ray cast per loop step: ray k (0 along frame.n, 1-4 tilted) is continued past
+    # each surface it meets until it is done, then the next one starts from `origin`.
+    def body(k, o, travelled, hits, layer, first, cover, votes):
+        side = dr.select(k < 3, frame.s, frame.t) * dr.select((k & 1) == 0, sin_t, -sin_t)
+        d = dr.select(k == 0, frame.n, frame.n * cos_t + side)
+        si = scene.ray_intersect(mi.Ray3f(o, d), mi.RayFlags.Minimal, False)
+        hit = si.is_valid()
+        shape = dr.reinterpret_array(mi.UInt32, si.shape)
+        listed = hit & (shape < dr.width(opaque))
+        solid = listed & dr.gather(mi.Bool, opaque, shape, listed)
+        turned = solid & (~dr.gather(mi.Bool, one_sided, shape, solid) | (dr.dot(si.n, d) > 0))
+        travelled = travelled + dr.select(hit, si.t, 0.0)
+        hits += 1
+        normal_ray = k == 0
+        opens = normal_ray & turned & (layer == 0)
+        first = dr.select(opens, travelled, first)
+        cover = dr.select(opens, shape, cover)
+        layer = dr.select(normal_ray & turned, layer + 1, layer)
+        reach = (2.0 ** 0.5 / cos_t) * first
+        vote = ~normal_ray & turned & (shape == cover) & (travelled <= reach)
+        votes = dr.select(vote, votes + 1, votes)
+        done = ~hit | (hits >= LAYER_HITS) | dr.select(normal_ray, layer >= MAX_LAYER,
+                                                       vote | (travelled > reach))
+        # The tilted rays only matter where the normal's crosses a cover.
+        k = dr.select(done, dr.select(normal_ray & (layer == 0), COVER_RAYS, k + 1), k)
+        o = dr.select(done, origin, si.spawn_ray(d).o)
+        travelled = dr.select(done, 0.0, travelled)
+        hits = dr.select(done, 0, hits)
+        return k, o, travelled, hits, layer, first, cover, votes
+
+    zero = dr.zeros(mi.UInt32, width)
+    state = (mi.UInt32(zero), mi.Point3f(origin), dr.zeros(mi.Float, width), mi.UInt32(zero),
+             mi.UInt32(zero), dr.full(mi.Float, dr.inf, width), mi.UInt32(zero),
+             mi.UInt32(zero))
+    _, _, _, _, layer, _, _, votes = dr.while_loop(
+        state=state, cond=lambda k, *rest: k < COVER_RAYS, body=body,
+        labels=('k', 'o', 'travelled', 'hits', 'layer', 'first', 'cover', 'votes'),
+        label='mi_pcb.surfel_layers')
+    return dr.select(votes >= LAYER_VOTES, layer, 0)
 
 
 def hidden_surfels(scene, samples):
-    """Per surfel of `samples` (:class:`~mi_pcb.surfels.SurfelSamples`), two mi.Bool:
-    whether it lies inside a closed solid or is covered (hidden), and whether it lies
-    under a cover of its own facing (the octree keeps it apart from the cover's face)."""
+    """Per surfel of `samples` (:class:`~mi_pcb.surfels.SurfelSamples`): whether it lies
+    inside a closed solid or is covered (mi.Bool), and its layer (mi.UInt32), the
+    covers of its own facing over it (the octree keeps layers apart)."""
     tables = _side_tables(scene)
     origin = samples.p + samples.n * surfel_offset(samples)
     frame = mi.Frame3f(samples.n)
@@ -150,5 +224,5 @@ def hidden_surfels(scene, samples):
     inside = one >= INSIDE_VOTES
     if not _sensor_enclosed(scene, tables):
         inside |= any_opaque == 6
-    covered, under = _covers(scene, tables, origin, frame, dr.sqrt(samples.area / dr.pi))
-    return inside | covered, under
+    hidden = inside | _covered(scene, tables, origin, frame, dr.sqrt(samples.area / dr.pi))
+    return hidden, _layers(scene, tables, origin, frame)

@@ -151,17 +151,21 @@ def test05_a_two_sided_room_seen_from_inside_keeps_its_inner_face(variants_ad_rg
     assert np.array(pcb).mean() == pytest.approx(np.array(path).mean(), rel=0.03)
 
 
-def covered_floor(height, surfels=6000):
+def covered_floor(height, surfels=6000, thickness=0.0):
     """A floor [-1, 1]^2 in y = 0 and a panel [-0.8, 0.8]^2 `height` above it (both
-    one-sided diffuse, albedo 0.5, facing up), lit straight down by a directional light
-    of irradiance 1: (scene, placed surfel positions, kept ones)."""
+    one-sided diffuse, albedo 0.5, facing up; the panel a box `thickness` thick if that
+    is not 0), lit straight down by a directional light of irradiance 1: (scene, placed
+    surfel positions, kept ones)."""
     T = mi.ScalarTransform4f
     diffuse = {'type': 'diffuse', 'reflectance': 0.5}
+    panel = ({'type': 'rectangle', 'to_world': T().translate([0, height, 0])
+              .rotate([1, 0, 0], -90).scale(0.8)} if thickness == 0 else
+             {'type': 'cube', 'to_world': T().translate([0, height + thickness / 2, 0])
+              .scale([0.8, thickness / 2, 0.8])})
     scene = mi.load_dict({
         'type': 'scene',
         'floor': {'type': 'rectangle', 'bsdf': diffuse, 'to_world': T().rotate([1, 0, 0], -90)},
-        'panel': {'type': 'rectangle', 'bsdf': diffuse,
-                  'to_world': T().translate([0, height, 0]).rotate([1, 0, 0], -90).scale(0.8)},
+        'panel': dict(panel, bsdf=diffuse),
         'sun': {'type': 'directional', 'direction': [0, -1, 0], 'irradiance': 1.0}})
     settings = BakeSettings(surfels=surfels)
     placed = np.array(sample_surfels(scene, settings).p).T
@@ -207,28 +211,31 @@ def test07_a_covered_floor_leaves_the_cover_its_light(variants_ad_rgb):
     assert seen == pytest.approx(0.5 / np.pi, rel=0.02)
 
 
-def test08_a_cover_farther_than_a_disc_keeps_its_light(variants_ad_rgb):
-    # The panel 10 cm above the floor (over three disc radii): the unlit floor under it
-    # stays, under a cover of its own facing. Seen from 2.5 m (the default
-    # max_solid_angle: clusters), the gather must send what the exact cast against every
-    # disc sends (reference_gather): within 5 %, the clusters' harmonics' bound of
-    # test_gather test01 (measured: -1.6 %). The floor under the panel shared the
-    # panel's nodes, whose caps sent the mean of the lit panel and the dark floor (-35 %).
-    # Kept apart, but with every pixel of a cap at its centroid's distance, the floor's
-    # caps behind took some of the panel caps' pixels (-4.8 %).
+@pytest.mark.parametrize('thickness', [0.0, 0.04])
+def test08_a_cover_farther_than_a_disc_keeps_its_light(variants_ad_rgb, thickness):
+    # The panel 10 cm above the floor (over three disc radii; a sheet, or a box 4 cm
+    # thick): the unlit floor under it stays, under a cover of its own facing (the
+    # sheet, met from behind; the box's top, which the ray along the floor's normal
+    # crosses after its bottom). Seen from 2.5 m (the default max_solid_angle:
+    # clusters), the gather must send what the exact cast against every disc sends
+    # (reference_gather): within 5 %, the clusters' harmonics' bound of test_gather
+    # test01 (measured: -1.6 % and -0.5 %). The floor under the panel shared the panel's
+    # nodes, whose caps sent the mean of the lit panel and the dark floor (-35 % and
+    # -34 %). Kept apart, but with every pixel of a cap at its centroid's distance, the
+    # floor's caps behind took some of the panel caps' pixels (-4.8 % for the sheet).
     from mi_pcb.gather import GatherSettings, gather, reference_gather
-    scene, placed, host = covered_floor(0.1)
+    scene, placed, host = covered_floor(0.1, thickness=thickness)
     cloud = host.device()
     kept = np.array(cloud.positions).T                     # in octree order
     assert len(kept) == len(placed)
     # No node below the classes (depth 2 on) holds both the floor under the panel and the
-    # panel (brute force by position).
+    # panel's top (brute force by position).
     under = (np.abs(kept[:, 1]) < 1e-6) & np.all(np.abs(kept[:, [0, 2]]) < 0.8, axis=1)
-    panel = np.abs(kept[:, 1] - 0.1) < 1e-6
+    panel = np.abs(kept[:, 1] - 0.1 - thickness) < 1e-6
     tree = host.octree
     for start, count in zip(tree.start[tree.depth >= 2], tree.count[tree.depth >= 2]):
         assert not (under[start:start + count].any() and panel[start:start + count].any())
-    assert under.sum() > 1000
+    assert under.sum() > 1000 and panel.sum() > 1000
     rng = np.random.default_rng(5)
     up = rng.uniform(0.5, 1.0, 64)                       # elevations 30-90 degrees
     phi = rng.uniform(0, 2 * np.pi, 64)

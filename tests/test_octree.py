@@ -226,8 +226,10 @@ def with_coincident(cloud, copies=60):
 
 
 def layered(cloud, seed=4):
-    """The cloud with about a third of its surfels in layer 1, at random."""
-    return cloud + (np.random.default_rng(seed).random(len(cloud[0])) < 0.3,)
+    """The cloud with its surfels in layers 0-7 at random, half of them in 0."""
+    rng = np.random.default_rng(seed)
+    layers = np.where(rng.random(len(cloud[0])) < 0.5, 0, rng.integers(1, 8, len(cloud[0])))
+    return cloud + (layers.astype(np.uint32),)
 
 
 @pytest.mark.parametrize('cloud, leaf_size, max_depth', [
@@ -281,17 +283,17 @@ def test11_no_node_below_the_root_mixes_facings():
 
 
 def test12_no_node_below_the_classes_mixes_layers():
-    # Surfels under a cover of their own facing (layer 1) share no node with the cover's
+    # Surfels under covers of their own facing (layers 1-7) share no node with a cover's
     # face: a node of both sent the mean of the lit face and the dark one behind it.
     p, nrm, radii, layers = layered(flat_twins(500))
     tree = build_octree(p, nrm, radii, layers=layers)
-    classes = normal_classes(nrm)[tree.order] * 2 + layers[tree.order]
+    classes = normal_classes(nrm)[tree.order] * 8 + layers[tree.order]
     for node in np.flatnonzero(tree.depth >= 2):
         members = classes[tree.start[node]:tree.start[node] + tree.count[node]]
         assert np.all(members == members[0]), node
     assert np.ptp(classes) > 0
     # Without any layer set, the octree is the one built without layers.
     plain = build_octree(p, nrm, radii)
-    unset = build_octree(p, nrm, radii, layers=np.zeros(len(p), bool))
+    unset = build_octree(p, nrm, radii, layers=np.zeros(len(p), np.uint32))
     assert all(np.array_equal(getattr(plain, key), getattr(unset, key))
                for key in ('order', 'start', 'skip', 'depth'))

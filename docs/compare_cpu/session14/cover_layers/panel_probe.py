@@ -1,5 +1,6 @@
 """Gather against the exact cast (reference_gather) for a floor under a panel `height`
-above it (tests/test_leaks.py covered_floor), seen from 64 points 2.5 m off."""
+above it (tests/test_leaks.py covered_floor; a box `thickness` thick where given), seen
+from 64 points 2.5 m off. python panel_probe.py HEIGHT [SURFELS [THICKNESS]]"""
 import os, sys
 import numpy as np
 ROOT = os.environ.get('ROOT', '/work/main')
@@ -11,7 +12,8 @@ from test_leaks import covered_floor
 from mi_pcb.gather import GatherSettings, gather, reference_gather
 height = float(sys.argv[1]) if len(sys.argv) > 1 else 0.1
 surfels = int(sys.argv[2]) if len(sys.argv) > 2 else 6000
-scene, placed, host = covered_floor(height, surfels)
+thickness = float(sys.argv[3]) if len(sys.argv) > 3 else 0.0
+scene, placed, host = covered_floor(height, surfels, thickness)
 cloud = host.device()
 print('placed', len(placed), 'kept', dr.width(cloud.positions))
 rng = np.random.default_rng(5)
