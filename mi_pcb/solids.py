@@ -68,19 +68,19 @@ MAX_LAYER = 7
 #: Surfaces a ray is continued past while a surfel's layer is counted.
 LAYER_HITS = 16
 
-#: A surfel has a layer only where a cover of its facing reaches past it, two ways at
-#: least, as far as LAYER_TILT_COS allows: where it lies in a slit, from which it sees at
-#: most 1/16 of its cosine-weighted hemisphere (cos^2) if the cover reaches so far all
-#: around. The rim of a panel's slit (one way open) and its corners (two) count. A light
-#: or an object less than about eight times as wide as its height over a surface does
-#: not, nor a row of them (the votes count the first cover's shape only): in
-#: layers of their own, many_lights' ceiling above each small sphere light and the Cornell
-#: box's walls behind its boxes (lit, seen from the side) left holes that their
-#: neighbours' caps did not keep (many_lights relMSE +9 %).
+#: A surfel has a layer only where its first cover of its facing reaches past it, two
+#: ways at least, as far as it lies above it (the tilted rays at 45 degrees meet it):
+#: where the cover hides at least half of its cosine-weighted hemisphere if it reaches so
+#: far all around, and so darkens it. A light or an object narrower than its height over
+#: a surface does not, nor a row of them (the votes count the first cover's shape only):
+#: in layers of their own, many_lights' ceiling above each small sphere light (votes from
+#: its neighbours) left holes that the ceiling's caps around them did not keep (relMSE
+#: +9 %). A steeper tilt (cos 0.25) left the darkest middle of a panel six times as wide
+#: as its height in layer 0 and only a ring about it in layer 1.
 LAYER_VOTES = 2
 
 #: Cosine of the tilt from the normal of the four rays that vote on a surfel's layer.
-LAYER_TILT_COS = 0.25
+LAYER_TILT_COS = 0.5 ** 0.5
 
 
 def _side_tables(scene):

@@ -151,17 +151,17 @@ def test05_a_two_sided_room_seen_from_inside_keeps_its_inner_face(variants_ad_rg
     assert np.array(pcb).mean() == pytest.approx(np.array(path).mean(), rel=0.03)
 
 
-def covered_floor(height, surfels=6000, thickness=0.0):
-    """A floor [-1, 1]^2 in y = 0 and a panel [-0.8, 0.8]^2 `height` above it (both
+def covered_floor(height, surfels=6000, thickness=0.0, size=0.8):
+    """A floor [-1, 1]^2 in y = 0 and a panel [-size, size]^2 `height` above it (both
     one-sided diffuse, albedo 0.5, facing up; the panel a box `thickness` thick if that
     is not 0), lit straight down by a directional light of irradiance 1: (scene, placed
     surfel positions, kept ones)."""
     T = mi.ScalarTransform4f
     diffuse = {'type': 'diffuse', 'reflectance': 0.5}
     panel = ({'type': 'rectangle', 'to_world': T().translate([0, height, 0])
-              .rotate([1, 0, 0], -90).scale(0.8)} if thickness == 0 else
+              .rotate([1, 0, 0], -90).scale(size)} if thickness == 0 else
              {'type': 'cube', 'to_world': T().translate([0, height + thickness / 2, 0])
-              .scale([0.8, thickness / 2, 0.8])})
+              .scale([size, thickness / 2, size])})
     scene = mi.load_dict({
         'type': 'scene',
         'floor': {'type': 'rectangle', 'bsdf': diffuse, 'to_world': T().rotate([1, 0, 0], -90)},
@@ -247,3 +247,25 @@ def test08_a_cover_farther_than_a_disc_keeps_its_light(variants_ad_rgb, thicknes
     ref = reference_gather(cloud, p, n, GatherSettings())
     assert np.array(ref.radiance).mean() > 0.01
     assert np.array(g.radiance).mean() == pytest.approx(np.array(ref.radiance).mean(), rel=0.05)
+
+
+@pytest.mark.parametrize('size, thickness', [(0.8, 0.0), (0.8, 0.04), (0.04, 0.0), (0.04, 0.04)])
+def test09_layers_mark_covers_not_small_objects(variants_ad_rgb, size, thickness):
+    # Brute force by position, the panel (a sheet, or a box) 10 cm up. Sixteen times as
+    # wide as its height, it hides most of the floor's view under it: the floor there is
+    # in layer 1 (but within 2 mm of the panel's edge, where the ray along the normal may
+    # pass it), the rest of the floor and the panel in 0. Narrower than its height (0.8
+    # of it), no two of the rays tilted 45 degrees from the floor under it meet it: the
+    # floor there is lit and seen from the side, and stays in layer 0.
+    from mi_pcb.solids import hidden_surfels
+    scene, _, _ = covered_floor(0.1, thickness=thickness, size=size)
+    samples = sample_surfels(scene, BakeSettings(surfels=6000 if size > 0.1 else 40000))
+    hidden, layers = hidden_surfels(scene, samples)
+    p, layers = np.array(samples.p).T, np.array(layers)
+    assert not np.array(hidden).any()
+    floor = np.abs(p[:, 1]) < 1e-6
+    under = floor & np.all(np.abs(p[:, [0, 2]]) < size - 2e-3, axis=1)
+    beside = floor & np.any(np.abs(p[:, [0, 2]]) > size + 2e-3, axis=1)
+    assert under.sum() > 20 and beside.sum() > 100
+    assert np.all(layers[under] == (1 if size > 0.1 else 0))
+    assert np.all(layers[beside | ~floor] == 0)

@@ -1,6 +1,7 @@
 """Gather against the exact cast (reference_gather) for a floor under a panel `height`
 above it (tests/test_leaks.py covered_floor; a box `thickness` thick where given), seen
-from 64 points 2.5 m off. python panel_probe.py HEIGHT [SURFELS [THICKNESS]]"""
+from 64 points 2.5 m off. python panel_probe.py HEIGHT [SURFELS [THICKNESS [SIZE]]]
+(SIZE: the panel's half-width)"""
 import os, sys
 import numpy as np
 ROOT = os.environ.get('ROOT', '/work/main')
@@ -13,7 +14,8 @@ from mi_pcb.gather import GatherSettings, gather, reference_gather
 height = float(sys.argv[1]) if len(sys.argv) > 1 else 0.1
 surfels = int(sys.argv[2]) if len(sys.argv) > 2 else 6000
 thickness = float(sys.argv[3]) if len(sys.argv) > 3 else 0.0
-scene, placed, host = covered_floor(height, surfels, thickness)
+size = float(sys.argv[4]) if len(sys.argv) > 4 else 0.8
+scene, placed, host = covered_floor(height, surfels, thickness, size)
 cloud = host.device()
 print('placed', len(placed), 'kept', dr.width(cloud.positions))
 rng = np.random.default_rng(5)
