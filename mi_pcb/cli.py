@@ -194,9 +194,10 @@ BUDGET_HELP = ("a CSV of `mi-pcb diagnose` (repeatable, one per scene): the summ
 
 def _budget_rows(paths):
     """The rows of every diagnose CSV given by --budget; UsageError naming a bad one, or
-    a scene that two of them hold (its leads would mix two budgets)."""
+    a scene that two of them hold (its leads would mix two budgets); a file given twice
+    counts once."""
     rows, source_of = [], {}
-    for path in paths:
+    for path in dict.fromkeys(paths):
         if not os.path.isfile(path):
             raise UsageError(f"--budget '{path}' is not a file")
         try:

@@ -8,11 +8,11 @@ clamped-cosine lobe sum for both, so its light leaked through the wall: a closed
 of walls 2 cm thick under a sky of radiance 10 showed 0.15 inside, where nothing is right
 (tests/test_leaks.py). Where some surfels lie under covers of their own facing (the
 ceiling above a light panel hung 1 cm below it), the key's second digit is the count of
-such covers, their layer, so that no node holds both them and a cover's face: a node of both sent the mean of
-the lit face and the dark one hidden behind it (bleeding_room at 120 000 surfels: the
-floor's red -1.4 % against path). Between two neighbours in that order lies a node
-boundary of every depth from the first digit in which their keys differ; a
-surfel's leaf is its shallowest node of at most ``leaf_size`` surfels, which sliding
+such covers, their layer, so that no node holds both them and a cover's face: a node
+of both sent the mean of the lit face and the dark one hidden behind it (bleeding_room
+at 120 000 surfels: the floor's red -1.4 % against path). Between two neighbours in
+that order lies a node boundary of every depth from the first digit in which their keys
+differ; a surfel's leaf is its shallowest node of at most ``leaf_size`` surfels, which sliding
 minima and maxima of those boundary depths give for all surfels at once. A surfel that
 starts a leaf starts a chain of nodes, from the node its boundary opens down to that
 leaf, and the chains in key order are the nodes in depth-first pre-order. Each node
@@ -36,6 +36,9 @@ MORTON_BITS = 21
 #: Default cap on octree levels; deeper nodes that still hold more than ``leaf_size``
 #: surfels (coincident points) are cut into leaf-sized chunks instead.
 MAX_DEPTH = MORTON_BITS
+
+#: Largest layer a surfel may have (the sort key's second digit holds it).
+MAX_LAYER = 7
 
 #: Surfels per block of the per-surfel passes (their temporaries stay in cache).
 _BLOCK = 1 << 15
@@ -125,8 +128,10 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, la
                  stopwatch=None):
     """Builds the octree of N surfels (arrays of shape (N, 3), (N, 3), (N,)).
 
-    `layers` (N,) integers 0-7, optional: the covers of its own facing over each surfel
-    (:func:`mi_pcb.solids.hidden_surfels`); no node below the classes holds two layers.
+    `layers` (N,) integers 0-MAX_LAYER, optional: the covers of its own facing over each
+    surfel (:func:`mi_pcb.solids.hidden_surfels`); where any is not 0, no node below
+    the classes holds two layers (but leaf-sized chunks at a depth cap of 1), and every
+    surfel's key has one Morton digit fewer (19) for the layer's.
 
     `stopwatch` (a :class:`~mi_pcb.timing.Stopwatch`) receives the stage 'octree' (sort,
     topology, bounds, normal cones). The spherical harmonics are left as None: the
@@ -140,6 +145,12 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, la
     if not 1 <= max_depth <= MORTON_BITS:
         raise ValueError(f"mi_pcb: octree depth cap must lie in [1, {MORTON_BITS}] "
                          f"(got {max_depth})")
+    if layers is not None:
+        layers = np.asarray(layers)
+        if layers.shape != (n,) or not np.issubdtype(layers.dtype, np.integer) or \
+                (n and (layers.min() < 0 or layers.max() > MAX_LAYER)):
+            raise ValueError(f'mi_pcb: octree layers must be {n} integers in [0, {MAX_LAYER}] '
+                             f'(got shape {layers.shape}, dtype {layers.dtype})')
     finite = np.isfinite(positions).all(axis=1) & np.isfinite(normals).all(axis=1) & \
         np.isfinite(radii)
     if not finite.all():

@@ -43,9 +43,10 @@ that (bleeding_room at 120 000 surfels). The octree keeps layers apart
 (:mod:`mi_pcb.octree`): in the cover's nodes such surfels made its clusters send the
 mean of its lit face and their dark one (the panel seen from 2.5 m: -35 % against the
 exact cast, the box -34 %, test_leaks test08; bleeding_room's floor -1.4 % in red
-against path). A layer apart costs nodes, not light: the ceiling above a box standing
-on the floor is in layer 1 too (the box's bottom faces down), though nothing sees it
-from below the box.
+against path). A layer where the cover does not darken the surfel costs light: its
+island leaves a hole in its surface's other nodes, which their caps do not keep. Hence
+the votes (LAYER_VOTES). Covers that are instances' shapes count as see-through (the
+side tables do not list them) and give no layer.
 """
 
 import drjit as dr
@@ -53,6 +54,7 @@ import mitsuba as mi
 import numpy as np
 
 from .direct_light import surfel_offset
+from .octree import MAX_LAYER
 from .surfels import registry_ids
 from .transfers import to_device
 
@@ -62,25 +64,34 @@ INSIDE_VOTES = 4
 #: Rays that must meet a surface within a surfel's radius for it to be covered.
 COVER_RAYS = 5
 
-#: Largest layer (the octree's layer digit holds 0-7).
-MAX_LAYER = 7
 
 #: Surfaces a ray is continued past while a surfel's layer is counted.
 LAYER_HITS = 16
+
+#: Rays cast for a surfel's layer: along its normal, then four tilted from it.
+LAYER_RAYS = 5
 
 #: A surfel has a layer only where its first cover of its facing reaches past it, two
 #: ways at least, as far as it lies above it (the tilted rays at 45 degrees meet it):
 #: where the cover hides at least half of its cosine-weighted hemisphere if it reaches so
 #: far all around, and so darkens it. A light or an object narrower than its height over
-#: a surface does not, nor a row of them (the votes count the first cover's shape only):
-#: in layers of their own, many_lights' ceiling above each small sphere light (votes from
-#: its neighbours) left holes that the ceiling's caps around them did not keep (relMSE
-#: +9 %). A steeper tilt (cos 0.25) left the darkest middle of a panel six times as wide
-#: as its height in layer 0 and only a ring about it in layer 1.
+#: a surface does not, nor a row of them as separate shapes: in layers of their own,
+#: many_lights' ceiling above each small sphere light (votes from its neighbours) left
+#: holes that the ceiling's caps around them did not keep (relMSE +9 %). A steeper tilt
+#: (cos 0.25) left the darkest middle of a panel six times as wide as its height in
+#: layer 0 and only a ring about it in layer 1.
 LAYER_VOTES = 2
 
 #: Cosine of the tilt from the normal of the four rays that vote on a surfel's layer.
 LAYER_TILT_COS = 0.5 ** 0.5
+
+#: How far off the first cover's tangent plane (over the distance to it) a tilted ray's
+#: crossing may lie and still vote: the same cover, flat or gently curved. Shapes that
+#: share a BSDF are one mesh to Mitsuba (its default optimize=True merges them): thin_blind's
+#: wall boxes are one, and rays from the room's floor leaving the ceiling's box through its
+#: top and the walls' boxes through their outsides voted on the "same shape" (99.6 % of
+#: the floor in layer 1).
+COVER_PLANE = 0.25
 
 
 def _side_tables(scene):
@@ -165,8 +176,10 @@ def _layers(scene, tables, origin, frame):
     turned as frame.n is (one-sided ones met from behind, two-sided ones) the ray from
     `origin` along frame.n crosses, of the first LAYER_HITS surfaces it meets; 0 unless
     at least LAYER_VOTES of the four rays tilted from it to LAYER_TILT_COS (towards +-s,
-    +-t) cross the same shape, with the same turn, within sqrt(2) times the distance at
-    which they would meet it if it were flat and parallel to the surfel."""
+    +-t) cross the same cover: the same shape, with the same turn, within sqrt(2) times
+    the distance at which they would meet it if it were flat and parallel to the surfel,
+    and within COVER_PLANE times the first crossing's distance of that crossing's
+    tangent plane."""
     one_sided, opaque = tables
     cos_t = LAYER_TILT_COS
     sin_t = (1.0 - cos_t * cos_t) ** 0.5
@@ -174,7 +187,7 @@ def _layers(scene, tables, origin, frame):
 
     # One ray cast per loop step: ray k (0 along frame.n, 1-4 tilted) is continued past
     # each surface it meets until it is done, then the next one starts from `origin`.
-    def body(k, o, travelled, hits, layer, first, cover, votes):
+    def body(k, o, travelled, hits, layer, first, cover, plane, votes):
         side = dr.select(k < 3, frame.s, frame.t) * dr.select((k & 1) == 0, sin_t, -sin_t)
         d = dr.select(k == 0, frame.n, frame.n * cos_t + side)
         si = scene.ray_intersect(mi.Ray3f(o, d), mi.RayFlags.Minimal, False)
@@ -189,26 +202,29 @@ def _layers(scene, tables, origin, frame):
         opens = normal_ray & turned & (layer == 0)
         first = dr.select(opens, travelled, first)
         cover = dr.select(opens, shape, cover)
+        plane = dr.select(opens, si.n, plane)
         layer = dr.select(normal_ray & turned, layer + 1, layer)
         reach = (2.0 ** 0.5 / cos_t) * first
-        vote = ~normal_ray & turned & (shape == cover) & (travelled <= reach)
+        off_plane = dr.abs(dr.dot(d * travelled - frame.n * first, plane))
+        vote = ~normal_ray & turned & (shape == cover) & (travelled <= reach) \
+            & (off_plane <= COVER_PLANE * first)
         votes = dr.select(vote, votes + 1, votes)
         done = ~hit | (hits >= LAYER_HITS) | dr.select(normal_ray, layer >= MAX_LAYER,
                                                        vote | (travelled > reach))
         # The tilted rays only matter where the normal's crosses a cover.
-        k = dr.select(done, dr.select(normal_ray & (layer == 0), COVER_RAYS, k + 1), k)
+        k = dr.select(done, dr.select(normal_ray & (layer == 0), LAYER_RAYS, k + 1), k)
         o = dr.select(done, origin, si.spawn_ray(d).o)
         travelled = dr.select(done, 0.0, travelled)
         hits = dr.select(done, 0, hits)
-        return k, o, travelled, hits, layer, first, cover, votes
+        return k, o, travelled, hits, layer, first, cover, plane, votes
 
     zero = dr.zeros(mi.UInt32, width)
     state = (mi.UInt32(zero), mi.Point3f(origin), dr.zeros(mi.Float, width), mi.UInt32(zero),
              mi.UInt32(zero), dr.full(mi.Float, dr.inf, width), mi.UInt32(zero),
-             mi.UInt32(zero))
-    _, _, _, _, layer, _, _, votes = dr.while_loop(
-        state=state, cond=lambda k, *rest: k < COVER_RAYS, body=body,
-        labels=('k', 'o', 'travelled', 'hits', 'layer', 'first', 'cover', 'votes'),
+             mi.Vector3f(frame.n), mi.UInt32(zero))
+    _, _, _, _, layer, _, _, _, votes = dr.while_loop(
+        state=state, cond=lambda k, *rest: k < LAYER_RAYS, body=body,
+        labels=('k', 'o', 'travelled', 'hits', 'layer', 'first', 'cover', 'plane', 'votes'),
         label='mi_pcb.surfel_layers')
     return dr.select(votes >= LAYER_VOTES, layer, 0)
 

@@ -203,14 +203,23 @@ def test11_atomic_files_get_the_permissions_of_a_plain_open(tmp_path):
 def test12_two_budgets_of_one_scene_are_refused(tmp_path, capsys):
     # Each scene's verdict names the leads of one error budget: two files that hold the
     # same scene (two resolutions, say) would mix their sources into one list.
-    from mi_pcb import diagnose
+    # One file given twice is one budget.
+    from mi_pcb import compare, diagnose
     row = {c: '1' for c in diagnose.CSV_COLUMNS}
     for name, scene in (('a.csv', 'cornell_box'), ('b.csv', 'glossy'), ('c.csv', 'cornell_box')):
         diagnose.write_csv(str(tmp_path / name), [dict(row, scene=scene)])
+    # pcb behind path: the verdict names the budget's leads.
+    runs = [dict({c: '1' for c in compare.CSV_COLUMNS}, scene='cornell_box', method=method,
+                 relmse=relmse, seconds='0.05')
+            for method, relmse in (('pcb', '2'), ('path', '1'))]
+    compare.write_csv(str(tmp_path / 'compare.csv'), runs)
     (tmp_path / 'summary.md').write_text('earlier summary')
-    argv = ['plot', str(tmp_path / 'compare.csv')]
-    err = _one_line_error(capsys, argv + ['--budget', str(tmp_path / 'a.csv'),
-                                          '--budget', str(tmp_path / 'b.csv'),
-                                          '--budget', str(tmp_path / 'c.csv')])
+    plot = ['plot', str(tmp_path / 'compare.csv')]
+    budgets = [arg for name in ('a.csv', 'b.csv', 'c.csv')
+               for arg in ('--budget', str(tmp_path / name))]
+    err = _one_line_error(capsys, plot + budgets)
     assert 'cornell_box' in err and 'a.csv' in err and 'c.csv' in err and 'b.csv' not in err
     assert (tmp_path / 'summary.md').read_text() == 'earlier summary'
+    assert main(plot + budgets[:4] + budgets[:2]) == 0
+    summary = (tmp_path / 'summary.md').read_text()
+    assert summary != 'earlier summary' and summary.count('Error budget') == 1

@@ -125,6 +125,10 @@ def test09_single_surfel_and_bad_input():
         build_octree(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
     with pytest.raises(ValueError, match='leaf_size'):
         build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], leaf_size=0)
+    # A layer past the key's digit would spill into the normal class's.
+    for layers in ([8], [-1], [0, 1], [0.5]):
+        with pytest.raises(ValueError, match='layers'):
+            build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], layers=np.array(layers))
 
 
 def reference_octree(p, nrm, radii, leaf_size=8, max_depth=MAX_DEPTH, layers=None):
