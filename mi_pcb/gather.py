@@ -479,9 +479,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         q_k = p + t_s * d_k - s['e_pos']
         q2 = dr.squared_norm(q_k)
         on_plane = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
-        front = on_plane
         r2 = s['e_r'] * s['e_r']
-        front &= within_edges(q_k, [s['e_' + name] for name in CLIP_ARRAYS])   # its edges
+        front = on_plane & within_edges(q_k, [s['e_' + name] for name in CLIP_ARRAYS])
         core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
         cos_k = dr.dot(d_k, s['e_dir'])
         is_node = s['e_is_node']

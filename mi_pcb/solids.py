@@ -146,22 +146,32 @@ def _sensor_enclosed(scene, tables):
     return bool(dr.any(any_opaque == 6))
 
 
+def _cover_ray(frame, k, cos_t):
+    """Direction of cover ray k: 0 along frame.n, 1-4 tilted from it to cosine `cos_t`
+    towards +s, -s, +t, -t."""
+    sin_t = (1.0 - cos_t * cos_t) ** 0.5
+    side = dr.select(k < 3, frame.s, frame.t) * dr.select((k & 1) == 0, sin_t, -sin_t)
+    return dr.select(k == 0, frame.n, frame.n * cos_t + side)
+
+
+def _opaque_hit(si, opaque):
+    """The registry id of the shape `si` met (mi.UInt32), and whether it met one that
+    the side table `opaque` lists as opaque."""
+    shape = dr.reinterpret_array(mi.UInt32, si.shape)
+    listed = si.is_valid() & (shape < dr.width(opaque))
+    return shape, listed & dr.gather(mi.Bool, opaque, shape, listed)
+
+
 def _covered(scene, tables, origin, frame, reach):
     """Whether all COVER_RAYS rays from `origin` (along frame.n, and tilted from it by
     45 degrees towards +-s and +-t) meet an opaque surface, from either side, within
     `reach` (mi.Float per lane)."""
     _, opaque = tables
-    tilt = dr.sqrt(0.5)
 
     def body(k, covered):
-        side = dr.select(k < 3, frame.s, frame.t) * dr.select((k & 1) == 0, tilt, -tilt)
-        direction = dr.select(k == 0, frame.n, frame.n * tilt + side)
-        ray = mi.Ray3f(origin, direction)
+        ray = mi.Ray3f(origin, _cover_ray(frame, k, dr.sqrt(0.5)))
         ray.maxt = reach
-        si = scene.ray_intersect(ray, mi.RayFlags.Minimal, False)
-        shape = dr.reinterpret_array(mi.UInt32, si.shape)
-        hit = si.is_valid() & (shape < dr.width(opaque))
-        hit &= dr.gather(mi.Bool, opaque, shape, hit)
+        _, hit = _opaque_hit(scene.ray_intersect(ray, mi.RayFlags.Minimal, False), opaque)
         return k + 1, covered & hit
 
     _, covered = dr.while_loop(
@@ -182,19 +192,15 @@ def _layers(scene, tables, origin, frame):
     tangent plane."""
     one_sided, opaque = tables
     cos_t = LAYER_TILT_COS
-    sin_t = (1.0 - cos_t * cos_t) ** 0.5
     width = dr.width(origin)
 
     # One ray cast per loop step: ray k (0 along frame.n, 1-4 tilted) is continued past
     # each surface it meets until it is done, then the next one starts from `origin`.
     def body(k, o, travelled, hits, layer, first, cover, plane, votes):
-        side = dr.select(k < 3, frame.s, frame.t) * dr.select((k & 1) == 0, sin_t, -sin_t)
-        d = dr.select(k == 0, frame.n, frame.n * cos_t + side)
+        d = _cover_ray(frame, k, cos_t)
         si = scene.ray_intersect(mi.Ray3f(o, d), mi.RayFlags.Minimal, False)
         hit = si.is_valid()
-        shape = dr.reinterpret_array(mi.UInt32, si.shape)
-        listed = hit & (shape < dr.width(opaque))
-        solid = listed & dr.gather(mi.Bool, opaque, shape, listed)
+        shape, solid = _opaque_hit(si, opaque)
         turned = solid & (~dr.gather(mi.Bool, one_sided, shape, solid) | (dr.dot(si.n, d) > 0))
         travelled = travelled + dr.select(hit, si.t, 0.0)
         hits += 1

@@ -1,5 +1,7 @@
+# The floor's (and ceiling's, panel's) area-weighted outgoing radiance in bleeding_room after the
+# bounces: python bounce_probe2.py SURFELS... (ROOT: the checkout, default /work/main)
 import sys, numpy as np
-sys.path.insert(0, '/work/main')
+import os; sys.path.insert(0, os.environ.get('ROOT', '/work/main'))
 import mi_pcb, mitsuba as mi, drjit as dr
 mi.set_variant('llvm_ad_rgb')
 scene = mi.load_file('/work/main/scenes/bleeding_room.xml', res=16)
