@@ -13,7 +13,8 @@ points around it that cannot stand in for it (a silhouette, a crease, another su
 where the others lie too far to lend their light from one side, or grid points whose
 light differs too much (contact shadows, light boundaries) where it can: where they lie
 near what they saw. Such samples of one pixel share the gather of the pixel's first one
-(of their kind).
+(of their kind) where it stands in for them (the same surface), and of the first one it
+does not stand in for otherwise; diffuse ones share irradiance, times their own albedo.
 
 :func:`sparse_indirect` needs the per-lane state evaluated (it gathers from it) and
 returns the indirect light, ambient occlusion and cost of every lane.
@@ -46,6 +47,12 @@ MAX_CONTRAST = 0.1
 #: and three pixels tall, read 0.52 where path reads 0.30, and 0.44 with a gather at
 #: every pixel, where one row of a cell lay on the slat: the slat above is 5 cm off.)
 EXTRAPOLATION = MAX_CONTRAST
+#: Rounds of gathers for the samples of a pixel that gather themselves: a pixel on a
+#: silhouette holds two surfaces, at a corner three. A gather stands in only for
+#: samples of its own surface (a normal within NORMAL_COS, on its tangent plane): with
+#: one gather a pixel, sunroom's table legs (1.4 pixels wide at 96x96, lit by a sunlit
+#: floor) took the dark floor's light behind them in some pixels and were dashed.
+ALONE_ROUNDS = 3
 
 
 def grid_size(width, height, spacing):
@@ -56,6 +63,14 @@ def grid_size(width, height, spacing):
 
 def _grid_coordinate(c, spacing, size):
     return dr.minimum(c * spacing, size - 1)
+
+
+def stands_in(q, m, p, n):
+    """Whether a gather at q with normal m stands in for shading points (p, n): normals
+    within NORMAL_COS, p on q's tangent plane to within PLANE_TOLERANCE of their
+    distance."""
+    return (dr.dot(n, m) > NORMAL_COS) & \
+        (dr.abs(dr.dot(p - q, m)) <= PLANE_TOLERANCE * dr.norm(p - q) + 1e-7)
 
 
 def _arrival_normal(si):
@@ -91,8 +106,7 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
         q = dr.gather(mi.Point3f, grid['p'], k, valid)
         m = dr.gather(mi.Vector3f, grid['n'], k, valid)
         offset = p - q
-        accept = valid & (dr.dot(n, m) > NORMAL_COS) & \
-            (dr.abs(dr.dot(offset, m)) <= PLANE_TOLERANCE * dr.norm(offset) + 1e-7)
+        accept = valid & stands_in(q, m, p, n)
         if kind is not None:
             accept &= dr.gather(mi.Bool, grid['kind'], k, valid) == kind
         every &= accept | (w == 0)
@@ -141,27 +155,33 @@ def _first_of_slot(alone, kind, spp):
     return first
 
 
-def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=None):
+def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=None,
+                    samples=1):
     """Indirect light, ambient occlusion and gather cost of every lane (an evaluated
     wavefront of `spp` consecutive samples per pixel of a `film` = (width, height)).
 
     ``gather_at(si, active, unit_albedo, kind)`` gathers (a GatherResult) at
-    interactions; with `unit_albedo` (asked at diffuse lanes only) the diffuse lobe is
-    weighted without its albedo; `kind` is that of the lanes (None: per their BSDF).
+    interactions; with `unit_albedo` (True, or a mi.Bool per lane: asked at diffuse
+    lanes only) the diffuse lobe is weighted without its albedo; `kind` is that of the
+    lanes (None: per their BSDF).
     `diffuse` (mi.Bool per lane: the BSDF has no glossy lobe) and `kind` (mi.Bool per
     lane, or None: one kind), evaluated with `si`, are facts of the lanes' BSDFs that no
     kernel here looks up again. `kind` tells two kinds of gathers apart (pcb: with the
     environment's light or without; False where not `active`); a grid point lends its
-    light to lanes of its own kind only."""
+    light to lanes of its own kind only. A grid point gathers at the first `samples`
+    samples of its pixel (at most `spp`) and keeps the mean of those that stand in for
+    its first (:func:`_pooled`)."""
     width, height = film
     columns, rows = grid_size(width, height, spacing)
     lanes = dr.width(si.p)
 
-    # 1. Gather at the grid pixels' first samples, diffuse ones as irradiance.
-    k = dr.arange(mi.UInt32, columns * rows)
-    gx = _grid_coordinate(k % columns, spacing, width)
-    gy = _grid_coordinate(k // columns, spacing, height)
-    grid_lane = (gy * width + gx) * spp
+    # 1. Gather at the grid pixels' first `samples` samples, diffuse ones as irradiance.
+    samples = min(samples, spp)
+    k = dr.arange(mi.UInt32, columns * rows * samples)
+    point = k // samples
+    gx = _grid_coordinate(point % columns, spacing, width)
+    gy = _grid_coordinate(point // columns, spacing, height)
+    grid_lane = (gy * width + gx) * spp + k % samples
     g_active = dr.gather(mi.Bool, active, grid_lane)
     g_si = dr.gather(mi.SurfaceInteraction3f, si, grid_lane, g_active)
     g_valid = g_active & dr.gather(mi.Bool, diffuse, grid_lane, g_active)
@@ -176,46 +196,103 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     if kind is not None:
         grid['kind'] = g_kind
     dr.eval(*grid.values())
+    if samples > 1:
+        grid = _pooled(grid, samples)
 
-    # 2. Every lane interpolates; a pixel whose samples cannot gathers at the first of them
-    #    (at the first of each kind: a sample takes a gather of its own kind only).
+    # 2. Every lane interpolates; where its samples cannot, a pixel gathers at the first of
+    #    them (of each kind: a sample takes a gather of its own kind only), and again at
+    #    the first of those that gather does not stand in for (another surface).
     lane = dr.arange(mi.UInt32, lanes)
-    pixel = lane // spp
-    irradiance, ao, cost, ok = interpolate(grid, film, spacing, pixel, si.p,
+    irradiance, ao, cost, ok = interpolate(grid, film, spacing, lane // spp, si.p,
                                            _arrival_normal(si), active & diffuse, kind)
     alone = active & ~ok
-    pixels = width * height
-    # The lanes that gather for their slots: the first of each slot's lanes that gather
-    # alone, compacted straight from the lanes (a block reduction to the slots took two
-    # launches more).
-    if spp > 1:
-        dr.eval(alone)
-        own_lane = dr.compress(_first_of_slot(alone, kind, spp))
-    else:
-        own_lane = dr.compress(alone)
-    # Their gathers, scattered into per-slot arrays for the samples of those pixels (left
-    # unset elsewhere: only lanes that gather alone read them, from their own slots).
-    slots = pixels if kind is None else 2 * pixels
-    own_light = dr.empty(mi.Color3f, slots)
-    own_ao, own_cost = (dr.empty(mi.Float, slots) for _ in range(2))
-    if dr.width(own_lane) > 0:
-        own_kind = None if kind is None else dr.gather(mi.Bool, kind, own_lane)
-        own = _slot(own_lane, spp, pixels, own_kind)
-        r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True, False,
-                      own_kind)
-        dr.scatter(own_light, r.radiance, own)
-        dr.scatter(own_ao, 1.0 - r.occlusion, own)
-        dr.scatter(own_cost, mi.Float(r.cost), own)
-    dr.eval(own_light, own_ao, own_cost)
+    dr.eval(alone)
+    own_light, own_ao, own_cost = alone_gathers(si, alone, spp, width * height, diffuse,
+                                                kind, gather_at)
 
-    # 3. Interpolated irradiance times the lane's own albedo, or the pixel's own gather.
-    slot = _slot(lane, spp, pixels, kind)
-    albedo = si.bsdf().eval_diffuse_reflectance(si, active)
-    indirect = dr.select(alone, dr.gather(mi.Color3f, own_light, slot, alone),
-                         albedo * irradiance)
-    ao = dr.select(alone, dr.gather(mi.Float, own_ao, slot, alone), ao)
+    # 3. Irradiance (interpolated, or the pixel's own) times the lane's own albedo; a
+    #    glossy lane's own gather is weighted by its BSDF already.
+    albedo = si.bsdf().eval_diffuse_reflectance(si, active & diffuse)
+    indirect = dr.select(diffuse, albedo, 1.0) * dr.select(alone, own_light, irradiance)
+    ao = dr.select(alone, own_ao, ao)
     # Cost: the own gather's, or the grid's shared over the pixels of a cell.
-    cost = dr.select(alone, dr.gather(mi.Float, own_cost, slot, alone),
-                     cost / (spacing * spacing))
+    cost = dr.select(alone, own_cost, cost / (spacing * spacing))
     return (dr.select(active, indirect, 0.0), dr.select(active, ao, 0.0),
             dr.select(active, cost, 0.0))
+
+
+def _pooled(grid, samples):
+    """The grid (a dict of evaluated arrays, `samples` consecutive entries per grid
+    point) with one entry per point: its first sample's position, normal, validity and
+    kind; the mean light and ao of its valid samples that the first stands in for (its
+    own kind), their summed cost and their largest nearness (the most cautious)."""
+    entry = dr.arange(mi.UInt32, dr.width(grid['valid']))
+    first = entry - entry % samples
+    takes = grid['valid'] & dr.gather(mi.Bool, grid['valid'], first) & stands_in(
+        dr.gather(mi.Point3f, grid['p'], first), dr.gather(mi.Vector3f, grid['n'], first),
+        grid['p'], grid['n'])
+    if 'kind' in grid:
+        takes &= grid['kind'] == dr.gather(mi.Bool, grid['kind'], first)
+    weight = dr.select(takes, 1.0, 0.0)
+    inv_count = dr.rcp(dr.maximum(dr.block_sum(weight, samples), 1.0))
+    heads = dr.arange(mi.UInt32, dr.width(first) // samples) * samples
+    pooled = {name: dr.gather(type(value), value, heads) for name, value in grid.items()}
+    pooled['light'] = dr.block_sum(weight * grid['light'], samples) * inv_count
+    pooled['ao'] = dr.block_sum(weight * grid['ao'], samples) * inv_count
+    pooled['cost'] = dr.block_sum(weight * grid['cost'], samples)
+    pooled['nearness'] = dr.block_reduce(dr.ReduceOp.Max,
+                                         dr.select(takes, grid['nearness'], 0.0), samples)
+    dr.eval(*pooled.values())
+    return pooled
+
+
+def alone_gathers(si, alone, spp, pixels, diffuse, kind, gather_at):
+    """(light, ao, cost) per lane of the lanes `alone` (evaluated mi.Bool; zero elsewhere):
+    the gather of the first lane of their slot (pixel and kind) where it stands in for
+    them (:func:`stands_in`, and both diffuse or both not), else of the first lane left
+    in a next round, for at most ALONE_ROUNDS rounds; the lanes left then take the last
+    round's. Diffuse lanes get irradiance (the cosine lobe of albedo 1), the others
+    their gatherer's BSDF-weighted gather."""
+    lanes = dr.width(alone)
+    p, n = si.p, _arrival_normal(si)
+    slot = _slot(dr.arange(mi.UInt32, lanes), spp, pixels, kind)
+    slots = pixels if kind is None else 2 * pixels
+    light = dr.zeros(mi.Color3f, lanes)
+    ao, cost = dr.zeros(mi.Float, lanes), dr.zeros(mi.Float, lanes)
+    left = mi.Bool(alone)
+    rounds = ALONE_ROUNDS if spp > 1 else 1     # one lane a pixel: each gathers for itself
+    for last in [False] * (rounds - 1) + [True]:
+        # The first lane left of each slot gathers for it, compacted straight from the
+        # lanes (a block reduction to the slots took two launches more).
+        own_lane = dr.compress(_first_of_slot(left, kind, spp) if spp > 1 else left)
+        if dr.width(own_lane) == 0:
+            break
+        own_kind = None if kind is None else dr.gather(mi.Bool, kind, own_lane)
+        own = _slot(own_lane, spp, pixels, own_kind)
+        own_si = dr.gather(mi.SurfaceInteraction3f, si, own_lane)
+        own_diffuse = dr.gather(mi.Bool, diffuse, own_lane)
+        r = gather_at(own_si, True, own_diffuse, own_kind)
+        # Scattered into per-slot arrays (left unset elsewhere: only the lanes left read
+        # them, from their own slots).
+        at = {'light': dr.empty(mi.Color3f, slots), 'ao': dr.empty(mi.Float, slots),
+              'cost': dr.empty(mi.Float, slots), 'p': dr.empty(mi.Point3f, slots),
+              'n': dr.empty(mi.Vector3f, slots), 'diffuse': dr.empty(mi.Bool, slots)}
+        for name, value in (('light', r.radiance), ('ao', 1.0 - r.occlusion),
+                            ('cost', mi.Float(r.cost)), ('p', own_si.p),
+                            ('n', _arrival_normal(own_si)), ('diffuse', own_diffuse)):
+            dr.scatter(at[name], value, own)
+        dr.eval(*at.values())
+        # The lanes left take it where it stands in for them (its own lane always).
+        takes = mi.Bool(left)
+        if not last:
+            q = dr.gather(mi.Point3f, at['p'], slot, left)
+            m = dr.gather(mi.Vector3f, at['n'], slot, left)
+            takes &= stands_in(q, m, p, n) & \
+                (dr.gather(mi.Bool, at['diffuse'], slot, left) == diffuse)
+        light = dr.select(takes, dr.gather(mi.Color3f, at['light'], slot, takes), light)
+        ao = dr.select(takes, dr.gather(mi.Float, at['ao'], slot, takes), ao)
+        cost = dr.select(takes, dr.gather(mi.Float, at['cost'], slot, takes), cost)
+        left &= ~takes
+        if not last:    # the last round's choices join the caller's kernel
+            dr.eval(left, light, ao, cost)
+    return light, ao, cost

@@ -449,66 +449,29 @@ class PcbIntegrator(mi.SamplingIntegrator):
             # one kernel.
             g = self.gather_at(si, ctx, device, solution, active)
             return g.radiance, 1.0 - g.occlusion, mi.Float(g.cost)
-        # The gathers take some lanes (a sparse grid of pixels, or the first `per_pixel`
-        # samples of each pixel). The camera rays, the delta chain, the intersection and
-        # the direct light are evaluated once (with the sampler state and the `carried`
-        # values the rest of the sample goes on from), so that neither gathering their
-        # lanes nor finishing the sample recomputes them. So are the BSDF facts that the
-        # gathers' lanes are sorted by, which later kernels then need not look up.
-        sparse = self.gather_spacing > 1
-        diffuse = ~mi.has_flag(si.bsdf().flags(), mi.BSDFFlags.Glossy) if sparse else None
+        # The gathers take some lanes (a sparse grid of pixels, every pixel with
+        # gather_spacing 1, at their first `per_pixel` samples). The camera rays, the delta
+        # chain, the intersection and the direct light are evaluated once (with the sampler
+        # state and the `carried` values the rest of the sample goes on from), so that
+        # neither gathering their lanes nor finishing the sample recomputes them. So are
+        # the BSDF facts that the gathers' lanes are sorted by, which later kernels then
+        # need not look up.
+        diffuse = ~mi.has_flag(si.bsdf().flags(), mi.BSDFFlags.Glossy)
         sampler.schedule_state()
         dr.eval(si, active, carried, diffuse, gathered_env)
-        if sparse:
-            # Gathers at a sparse grid of pixels, interpolated in between; those with the
-            # environment's light lend it only to lanes that take it too.
-            return sparse_indirect(
-                si, active, self._film_size, spp, self.gather_spacing,
-                lambda s, a, unit, kind: self.gather_at(s, ctx, device, solution, a, unit,
-                                                        kind),
-                diffuse, gathered_env)
-        pixels = width // spp
-        compact = dr.arange(mi.UInt32, pixels * per_pixel)
-        lane = (compact // per_pixel) * spp + compact % per_pixel
-        g_active = dr.gather(mi.Bool, active, lane)
-        g = self.gather_at(dr.gather(mi.SurfaceInteraction3f, si, lane, g_active), ctx,
-                           device, solution, g_active)
-        # Every sample of a pixel shares one of its pixel's gathers (the film's filter
-        # then reconstructs the indirect light from these per-pixel values); a sample
-        # that shades nothing takes none.
-        ao_g, cost_g = 1.0 - g.occlusion, mi.Float(g.cost)
-        dr.eval(g.radiance, ao_g, cost_g)          # one gather kernel for all three
-        own = dr.arange(mi.UInt32, width)
-        source = (own // spp) * per_pixel + (own % spp) % per_pixel
-        shared = active & dr.gather(mi.Bool, g_active, source)
-        indirect = dr.gather(mi.Color3f, g.radiance, source, shared)
-        ao = dr.gather(mi.Float, ao_g, source, shared)
-        cost = dr.gather(mi.Float, cost_g, source, shared)
-        if self._environment is not None:
-            # A sample that takes the environment's light from the gather while its
-            # pixel's gather has none (of another kind, or missing), or the other way
-            # round, gathers itself.
-            kind = gathered_env
-            source_lane = (own // spp) * spp + (own % spp) % per_pixel
-            source_kind = dr.gather(mi.Bool, kind, source_lane)
-            gathers_alone = active & dr.select(shared, kind != source_kind, kind)
-            # One kernel for the compaction's mask and the scatters' targets; the three
-            # scatters then run as one kernel, so their gather runs once.
-            dr.eval(gathers_alone, indirect, ao, cost)
-            alone = dr.compress(gathers_alone)
-            if dr.width(alone) > 0:
-                r = self.gather_at(dr.gather(mi.SurfaceInteraction3f, si, alone), ctx, device,
-                                   solution, True)
-                dr.scatter(indirect, r.radiance, alone)
-                dr.scatter(ao, 1.0 - r.occlusion, alone)
-                dr.scatter(cost, mi.Float(r.cost), alone)
-        return indirect, ao, cost
+        # Gathers at the grid's pixels, interpolated in between; those with the
+        # environment's light lend it only to lanes that take it too. A sample that no grid
+        # pixel stands in for gathers itself, or shares a gather of its pixel's surface.
+        return sparse_indirect(
+            si, active, self._film_size, spp, self.gather_spacing,
+            lambda s, a, unit, kind: self.gather_at(s, ctx, device, solution, a, unit, kind),
+            diffuse, gathered_env, per_pixel)
 
     def gather_at(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
         """The point-based gather at `si`, on the side the ray arrived from, weighted by
         the BSDF (exact cosine weights for purely diffuse BSDFs), or with `unit_albedo`
-        by the cosine lobe of albedo 1 (the sparse grid's irradiance, asked at diffuse
-        lanes only): a GatherResult, with the environment's light where it takes it
+        (True, or a mi.Bool per lane) by the cosine lobe of albedo 1 (irradiance, asked
+        at diffuse lanes only): a GatherResult, with the environment's light where it takes it
         (``self._environment``), in the lanes `kind` (mi.Bool), or by default where their
         BSDF's lobes are diffuse only. With `unit_albedo` and `kind` no BSDF is looked up.
         Every gather of a render goes through here (a subclass or a test may replace
@@ -517,12 +480,14 @@ class PcbIntegrator(mi.SamplingIntegrator):
         side = dr.sign(si.wi.z)
         normal = si.sh_frame.n * side
         frame = mi.Frame3f(normal)
-        if unit_albedo:
+        if unit_albedo is True:
             def lobe(local, cos_weight):
                 return mi.Color3f(cos_weight / dr.pi)
         else:
             diffuse_only = ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Glossy)
             albedo = bsdf.eval_diffuse_reflectance(si, active)
+            if unit_albedo is not False:
+                albedo = dr.select(unit_albedo, 1.0, albedo)
 
             def lobe(local, cos_weight):
                 wo = si.to_local(frame.to_world(local))

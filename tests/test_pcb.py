@@ -189,35 +189,33 @@ def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variants_ad_rgb, 
 
 @pytest.mark.parametrize('scene_name, spp, gather_samples, gather_spacing, extra_kernels, '
                          'extra_launches',
-                         [('cornell', 4, 4, 1, 0, 0), ('cornell', 4, 1, 1, 2, 3),
-                          ('cornell', 4, 1, 4, 5, 8), ('cornell', 1, 1, 4, 4, 7),
-                          ('env_map', 4, 1, 1, 4, 7), ('env_map', 4, 1, 4, 5, 8)])
+                         [('cornell', 4, 4, 1, 0, 0), ('cornell', 4, 1, 1, 10, 16),
+                          ('cornell', 4, 1, 4, 10, 16), ('cornell', 1, 1, 4, 4, 7),
+                          ('env_map', 4, 1, 1, 11, 18), ('env_map', 4, 1, 4, 11, 18)])
 def test10_kernel_launches(variants_ad_rgb, scene_name, spp, gather_samples, gather_spacing,
                            extra_kernels, extra_launches):
     # With its cloud in hand, a render compiles what path's does (one kernel for the
-    # samples, one to develop the film) and, when a pixel's samples share fewer gathers,
-    # two more: the per-lane state evaluated once, then the compacted gather (with an
-    # environment two more: the samples whose gather is of another kind, and their
-    # gathers, once for the light, occlusion and cost they scatter). A sparse grid of
-    # gathers takes four: the per-lane state, the grid's gathers, the
-    # interpolation (deciding which pixels gather themselves) and their own gathers, and
-    # with several samples per pixel a fifth, which picks each pixel's first sample that
-    # gathers itself. Nothing is evaluated once per field of an interaction.
+    # samples, one to develop the film) and, when not every sample gathers, a grid of
+    # gathers (every pixel with gather_spacing 1): the per-lane state, the grid's
+    # gathers, the interpolation (deciding which samples gather themselves) and their
+    # own gathers. With one sample per pixel that is all. With several, the samples of a
+    # pixel that gather themselves do so in rounds (ALONE_ROUNDS, 3): each picks the
+    # first of each pixel's samples left (a kernel), gathers there, and but in the last
+    # round gives that gather to the samples it stands in for (a kernel). The Cornell
+    # box at 32x32 runs two rounds and a third's pick that finds no sample left; env_map
+    # runs three. Nothing is evaluated once per field of an interaction.
     # Launches of every kind (memsets, vcall data 'Aggregate's, compactions, block
     # reductions), against path's own (its memsets, one Aggregate, the film's block
     # reduction): no memset of pcb's own (opaque sizes are made once, not per gather), and
     # an Aggregate only before kernels that call BSDFs (the BSDF facts the sparse
-    # gathers sort lanes by are evaluated with the per-lane state). What remains:
-    # * one gather per sample: nothing more;
-    # * shared gathers: the per-lane state (Aggregate + JIT), the compacted gather
-    #   (Aggregate + JIT), and no Aggregate before the last kernel, which calls no BSDF
-    #   (-1); with an environment, the mask of the samples that gather alone with the
-    #   scatters' targets (JIT), its Compress, and their gathers (Aggregate + JIT);
-    # * a sparse grid: the per-lane state (Aggregate + JIT), the grid's gathers (JIT),
-    #   the interpolation (JIT), the Compress of the samples that gather alone, their
-    #   gathers (Aggregate + JIT), and with spp > 1 the first of each pixel's (JIT).
+    # gathers sort lanes by are evaluated with the per-lane state): the per-lane state
+    # (Aggregate + JIT), the grid's gathers and the interpolation (JIT each), then per
+    # round a Compress and its gathers (Aggregate + JIT), with spp > 1 its pick (JIT) and
+    # but in the last its hand-out (JIT).
     # At commit c066293 (llvm) these were 3, 6, 17, 17, 25 and 20 more than path's 12
-    # (the environment's shared gathers with 13 more JIT kernels, its gather run 4 times).
+    # (the environment's shared gathers with 13 more JIT kernels, its gather run 4 times);
+    # before the rounds (one gather a pixel for its samples on any surface), 2, 5, 4, 4
+    # and 5 more kernels.
     if scene_name == 'cornell':
         scene = cornell_box(32)
     else:
@@ -325,9 +323,9 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     alone = []     # lanes that gathered for themselves (not at grid points)
 
     def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
-        if not unit_albedo:
+        if unit_albedo is not True:     # True: the grid's gathers
             alone.append(dr.width(si.p))
-        albedo = 1.0 if unit_albedo else si.bsdf().eval_diffuse_reflectance(si, active)
+        albedo = dr.select(unit_albedo, 1.0, si.bsdf().eval_diffuse_reflectance(si, active))
         light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
         width = dr.width(si.p)
         return GatherResult(radiance=dr.select(active, albedo * light, 0.0),
@@ -372,7 +370,7 @@ def test13_noise_far_from_what_a_gather_saw_is_interpolated(variants_ad_rgb, mon
     alone = []
 
     def noisy_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
-        if not unit_albedo:
+        if unit_albedo is not True:     # True: the grid's gathers
             alone.append(dr.width(si.p))
         level = 1.0 + 0.6 * (point_rotation(si.p) - 0.5)
         width = dr.width(si.p)
@@ -388,3 +386,84 @@ def test13_noise_far_from_what_a_gather_saw_is_interpolated(variants_ad_rgb, mon
         assert sum(alone) < 0.15 * 37 * 37
     else:
         assert sum(alone) > 0.5 * 37 * 37
+
+
+@pytest.mark.parametrize('gather_spacing', [1, 4])
+def test14_samples_of_a_pixel_share_only_their_own_surfaces_gather(variants_ad_rgb, monkeypatch,
+                                                                   gather_spacing):
+    # A stand-in gather whose light is constant on each face of a box on a floor and
+    # differs between them (it depends on the face's plane), seen at an angle with 16
+    # jittered samples a pixel: pixels at the box's edges hold two or three faces. With
+    # one gather per pixel (the grid's, or the pixel's own), each sample must take the
+    # light of its own face, as when every sample gathers: a sample's indirect light
+    # comes from its own surface. A pixel that lent its first sample's gather to all
+    # of them gave the floor's samples there the box's light (the error is the light's
+    # step, up to 0.7, times the share of the pixel).
+    from mi_pcb.gather import GatherResult
+
+    gathered = []
+
+    def face_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
+        gathered.append(dr.width(si.p))
+        albedo = dr.select(unit_albedo, 1.0, si.bsdf().eval_diffuse_reflectance(si, active))
+        n = si.n * dr.sign(si.wi.z)
+        level = 1.0 + 0.5 * dr.dot(si.p, n) + 0.3 * n.x + 0.2 * n.z
+        width = dr.width(si.p)
+        return GatherResult(radiance=dr.select(active, albedo * mi.Color3f(level), 0.0),
+                            occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
+                            nearness=dr.full(mi.Float, 1e3, width))
+
+    scene = mi.load_dict({
+        'type': 'scene',
+        'sensor': {'type': 'orthographic',
+                   'to_world': mi.ScalarTransform4f().look_at([2, 4, 1.5], [0, 0, 0], [0, 1, 0])
+                   @ mi.ScalarTransform4f().scale([1.5, 1.5, 1]),
+                   'film': {'type': 'hdrfilm', 'width': 24, 'height': 24,
+                            'rfilter': {'type': 'box'}},
+                   'sampler': {'type': 'independent', 'sample_count': 16}},
+        'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
+                  'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90).scale(3)},
+        'box': {'type': 'cube', 'bsdf': {'type': 'diffuse', 'reflectance': 0.8},
+                'to_world': mi.ScalarTransform4f().translate([0.1, 0.5, -0.2]).rotate(
+                    [0, 1, 0], 30).scale(0.5)},
+        'light': {'type': 'constant', 'radiance': 1.0}})
+    images = {}
+    for samples, spacing in ((16, 1), (1, gather_spacing)):
+        pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3,
+                            'gather_spacing': spacing, 'gather_samples': samples,
+                            'aovs': 'indirect'})
+        monkeypatch.setattr(type(pcb), 'gather_at', face_light)
+        gathered.clear()
+        images[samples] = np.array(mi.render(scene, integrator=pcb, spp=16))[..., 3:6]
+    # The pixels share gathers: far fewer than one a sample.
+    assert sum(gathered) < 0.3 * 24 * 24 * 16
+    error = np.abs(images[1] - images[16])
+    assert images[16].min() > 0.4 and error.max() < 1e-4
+
+
+def test15_gather_samples_average_at_the_grid(variants_ad_rgb, monkeypatch):
+    # A stand-in gather whose light is noise, 1 +- 0.3 hashed from the position (as a
+    # raster's error is hashed from its turn), far from what it saw (the pixels
+    # interpolate). A grid pixel that gathers at its first 8 samples keeps their mean:
+    # the floor's noise falls by sqrt(8) (to 0.35 of one gather's), its mean (albedo 0.5
+    # times 1) stays.
+    from mi_pcb.gather import GatherResult, point_rotation
+
+    def noisy_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
+        level = 1.0 + 0.6 * (point_rotation(si.p) - 0.5)
+        width = dr.width(si.p)
+        return GatherResult(radiance=dr.select(active, mi.Color3f(level), 0.0),
+                            occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
+                            nearness=dr.full(mi.Float, 1e-3, width))
+
+    scene = floor_and_box_seen_from_above()
+    floors = {}
+    for samples in (1, 8):
+        pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3, 'gather_spacing': 4,
+                            'gather_samples': samples, 'aovs': 'indirect'})
+        monkeypatch.setattr(type(pcb), 'gather_at', noisy_light)
+        image = np.array(mi.render(scene, integrator=pcb, spp=8))[..., 3]
+        floors[samples] = image[:8, :]        # the rows of floor beside the box
+    assert floors[1].mean() == pytest.approx(0.5, abs=0.025)
+    assert floors[8].mean() == pytest.approx(0.5, abs=0.015)
+    assert floors[8].std() < 0.5 * floors[1].std()
