@@ -130,23 +130,15 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     return total * inv, ao * inv, cost * inv, ok
 
 
-def _slot(lane, spp, pixels, kind=None):
-    """A lane's slot: its pixel (`spp` consecutive lanes each), and its kind (slots of
-    kind True follow the `pixels` of kind False)."""
-    pixel = lane // spp
-    return pixel if kind is None else pixel + mi.UInt32(kind) * pixels
-
-
-def _first_of_slot(alone, kind, spp):
-    """Per lane (`alone`, `kind`: evaluated mi.Bool per lane, `kind` None: one kind):
-    whether it is alone and no earlier lane of its pixel (`spp` consecutive lanes) is
-    alone with the same kind."""
+def _first_of_slot(alone, key, spp):
+    """Per lane (`alone`: evaluated mi.Bool, `key`: evaluated mi.UInt32 per lane): whether
+    it is alone and no earlier lane of its pixel (`spp` consecutive lanes) is alone with
+    the same key."""
     lane = dr.arange(mi.UInt32, dr.width(alone))
 
     def body(j, first):
-        earlier = dr.gather(mi.Bool, alone, j, first)
-        if kind is not None:
-            earlier &= dr.gather(mi.Bool, kind, j, first) == kind
+        earlier = dr.gather(mi.Bool, alone, j, first) & \
+            (dr.gather(mi.UInt32, key, j, first) == key)
         return j + 1, first & ~earlier
 
     _, first = dr.while_loop(state=(lane - lane % spp, mi.Bool(alone)),
@@ -206,9 +198,13 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     irradiance, ao, cost, ok = interpolate(grid, film, spacing, lane // spp, si.p,
                                            _arrival_normal(si), active & diffuse, kind)
     alone = active & ~ok
-    dr.eval(alone)
-    own_light, own_ao, own_cost = alone_gathers(si, alone, spp, width * height, diffuse,
-                                                kind, gather_at)
+    # A sample shares gathers within its group: its kind, and diffuse or not (irradiance,
+    # or light weighted by a BSDF).
+    group = mi.UInt32(diffuse) if kind is None else mi.UInt32(diffuse) * 2 + mi.UInt32(kind)
+    n = _arrival_normal(si)
+    dr.eval(alone, group, n)
+    own_light, own_ao, own_cost = alone_gathers(si, n, alone, spp, width * height, diffuse,
+                                                group, kind, gather_at)
 
     # 3. Irradiance (interpolated, or the pixel's own) times the lane's own albedo; a
     #    glossy lane's own gather is weighted by its BSDF already.
@@ -223,40 +219,46 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
 
 def _pooled(grid, samples):
     """The grid (a dict of evaluated arrays, `samples` consecutive entries per grid
-    point) with one entry per point: its first sample's position, normal, validity and
-    kind; the mean light and ao of its valid samples that the first stands in for (its
-    own kind), their summed cost and their largest nearness (the most cautious)."""
+    point) with one entry per point: the position, normal, validity and kind of its first
+    valid sample (its head); the mean light and ao of its valid samples that the head
+    stands in for (its own kind), the summed cost of its valid ones and the largest
+    nearness of those it keeps (the most cautious)."""
     entry = dr.arange(mi.UInt32, dr.width(grid['valid']))
-    first = entry - entry % samples
-    takes = grid['valid'] & dr.gather(mi.Bool, grid['valid'], first) & stands_in(
-        dr.gather(mi.Point3f, grid['p'], first), dr.gather(mi.Vector3f, grid['n'], first),
-        grid['p'], grid['n'])
+    points = dr.width(entry) // samples
+    none = 0xFFFFFFFF
+    first_valid = dr.block_reduce(dr.ReduceOp.Min, dr.select(grid['valid'], entry, none),
+                                  samples)
+    head = dr.select(first_valid == none, dr.arange(mi.UInt32, points) * samples,
+                     first_valid)
+    dr.eval(head)
+    head_of = dr.gather(mi.UInt32, head, entry // samples)
+    takes = grid['valid'] & stands_in(dr.gather(mi.Point3f, grid['p'], head_of),
+                                      dr.gather(mi.Vector3f, grid['n'], head_of),
+                                      grid['p'], grid['n'])
     if 'kind' in grid:
-        takes &= grid['kind'] == dr.gather(mi.Bool, grid['kind'], first)
-    weight = dr.select(takes, 1.0, 0.0)
-    inv_count = dr.rcp(dr.maximum(dr.block_sum(weight, samples), 1.0))
-    heads = dr.arange(mi.UInt32, dr.width(first) // samples) * samples
-    pooled = {name: dr.gather(type(value), value, heads) for name, value in grid.items()}
-    pooled['light'] = dr.block_sum(weight * grid['light'], samples) * inv_count
-    pooled['ao'] = dr.block_sum(weight * grid['ao'], samples) * inv_count
-    pooled['cost'] = dr.block_sum(weight * grid['cost'], samples)
+        takes &= grid['kind'] == dr.gather(mi.Bool, grid['kind'], head_of)
+    inv_count = dr.rcp(dr.maximum(dr.block_sum(dr.select(takes, 1.0, 0.0), samples), 1.0))
+    pooled = {name: dr.gather(type(value), value, head) for name, value in grid.items()}
+    pooled['light'] = dr.block_sum(dr.select(takes, grid['light'], 0.0), samples) * inv_count
+    pooled['ao'] = dr.block_sum(dr.select(takes, grid['ao'], 0.0), samples) * inv_count
+    pooled['cost'] = dr.block_sum(dr.select(grid['valid'], grid['cost'], 0.0), samples)
     pooled['nearness'] = dr.block_reduce(dr.ReduceOp.Max,
                                          dr.select(takes, grid['nearness'], 0.0), samples)
     dr.eval(*pooled.values())
     return pooled
 
 
-def alone_gathers(si, alone, spp, pixels, diffuse, kind, gather_at):
-    """(light, ao, cost) per lane of the lanes `alone` (evaluated mi.Bool; zero elsewhere):
-    the gather of the first lane of their slot (pixel and kind) where it stands in for
-    them (:func:`stands_in`, and both diffuse or both not), else of the first lane left
-    in a next round, for at most ALONE_ROUNDS rounds; the lanes left then take the last
-    round's. Diffuse lanes get irradiance (the cosine lobe of albedo 1), the others
-    their gatherer's BSDF-weighted gather."""
+def alone_gathers(si, n, alone, spp, pixels, diffuse, group, kind, gather_at):
+    """(light, ao, cost) per lane of the lanes `alone` (zero elsewhere), with arrival
+    normals `n`: the gather of the first lane of their slot (pixel and `group`, evaluated
+    mi.UInt32 per lane: kind and diffuse or not) where it stands in for them
+    (:func:`stands_in`), else of the first lane left in a next round, for at most
+    ALONE_ROUNDS rounds; the lanes left then take the last round's (of their group
+    still). Diffuse lanes get irradiance (the cosine lobe of albedo 1), the others their
+    gatherer's BSDF-weighted gather. `alone`, `n` and `group` are evaluated."""
     lanes = dr.width(alone)
-    p, n = si.p, _arrival_normal(si)
-    slot = _slot(dr.arange(mi.UInt32, lanes), spp, pixels, kind)
-    slots = pixels if kind is None else 2 * pixels
+    slot = dr.arange(mi.UInt32, lanes) // spp + group * pixels
+    slots = pixels * (2 if kind is None else 4)
     light = dr.zeros(mi.Color3f, lanes)
     ao, cost = dr.zeros(mi.Float, lanes), dr.zeros(mi.Float, lanes)
     left = mi.Bool(alone)
@@ -264,34 +266,29 @@ def alone_gathers(si, alone, spp, pixels, diffuse, kind, gather_at):
     for last in [False] * (rounds - 1) + [True]:
         # The first lane left of each slot gathers for it, compacted straight from the
         # lanes (a block reduction to the slots took two launches more).
-        own_lane = dr.compress(_first_of_slot(left, kind, spp) if spp > 1 else left)
+        own_lane = dr.compress(_first_of_slot(left, group, spp) if spp > 1 else left)
         if dr.width(own_lane) == 0:
             break
         own_kind = None if kind is None else dr.gather(mi.Bool, kind, own_lane)
-        own = _slot(own_lane, spp, pixels, own_kind)
-        own_si = dr.gather(mi.SurfaceInteraction3f, si, own_lane)
-        own_diffuse = dr.gather(mi.Bool, diffuse, own_lane)
-        r = gather_at(own_si, True, own_diffuse, own_kind)
-        # Scattered into per-slot arrays (left unset elsewhere: only the lanes left read
-        # them, from their own slots).
-        at = {'light': dr.empty(mi.Color3f, slots), 'ao': dr.empty(mi.Float, slots),
-              'cost': dr.empty(mi.Float, slots), 'p': dr.empty(mi.Point3f, slots),
-              'n': dr.empty(mi.Vector3f, slots), 'diffuse': dr.empty(mi.Bool, slots)}
-        for name, value in (('light', r.radiance), ('ao', 1.0 - r.occlusion),
-                            ('cost', mi.Float(r.cost)), ('p', own_si.p),
-                            ('n', _arrival_normal(own_si)), ('diffuse', own_diffuse)):
-            dr.scatter(at[name], value, own)
-        dr.eval(*at.values())
+        r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True,
+                      dr.gather(mi.Bool, diffuse, own_lane), own_kind)
+        # Each slot keeps the index of its gather (left unset elsewhere: only the lanes
+        # left read it, from their own slots).
+        gatherer = dr.empty(mi.UInt32, slots)
+        dr.scatter(gatherer, dr.arange(mi.UInt32, dr.width(own_lane)),
+                   own_lane // spp + dr.gather(mi.UInt32, group, own_lane) * pixels)
+        own_light, own_ao, own_cost = r.radiance, 1.0 - r.occlusion, mi.Float(r.cost)
+        dr.eval(gatherer, own_light, own_ao, own_cost)
         # The lanes left take it where it stands in for them (its own lane always).
+        j = dr.gather(mi.UInt32, gatherer, slot, left)
         takes = mi.Bool(left)
         if not last:
-            q = dr.gather(mi.Point3f, at['p'], slot, left)
-            m = dr.gather(mi.Vector3f, at['n'], slot, left)
-            takes &= stands_in(q, m, p, n) & \
-                (dr.gather(mi.Bool, at['diffuse'], slot, left) == diffuse)
-        light = dr.select(takes, dr.gather(mi.Color3f, at['light'], slot, takes), light)
-        ao = dr.select(takes, dr.gather(mi.Float, at['ao'], slot, takes), ao)
-        cost = dr.select(takes, dr.gather(mi.Float, at['cost'], slot, takes), cost)
+            q = dr.gather(mi.UInt32, own_lane, j, left)
+            takes &= stands_in(dr.gather(mi.Point3f, si.p, q, left),
+                               dr.gather(mi.Vector3f, n, q, left), si.p, n)
+        light = dr.select(takes, dr.gather(mi.Color3f, own_light, j, takes), light)
+        ao = dr.select(takes, dr.gather(mi.Float, own_ao, j, takes), ao)
+        cost = dr.select(takes, dr.gather(mi.Float, own_cost, j, takes), cost)
         left &= ~takes
         if not last:    # the last round's choices join the caller's kernel
             dr.eval(left, light, ao, cost)

@@ -295,7 +295,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
                                              wants_indirect)
         L += beta * direct
 
-        # Indirect light from the point cloud, gathered by the first samples of a pixel.
+        # Indirect light from the point cloud, gathered at a grid of pixels (or by every
+        # sample).
         indirect = dr.zeros(mi.Color3f, width)
         ao = dr.zeros(mi.Float, width)
         cost = dr.zeros(mi.Float, width)
@@ -454,8 +455,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # chain, the intersection and the direct light are evaluated once (with the sampler
         # state and the `carried` values the rest of the sample goes on from), so that
         # neither gathering their lanes nor finishing the sample recomputes them. So are
-        # the BSDF facts that the gathers' lanes are sorted by, which later kernels then
-        # need not look up.
+        # the BSDF facts that decide how a lane gathers (a glossy lobe, the environment),
+        # which later kernels then need not look up.
         diffuse = ~mi.has_flag(si.bsdf().flags(), mi.BSDFFlags.Glossy)
         sampler.schedule_state()
         dr.eval(si, active, carried, diffuse, gathered_env)
@@ -471,11 +472,11 @@ class PcbIntegrator(mi.SamplingIntegrator):
         """The point-based gather at `si`, on the side the ray arrived from, weighted by
         the BSDF (exact cosine weights for purely diffuse BSDFs), or with `unit_albedo`
         (True, or a mi.Bool per lane) by the cosine lobe of albedo 1 (irradiance, asked
-        at diffuse lanes only): a GatherResult, with the environment's light where it takes it
-        (``self._environment``), in the lanes `kind` (mi.Bool), or by default where their
-        BSDF's lobes are diffuse only. With `unit_albedo` and `kind` no BSDF is looked up.
-        Every gather of a render goes through here (a subclass or a test may replace
-        it)."""
+        at diffuse lanes only): a GatherResult, with the environment's light where it
+        takes it (``self._environment``), in the lanes `kind` (mi.Bool), or by default
+        where their BSDF's lobes are diffuse only. With `unit_albedo` True and `kind` no
+        BSDF is looked up. Every gather of a render goes through here (a subclass or a
+        test may replace it)."""
         bsdf = si.bsdf()
         side = dr.sign(si.wi.z)
         normal = si.sh_frame.n * side

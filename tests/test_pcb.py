@@ -207,8 +207,8 @@ def test10_kernel_launches(variants_ad_rgb, scene_name, spp, gather_samples, gat
     # Launches of every kind (memsets, vcall data 'Aggregate's, compactions, block
     # reductions), against path's own (its memsets, one Aggregate, the film's block
     # reduction): no memset of pcb's own (opaque sizes are made once, not per gather), and
-    # an Aggregate only before kernels that call BSDFs (the BSDF facts the sparse
-    # gathers sort lanes by are evaluated with the per-lane state): the per-lane state
+    # an Aggregate only before kernels that call BSDFs (the BSDF facts that decide how a
+    # lane gathers are evaluated with the per-lane state): the per-lane state
     # (Aggregate + JIT), the grid's gathers and the interpolation (JIT each), then per
     # round a Compress and its gathers (Aggregate + JIT), with spp > 1 its pick (JIT) and
     # but in the last its hand-out (JIT).
