@@ -194,10 +194,11 @@ PARAMETERS = (
        'exact ray cast. Values below 1.5 act as 1.5 (true-size discs leave gaps between '
        'them).', ('pcb',), low=1.0, high=4.0),
     _p('gather_samples', 'int', 1, 'Samples of each grid pixel (``gather_spacing``) that '
-       'gather indirect light, averaged where they lie on one surface; the samples of '
-       'the pixels around share them, so more spp clean direct light and edges without '
-       'more gathers. A sample no grid pixel stands in for gathers itself, or shares one '
-       'gather of its pixel on its own surface.', ('pcb',), low=1),
+       'gather indirect light; the pixel keeps the mean of those on the surface of its '
+       'first, and the samples of the pixels around share it, so more spp clean direct '
+       'light and edges without more gathers. A sample that no grid pixel stands in for '
+       'shares a gather with the samples of its pixel on its own surface.', ('pcb',),
+       low=1),
     _p('emitter_samples', 'int', 0, 'Emitter samples (each with its shadow ray) per '
        'camera sample for the direct light at the shaded hit, stratified over the '
        'emitters and weighted against its one BSDF sample; more clean the direct light of '

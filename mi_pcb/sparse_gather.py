@@ -12,9 +12,13 @@ interpolation cannot be trusted: a glossy BSDF (its gather depends on the view),
 points around it that cannot stand in for it (a silhouette, a crease, another surface)
 where the others lie too far to lend their light from one side, or grid points whose
 light differs too much (contact shadows, light boundaries) where it can: where they lie
-near what they saw. Such samples of one pixel share the gather of the pixel's first one
-(of their kind) where it stands in for them (the same surface), and of the first one it
-does not stand in for otherwise; diffuse ones share irradiance, times their own albedo.
+near what they saw. Such samples of one pixel share gathers within their group (their
+kind, and diffuse or not): the gather of the group's first one where it stands in for
+them (the same surface), else that of the first one left, in up to ALONE_ROUNDS rounds
+(the samples left after the last take its gather, which may lie on another surface).
+Diffuse ones share irradiance, times their own albedo. A grid pixel may gather at
+several of its samples (``gather_samples``): it keeps the mean of those its first valid
+one stands in for.
 
 :func:`sparse_indirect` needs the per-lane state evaluated (it gathers from it) and
 returns the indirect light, ambient occlusion and cost of every lane.
@@ -49,9 +53,10 @@ MAX_CONTRAST = 0.1
 EXTRAPOLATION = MAX_CONTRAST
 #: Rounds of gathers for the samples of a pixel that gather themselves: a pixel on a
 #: silhouette holds two surfaces, at a corner three. A gather stands in only for
-#: samples of its own surface (a normal within NORMAL_COS, on its tangent plane): with
-#: one gather a pixel, sunroom's table legs (1.4 pixels wide at 96x96, lit by a sunlit
-#: floor) took the dark floor's light behind them in some pixels and were dashed.
+#: samples of its own surface (a normal within NORMAL_COS, on its tangent plane) and of
+#: its group (kind, diffuse or not): with one gather a pixel, sunroom's table legs (1.4
+#: pixels wide at 96x96, lit by a sunlit floor) took the dark floor's light behind them
+#: in some pixels and were dashed.
 ALONE_ROUNDS = 3
 
 

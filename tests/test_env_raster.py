@@ -243,12 +243,13 @@ def test08_other_emitters_keep_their_samples_and_weights(variants_ad_rgb):
 def test09_pixels_of_diffuse_and_glossy_samples_share_gathers_by_kind(variants_ad_rgb):
     # A glossy ball on a diffuse floor under the sky: at the ball's silhouette a pixel's
     # samples are of both kinds (diffuse ones take the sky through the raster, glossy
-    # ones sample it). A gather per sample, one shared per pixel, and a sparse grid must
-    # give the same image: the shared and sparse gathers differ from one per sample by
-    # 0.09 and 0.23 % (the raster turned per gather). Bound: 0.5 %. Lending a pixel's
-    # first gather to samples of the other kind (the per-pixel re-gather removed) moves
-    # the shared image's mean by -0.56 %: it fails. (The sparse path's split by kind is
-    # not seen at this level: its samples that gather alone are few.)
+    # ones sample it). A gather per sample, a grid gather at every pixel, and a sparse
+    # grid must give the same image: the last two differ from one per sample by
+    # -0.010 and -0.069 % (the raster turned per gather; at 658c035). Bound: 0.5 %.
+    # Lending a pixel's gather to samples of the other kind moved the image's mean by
+    # -0.56 % (measured with the per-pixel branch that gather_spacing 1 had before
+    # 8788145): it fails. (The split by kind is not seen at the sparse grid's level: its
+    # samples that gather alone are few.)
     T = mi.ScalarTransform4f
     scene = mi.load_dict({
         'type': 'scene',

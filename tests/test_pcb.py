@@ -443,10 +443,14 @@ def test14_samples_of_a_pixel_share_only_their_own_surfaces_gather(variants_ad_r
 
 def test15_gather_samples_average_at_the_grid(variants_ad_rgb, monkeypatch):
     # A stand-in gather whose light is noise, 1 +- 0.3 hashed from the position (as a
-    # raster's error is hashed from its turn), far from what it saw (the pixels
-    # interpolate). A grid pixel that gathers at its first 8 samples keeps their mean:
-    # the floor's noise falls by sqrt(8) (to 0.35 of one gather's), its mean (albedo 0.5
-    # times 1) stays.
+    # raster's error is hashed from its turn; sd 0.6 / sqrt(12) = 0.173), far from what it
+    # saw (the pixels interpolate), on a floor of albedo 0.5. A grid pixel that gathers at
+    # its 9 samples (the stratified sampler's 3 x 3) keeps their mean: its noise falls to
+    # 1/3, and the interpolation, linear and the same in both renders, passes that on
+    # to the pixels (bound 0.5: the ratio's own sampling error over the 30 grid points
+    # that the first 8 rows interpolate, about 1 / sqrt(60) relative, is 0.04). Its mean
+    # stays 0.5: within 4 sd of the mean of 15 independent grid points (fewer than 30,
+    # for the interpolation's weights), 4 x 0.5 x 0.173 / 3 / sqrt(15) = 0.03.
     from mi_pcb.gather import GatherResult, point_rotation
 
     def noisy_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
@@ -458,12 +462,48 @@ def test15_gather_samples_average_at_the_grid(variants_ad_rgb, monkeypatch):
 
     scene = floor_and_box_seen_from_above()
     floors = {}
-    for samples in (1, 8):
+    for samples in (1, 9):
         pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3, 'gather_spacing': 4,
                             'gather_samples': samples, 'aovs': 'indirect'})
         monkeypatch.setattr(type(pcb), 'gather_at', noisy_light)
-        image = np.array(mi.render(scene, integrator=pcb, spp=8))[..., 3]
+        image = np.array(mi.render(scene, integrator=pcb, spp=9))[..., 3]
         floors[samples] = image[:8, :]        # the rows of floor beside the box
-    assert floors[1].mean() == pytest.approx(0.5, abs=0.025)
-    assert floors[8].mean() == pytest.approx(0.5, abs=0.015)
-    assert floors[8].std() < 0.5 * floors[1].std()
+    assert floors[9].mean() == pytest.approx(0.5, abs=0.03)
+    assert floors[9].std() < 0.5 * floors[1].std()
+
+
+def test16_samples_that_gather_alone_share_within_their_surface_and_group(variants_ad_rgb):
+    # One pixel of six samples that gather alone: on planes A, B, C, A (again), D, all
+    # diffuse, and a glossy one on a plane of its own. A stand-in gather marks what it
+    # returns: 1 + x of the gatherer for irradiance (diffuse), 0.1 + x for a glossy
+    # gather. Round 1 gathers at A's and the glossy sample's first, round 2 at B, round 3
+    # (the last) at C, for C and for D, which is left: ALONE_ROUNDS is 3. The second
+    # sample on A shares A's gather; the glossy sample takes its own whatever the round
+    # (a glossy sample took a diffuse neighbour's irradiance in the last round before
+    # 658c035).
+    from mi_pcb import sparse_gather
+    from mi_pcb.gather import GatherResult
+    assert sparse_gather.ALONE_ROUNDS == 3
+    x = [0.0, 0.1, 0.2, 0.03, 0.4, 0.5]
+    normals = [[0, 0, 1], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0.6, 0, 0.8], [0.7071, 0.7071, 0]]
+    diffuse = mi.Bool([True, True, True, True, True, False])
+    si = dr.zeros(mi.SurfaceInteraction3f, 6)
+    si.p = mi.Point3f(x, [0.0] * 6, [0.0] * 6)
+    si.sh_frame = mi.Frame3f(mi.Vector3f(*(list(c) for c in zip(*normals))))
+    si.wi = mi.Vector3f(0, 0, 1)
+    group = mi.UInt32(diffuse)
+    n = mi.Vector3f(si.sh_frame.n)
+    alone = mi.Bool([True] * 6)
+    dr.eval(si, diffuse, group, n, alone)
+    widths = []
+
+    def gather_at(s, active, unit, kind):
+        widths.append(dr.width(s.p))
+        level = dr.select(unit, 1.0, 0.1) + s.p.x
+        return GatherResult(radiance=mi.Color3f(level), occlusion=dr.zeros(mi.Float, widths[-1]),
+                            cost=dr.zeros(mi.UInt32, widths[-1]))
+
+    light, _, _ = sparse_gather.alone_gathers(si, n, alone, 6, 1, diffuse, group, None,
+                                              gather_at)
+    assert widths == [2, 1, 1]
+    assert np.allclose(np.array(light)[0], [1.0, 1.1, 1.2, 1.0, 1.2, 0.6], atol=1e-6)
