@@ -166,8 +166,8 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     kernel here looks up again. `kind` tells two kinds of gathers apart (pcb: with the
     environment's light or without; False where not `active`); a grid point lends its
     light to lanes of its own kind only. A grid point gathers at the first `samples`
-    samples of its pixel (at most `spp`) and keeps the mean of those that stand in for
-    its first (:func:`_pooled`)."""
+    samples of its pixel (at most `spp`) and keeps the mean of those that its first
+    valid one stands in for (:func:`_pooled`)."""
     width, height = film
     columns, rows = grid_size(width, height, spacing)
     lanes = dr.width(si.p)
@@ -200,13 +200,13 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     #    them (of each kind: a sample takes a gather of its own kind only), and again at
     #    the first of those that gather does not stand in for (another surface).
     lane = dr.arange(mi.UInt32, lanes)
-    irradiance, ao, cost, ok = interpolate(grid, film, spacing, lane // spp, si.p,
-                                           _arrival_normal(si), active & diffuse, kind)
+    n = _arrival_normal(si)
+    irradiance, ao, cost, ok = interpolate(grid, film, spacing, lane // spp, si.p, n,
+                                           active & diffuse, kind)
     alone = active & ~ok
     # A sample shares gathers within its group: its kind, and diffuse or not (irradiance,
     # or light weighted by a BSDF).
     group = mi.UInt32(diffuse) if kind is None else mi.UInt32(diffuse) * 2 + mi.UInt32(kind)
-    n = _arrival_normal(si)
     dr.eval(alone, group, n)
     own_light, own_ao, own_cost = alone_gathers(si, n, alone, spp, width * height, diffuse,
                                                 group, kind, gather_at)
@@ -262,7 +262,11 @@ def alone_gathers(si, n, alone, spp, pixels, diffuse, group, kind, gather_at):
     still). Diffuse lanes get irradiance (the cosine lobe of albedo 1), the others their
     gatherer's BSDF-weighted gather. `alone`, `n` and `group` are evaluated."""
     lanes = dr.width(alone)
-    slot = dr.arange(mi.UInt32, lanes) // spp + group * pixels
+
+    def slot_of(lane, lane_group):
+        return lane // spp + lane_group * pixels
+
+    slot = slot_of(dr.arange(mi.UInt32, lanes), group)
     slots = pixels * (2 if kind is None else 4)
     light = dr.zeros(mi.Color3f, lanes)
     ao, cost = dr.zeros(mi.Float, lanes), dr.zeros(mi.Float, lanes)
@@ -281,7 +285,7 @@ def alone_gathers(si, n, alone, spp, pixels, diffuse, group, kind, gather_at):
         # left read it, from their own slots).
         gatherer = dr.empty(mi.UInt32, slots)
         dr.scatter(gatherer, dr.arange(mi.UInt32, dr.width(own_lane)),
-                   own_lane // spp + dr.gather(mi.UInt32, group, own_lane) * pixels)
+                   slot_of(own_lane, dr.gather(mi.UInt32, group, own_lane)))
         own_light, own_ao, own_cost = r.radiance, 1.0 - r.occlusion, mi.Float(r.cost)
         dr.eval(gatherer, own_light, own_ao, own_cost)
         # The lanes left take it where it stands in for them (its own lane always).

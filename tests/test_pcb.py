@@ -285,23 +285,42 @@ def test11_scene_edits_reach_the_next_render(variants_ad_rgb, key, groups):
     assert pcb.cloud() is cloud
 
 
-def floor_and_box_seen_from_above():
-    """A box on a floor under an orthographic camera looking down (37x37, one sample at
-    each pixel's centre): positions on a plane are linear in the pixel."""
+def floor_and_box(to_world, res, sampler, box_to_world):
+    """A box (cube under `box_to_world`, albedo 0.8) on a floor (albedo 0.5) under the sky,
+    seen by an orthographic camera (`to_world`, res x res, a box filter, `sampler`)."""
     return mi.load_dict({
         'type': 'scene',
-        'sensor': {'type': 'orthographic',
-                   'to_world': mi.ScalarTransform4f().look_at([0, 5, 0], [0, 0, 0], [0, 0, 1])
-                   @ mi.ScalarTransform4f().scale([2, 2, 1]),
-                   'film': {'type': 'hdrfilm', 'width': 37, 'height': 37,
+        'sensor': {'type': 'orthographic', 'to_world': to_world,
+                   'film': {'type': 'hdrfilm', 'width': res, 'height': res,
                             'rfilter': {'type': 'box'}},
-                   # Pixel centres: positions exactly linear in the pixel.
-                   'sampler': {'type': 'stratified', 'sample_count': 1, 'jitter': False}},
+                   'sampler': sampler},
         'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
                   'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90).scale(3)},
         'box': {'type': 'cube', 'bsdf': {'type': 'diffuse', 'reflectance': 0.8},
-                'to_world': mi.ScalarTransform4f().translate([0.3, 0.5, -0.2]).scale(0.5)},
+                'to_world': box_to_world},
         'light': {'type': 'constant', 'radiance': 1.0}})
+
+
+def floor_and_box_seen_from_above():
+    """A box on a floor under an orthographic camera looking down (37x37, one sample at
+    each pixel's centre): positions on a plane are linear in the pixel."""
+    return floor_and_box(
+        mi.ScalarTransform4f().look_at([0, 5, 0], [0, 0, 0], [0, 0, 1])
+        @ mi.ScalarTransform4f().scale([2, 2, 1]), 37,
+        # Pixel centres: positions exactly linear in the pixel.
+        {'type': 'stratified', 'sample_count': 1, 'jitter': False},
+        mi.ScalarTransform4f().translate([0.3, 0.5, -0.2]).scale(0.5))
+
+
+def stand_in_result(radiance, active, nearness=None):
+    """A GatherResult of a stand-in gather: `radiance` where `active`, no occlusion, no
+    cost, and `nearness` (a number, or None: not said)."""
+    from mi_pcb.gather import GatherResult
+    width = dr.width(radiance)
+    return GatherResult(radiance=dr.select(active, radiance, 0.0),
+                        occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
+                        nearness=None if nearness is None else dr.full(mi.Float, nearness,
+                                                                       width))
 
 
 @pytest.mark.parametrize('nearness', [None, 1e3, 0.0])
@@ -317,7 +336,6 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     # Ward's bound lets the grid points of one side lend their light at any distance and
     # contrast: the error is then the gradient (0.1 per metre) times the distance (cells
     # of 0.43 m), below MAX_CONTRAST.
-    from mi_pcb.gather import GatherResult
     from mi_pcb.sparse_gather import MAX_CONTRAST
 
     alone = []     # lanes that gathered for themselves (not at grid points)
@@ -327,11 +345,7 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
             alone.append(dr.width(si.p))
         albedo = dr.select(unit_albedo, 1.0, si.bsdf().eval_diffuse_reflectance(si, active))
         light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
-        width = dr.width(si.p)
-        return GatherResult(radiance=dr.select(active, albedo * light, 0.0),
-                            occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
-                            nearness=None if nearness is None else dr.full(mi.Float, nearness,
-                                                                           width))
+        return stand_in_result(albedo * light, active, nearness)
 
     scene = floor_and_box_seen_from_above()
     images = {}
@@ -365,7 +379,7 @@ def test13_noise_far_from_what_a_gather_saw_is_interpolated(variants_ad_rgb, mon
     # difference is noise and the pixels interpolate: only the box's edges gather alone
     # (under 15 % of the pixels, as in test12). Where it lies near (1 mm), the difference
     # may be light and most pixels gather for themselves.
-    from mi_pcb.gather import GatherResult, point_rotation
+    from mi_pcb.gather import point_rotation
 
     alone = []
 
@@ -373,10 +387,7 @@ def test13_noise_far_from_what_a_gather_saw_is_interpolated(variants_ad_rgb, mon
         if unit_albedo is not True:     # True: the grid's gathers
             alone.append(dr.width(si.p))
         level = 1.0 + 0.6 * (point_rotation(si.p) - 0.5)
-        width = dr.width(si.p)
-        return GatherResult(radiance=dr.select(active, mi.Color3f(level), 0.0),
-                            occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
-                            nearness=dr.full(mi.Float, nearness, width))
+        return stand_in_result(mi.Color3f(level), active, nearness)
 
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3, 'gather_spacing': 4,
                         'aovs': 'indirect'})
@@ -399,8 +410,6 @@ def test14_samples_of_a_pixel_share_only_their_own_surfaces_gather(variants_ad_r
     # comes from its own surface. A pixel that lent its first sample's gather to all
     # of them gave the floor's samples there the box's light (the error is the light's
     # step, up to 0.7, times the share of the pixel).
-    from mi_pcb.gather import GatherResult
-
     gathered = []
 
     def face_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
@@ -408,25 +417,13 @@ def test14_samples_of_a_pixel_share_only_their_own_surfaces_gather(variants_ad_r
         albedo = dr.select(unit_albedo, 1.0, si.bsdf().eval_diffuse_reflectance(si, active))
         n = si.n * dr.sign(si.wi.z)
         level = 1.0 + 0.5 * dr.dot(si.p, n) + 0.3 * n.x + 0.2 * n.z
-        width = dr.width(si.p)
-        return GatherResult(radiance=dr.select(active, albedo * mi.Color3f(level), 0.0),
-                            occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
-                            nearness=dr.full(mi.Float, 1e3, width))
+        return stand_in_result(albedo * mi.Color3f(level), active, 1e3)
 
-    scene = mi.load_dict({
-        'type': 'scene',
-        'sensor': {'type': 'orthographic',
-                   'to_world': mi.ScalarTransform4f().look_at([2, 4, 1.5], [0, 0, 0], [0, 1, 0])
-                   @ mi.ScalarTransform4f().scale([1.5, 1.5, 1]),
-                   'film': {'type': 'hdrfilm', 'width': 24, 'height': 24,
-                            'rfilter': {'type': 'box'}},
-                   'sampler': {'type': 'independent', 'sample_count': 16}},
-        'floor': {'type': 'rectangle', 'bsdf': {'type': 'diffuse', 'reflectance': 0.5},
-                  'to_world': mi.ScalarTransform4f().rotate([1, 0, 0], -90).scale(3)},
-        'box': {'type': 'cube', 'bsdf': {'type': 'diffuse', 'reflectance': 0.8},
-                'to_world': mi.ScalarTransform4f().translate([0.1, 0.5, -0.2]).rotate(
-                    [0, 1, 0], 30).scale(0.5)},
-        'light': {'type': 'constant', 'radiance': 1.0}})
+    scene = floor_and_box(
+        mi.ScalarTransform4f().look_at([2, 4, 1.5], [0, 0, 0], [0, 1, 0])
+        @ mi.ScalarTransform4f().scale([1.5, 1.5, 1]), 24,
+        {'type': 'independent', 'sample_count': 16},
+        mi.ScalarTransform4f().translate([0.1, 0.5, -0.2]).rotate([0, 1, 0], 30).scale(0.5))
     images = {}
     for samples, spacing in ((16, 1), (1, gather_spacing)):
         pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3,
@@ -451,14 +448,11 @@ def test15_gather_samples_average_at_the_grid(variants_ad_rgb, monkeypatch):
     # that the first 8 rows interpolate, about 1 / sqrt(60) relative, is 0.04). Its mean
     # stays 0.5: within 4 sd of the mean of 15 independent grid points (fewer than 30,
     # for the interpolation's weights), 4 x 0.5 x 0.173 / 3 / sqrt(15) = 0.03.
-    from mi_pcb.gather import GatherResult, point_rotation
+    from mi_pcb.gather import point_rotation
 
     def noisy_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
         level = 1.0 + 0.6 * (point_rotation(si.p) - 0.5)
-        width = dr.width(si.p)
-        return GatherResult(radiance=dr.select(active, mi.Color3f(level), 0.0),
-                            occlusion=dr.zeros(mi.Float, width), cost=dr.zeros(mi.UInt32, width),
-                            nearness=dr.full(mi.Float, 1e-3, width))
+        return stand_in_result(mi.Color3f(level), active, 1e-3)
 
     scene = floor_and_box_seen_from_above()
     floors = {}
@@ -482,7 +476,6 @@ def test16_samples_that_gather_alone_share_within_their_surface_and_group(varian
     # (a glossy sample took a diffuse neighbour's irradiance in the last round before
     # 658c035).
     from mi_pcb import sparse_gather
-    from mi_pcb.gather import GatherResult
     assert sparse_gather.ALONE_ROUNDS == 3
     x = [0.0, 0.1, 0.2, 0.03, 0.4, 0.5]
     normals = [[0, 0, 1], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0.6, 0, 0.8], [0.7071, 0.7071, 0]]
@@ -500,8 +493,7 @@ def test16_samples_that_gather_alone_share_within_their_surface_and_group(varian
     def gather_at(s, active, unit, kind):
         widths.append(dr.width(s.p))
         level = dr.select(unit, 1.0, 0.1) + s.p.x
-        return GatherResult(radiance=mi.Color3f(level), occlusion=dr.zeros(mi.Float, widths[-1]),
-                            cost=dr.zeros(mi.UInt32, widths[-1]))
+        return stand_in_result(mi.Color3f(level), True)
 
     light, _, _ = sparse_gather.alone_gathers(si, n, alone, 6, 1, diffuse, group, None,
                                               gather_at)
