@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import drjit as dr
 import mitsuba as mi
 
+from .edge_clips import CLIP_ARRAYS
 from .surfels import glass_flags
 
 
@@ -197,6 +198,42 @@ def surfel_offset(s):
     return dr.maximum(1e-4 * dr.sqrt(s.area / dr.pi), OFFSET_SPACINGS * 2.0 ** -23 * reach)
 
 
+#: The R2 sequence's steps (Roberts' plastic-number sequence): the k-th light sample's
+#: place on its surfel's disc, a low-discrepancy set of any size, unlike the
+#: Hammersley set the emitter samples use, and not aligned with it.
+SPREAD_STEPS = (0.7548776662466927, 0.5698402909980532)
+
+
+def spread_point(scene, s, origin, k, shift, frame):
+    """Where surfel `s`'s k-th light sample starts: a point of its disc (its own area,
+    radius sqrt(area / pi), in the plane `frame` spans at `origin`), the k-th of the R2
+    sequence shifted by `shift` (per surfel), pulled in to the mesh edges the disc stops
+    at; the centre `origin` where the way there, parallel to the surface, is blocked (a
+    crease: a wall standing on the floor; a surface that curves up).
+
+    A surfel lit at its centre alone is lit or not as a whole, and a light boundary with
+    straight edges (a sun patch, a hard shadow) aliases against the surfel lattice: a
+    sun patch's captured power swung by +-4 % with the surfel count. Spread over the
+    disc, a surfel's light is the mean over the area it stands for."""
+    w = mi.Point2f(dr.fma(mi.Float(k), SPREAD_STEPS[0], shift.x),
+                   dr.fma(mi.Float(k), SPREAD_STEPS[1], shift.y))
+    w = w - dr.floor(w)
+    disc = mi.warp.square_to_uniform_disk_concentric(w) * dr.sqrt(s.area / dr.pi)
+    q = frame.to_world(mi.Vector3f(disc.x, disc.y, 0.0))
+    # Pulled in along its radius to the nearest edge line it crosses.
+    reach = mi.Float(1.0)
+    for name in CLIP_ARRAYS:
+        reach = dr.maximum(reach, dr.dot(q, getattr(s, name)))
+    q = q / reach
+    # The way there, parallel to the surface just off it, must be free.
+    distance = dr.norm(q)
+    moved = distance > 0.0
+    ray = mi.Ray3f(origin, q / dr.select(moved, distance, 1.0))
+    ray.maxt = distance
+    blocked = scene.ray_test(ray, moved)
+    return dr.select(moved & ~blocked, origin + q, origin)
+
+
 def light_sample_count(scene, light_samples):
     """Light samples per surfel: `light_samples`, raised to the scene's number of emitters
     (at most MAX_LIGHT_SAMPLES). The samples' first coordinate picks the emitter in
@@ -232,6 +269,7 @@ def surfel_lighting(scene, s, light_samples, seed=0):
     # light); stratified over the emitters (the first coordinate picks one) and over
     # each emitter's surface the error falls faster than 1 / sqrt(samples).
     shift = mi.Point2f(rng.next_float32(), rng.next_float32())
+    spread_shift = mi.Point2f(rng.next_float32(), rng.next_float32())
 
     # Irradiance by emitter sampling and cosine-sampled rays, weighted against each
     # other (power heuristic; the cosine rays also follow delta bounces), and
@@ -243,21 +281,24 @@ def surfel_lighting(scene, s, light_samples, seed=0):
         u = mi.Point2f((mi.Float(k) + 0.5) / light_samples + shift.x,
                        mi.radical_inverse_2(k, mi.UInt32(0)) + shift.y)
         u = u - dr.floor(u)
-        ds, weight = scene.sample_emitter_direction(si, u, not see_through)
+        # Each sample starts at its own point of the surfel's disc (spread_point).
+        here = mi.SurfaceInteraction3f(si)
+        here.p = spread_point(scene, s, si.p, k, spread_shift, frame)
+        ds, weight = scene.sample_emitter_direction(here, u, not see_through)
         if see_through:
-            weight *= null_transmittance(scene, si, ds, ds.pdf > 0)
+            weight *= null_transmittance(scene, here, ds, ds.pdf > 0)
         cos = dr.dot(ds.d, s.n)
         # Both weights take the emitter's density from pdf_emitter_direction, so that they
         # sum to 1 wherever it and the sampling's ds.pdf disagree in float: at a point on
         # a sphere emitter they do (ds.pdf 0.225, the pdf 0.183 at scale 100), and
         # weighting by ds.pdf put the sphere furnace 2.5 % high there and 11.6 % low at
         # scale 1e-4.
-        pdf = scene.pdf_emitter_direction(si, ds, ~ds.delta)
+        pdf = scene.pdf_emitter_direction(here, ds, ~ds.delta)
         mis = dr.select(ds.delta, 1.0, mis_weight(pdf, dr.maximum(cos, 0.0) / dr.pi))
         irradiance += dr.select(cos > 0, weight * cos * mis, 0.0)
         # Cosine-distributed: irradiance = pi x mean radiance.
         local = mi.warp.square_to_cosine_hemisphere(u)
-        bent, straight, rng = delta_radiance(scene, si, frame.to_world(local), rng, smooth,
+        bent, straight, rng = delta_radiance(scene, here, frame.to_world(local), rng, smooth,
                                              pdf=local.z / dr.pi)
         irradiance += dr.pi * straight
         caustic += dr.pi * bent

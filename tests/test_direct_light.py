@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 import mi_pcb
+from meshes import triangle_mesh
+from surfel_discs import rim_spread
 
 
 
@@ -338,19 +340,26 @@ def pixel_points(res, half, sub=8, centre=(0.0, 0.0)):
 
 def test08_every_surfel_samples_every_emitter(variants_ad_rgb):
     # 20 point lights and light_samples 16: the count is raised to 20, so the stratified
-    # set picks each light once and every floor surfel's light is exact (float sums),
-    # rho / pi sum I cos / r^2. With 16 samples four lights went unsampled per surfel
-    # (many_lights' 64 lights: its surfels' light 2.3x RMS off).
+    # set picks each light once and every floor surfel's light is exact up to where on
+    # its disc each light was sampled (spread_point): rho / pi sum I cos / r^2, each
+    # light's term within the most it varies over the disc (its rim's extremes, the
+    # terms being smooth and the disc small). With 16 samples four lights went
+    # unsampled per surfel (many_lights' 64 lights: its surfels' light 2.3x RMS off).
     rng = np.random.default_rng(3)
     lights = [(x, y, z, i) for x, y, z, i in zip(rng.uniform(-1, 1, 20), rng.uniform(-1, 1, 20),
                                                  rng.uniform(0.5, 1.5, 20),
                                                  rng.uniform(0.5, 4, 20))]
     scene = mi.load_dict(floor_under_point_lights(lights))
     assert mi_pcb.direct_light.light_sample_count(scene, 16) == 20
-    p, radiance = floor_radiance(mi_pcb.bake(scene, surfels=4000, light_samples=16))
+    cloud = mi_pcb.bake(scene, surfels=4000, light_samples=16)
+    p, radiance = floor_radiance(cloud)
+    on_floor = (np.abs(cloud.positions[:, 2]) < 1e-4) & (cloud.normals[:, 2] > 0)
+    radius = np.sqrt(np.asarray(cloud.areas)[on_floor] / np.pi)
     exact = point_light_radiance(p[:, :2], lights)
-    assert np.allclose(radiance[:, 0], exact, rtol=1e-4), \
-        np.abs(radiance[:, 0] / exact - 1).max()
+    spread = sum(rim_spread(lambda xy: point_light_radiance(xy, [light]), p[:, :2], radius)
+                 for light in lights)
+    assert np.all(np.abs(radiance[:, 0] - exact) <= 1.01 * spread + 1e-4 * exact), \
+        (np.abs(radiance[:, 0] - exact) / spread).max()
 
 
 def test09_emitter_samples_stratify_over_the_emitters(variants_ad_rgb):
@@ -394,3 +403,54 @@ def test10_emitter_samples_weighted_against_the_bsdf_sample(variants_ad_rgb):
         points, -LIGHT_HALF, LIGHT_HALF, -LIGHT_HALF, LIGHT_HALF, LIGHT_HEIGHT)
     ratio = image / exact.reshape(res, res, -1).mean(axis=2)
     assert abs(ratio.mean() - 1) < 4 * ratio.std() / res + 1e-4, (ratio.mean(), ratio.std())
+
+
+def quad(x0, x1, y0, y1, z):
+    """A mesh quad over [x0, x1] x [y0, y1] at height z, facing +z."""
+    return triangle_mesh([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]],
+                         [[0, 1, 2], [0, 2, 3]])
+
+
+def floor_irradiance(cloud):
+    """Floor surfels (z = 0, facing up): positions, irradiance (pi radiance / albedo) and
+    areas."""
+    on_floor = (np.abs(cloud.positions[:, 2]) < 1e-4) & (cloud.normals[:, 2] > 0)
+    return (cloud.positions[on_floor],
+            np.pi * cloud.radiance[on_floor, 0] / cloud.albedo[on_floor, 0],
+            np.asarray(cloud.areas)[on_floor])
+
+
+def test11_a_shadow_edge_along_the_lattice_keeps_its_lit_area(variants_ad_rgb):
+    # A floor quad (2 x 2) under a sun straight down, shaded by a cover over x < 0.1
+    # whose edge runs along the floor lattice's rows: the lit area is 1.8 exactly. Lit at
+    # their centres alone, the surfels of the edge's row are lit or not as a whole, and
+    # the area the cloud captures is off by up to half a row of cells (0.5 h L / 1.8,
+    # 7.8-13 % at 68-205 floor surfels; measured +11, -6.2, -7.4, -4.8 %). Spread over
+    # each surfel's disc (spread_point), a surfel's light is the mean over its disc: the
+    # disc passes 7 % of the lattice's first harmonic (2 J1(x) / x at x = 2 sqrt(pi)),
+    # under 0.9 %, and 64 samples a surfel over the edge's ~10 cells add about 0.2 %.
+    scene = mi.load_dict({'type': 'scene', 'floor': quad(-1, 1, -1, 1, 0),
+                          'cover': quad(-1.5, 0.1, -1.5, 1.5, 1),
+                          'sun': {'type': 'directional', 'direction': [0, 0, -1],
+                                  'irradiance': 1.0}})
+    for count in (150, 200, 300, 450):
+        _, irradiance, areas = floor_irradiance(mi_pcb.bake(scene, surfels=count,
+                                                            light_samples=64))
+        assert np.sum(irradiance * areas) == pytest.approx(1.8, rel=0.015), count
+
+
+def test12_light_samples_stay_out_of_a_box_standing_on_the_floor(variants_ad_rgb):
+    # A box (0.6 m) standing on a floor under a sun straight down: every floor surfel
+    # whose centre lies outside the box's foot is fully lit (irradiance 1). Their discs
+    # reach under the box; a light sample spread there (spread_point) is in the box's
+    # shade, so the way to it, along the floor, is tested and a blocked one keeps the
+    # centre. Without that test the surfels beside the box read up to half dark.
+    scene = mi.load_dict({'type': 'scene', 'floor': quad(-1, 1, -1, 1, 0),
+                          'box': {'type': 'cube', 'to_world': mi.ScalarTransform4f()
+                                  .translate([0.1, -0.05, 0.3]).scale(0.3)},
+                          'sun': {'type': 'directional', 'direction': [0, 0, -1],
+                                  'irradiance': 1.0}})
+    p, irradiance, _ = floor_irradiance(mi_pcb.bake(scene, surfels=4000, light_samples=16))
+    outside = (np.abs(p[:, 0] - 0.1) > 0.3) | (np.abs(p[:, 1] + 0.05) > 0.3)
+    assert outside.sum() > 0.8 * len(p)
+    assert irradiance[outside] == pytest.approx(1.0, rel=1e-4), irradiance[outside].min()
