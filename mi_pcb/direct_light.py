@@ -4,7 +4,9 @@ A surfel reflects like a diffuse disc: outgoing radiance = albedo / pi x irradia
 where albedo is the BSDF's directional albedo for light leaving along the surfel's
 normal (exact for diffuse materials, the energy-preserving diffuse stand-in for
 glossy ones) and irradiance is estimated with ``light_samples`` emitter samples with
-visibility, weighted against as many cosine-sampled rays (multiple importance sampling).
+visibility, weighted against as many cosine-sampled rays (multiple importance sampling),
+each pair taken at its own point of the surfel's disc (spread_point): a surfel's light is
+the mean over the area it stands for.
 Shadow rays pass see-through surfaces (``null``, ``thindielectric``, ``mask``) with
 their null transmission; the cosine rays follow them and delta bounces, and light that
 reaches a surfel by way of mirrors and glass is theirs alone. Delta (mirror,

@@ -127,3 +127,22 @@ def test04_large_scene_has_a_million_triangles():
 def test05_many_lights_has_64_emitters(variants_ad_rgb):
     scene = mi.load_file(os.path.join(SCENES, 'many_lights.xml'), res=8)
     assert len(scene.emitters()) >= 64
+
+
+def test06_sunroom_matches_its_reference(variants_ad_rgb):
+    # A room lit by a sun patch through a window (scenes/sunroom.xml) at its defaults
+    # (64x64, 20 000 surfels, max_depth -1), 16 spp twice (seeds 0 and 1) against its
+    # 16384-spp path reference, under the suite's bias bounds (above). Its walls and
+    # ceiling are lit by the patch's bounce: with each surfel lit at its centre alone, the
+    # surfel lattice aliased the patch's straight edges (its power -3.8 % at 20 000
+    # surfels) and the image's mean read -1.78 % +- 0.07 % in red.
+    ref = np.asarray(read_exr(os.path.join(REFERENCES, 'sunroom_full_64.exr')), np.float64)
+    scene = mi.load_file(os.path.join(SCENES, 'sunroom.xml'))
+    first, second = (np.asarray(mi.render(scene, spp=16, seed=seed), np.float64)
+                     for seed in (0, 1))
+    assert np.all(np.isfinite(first)) and first.min() >= 0
+    bias, noise = bias_and_noise(first, second, ref)
+    assert bias <= BIAS_RELMSE + 4 * noise, (bias, noise)
+    channel_bias, channel_noise = mean_bias_and_noise(first, second, ref)
+    assert np.all(np.abs(channel_bias) <= MEAN_BIAS + 4 * channel_noise), \
+        (channel_bias, channel_noise)
