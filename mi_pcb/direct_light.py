@@ -5,8 +5,8 @@ where albedo is the BSDF's directional albedo for light leaving along the surfel
 normal (exact for diffuse materials, the energy-preserving diffuse stand-in for
 glossy ones) and irradiance is estimated with ``light_samples`` emitter samples with
 visibility, weighted against as many cosine-sampled rays (multiple importance sampling),
-each pair taken at its own point of the surfel's disc (spread_point): a surfel's light is
-the mean over the area it stands for.
+each pair, and a BSDF sample for the albedo, taken at its own point of the surfel's disc
+(spread_point): a surfel's light and albedo are the means over the area it stands for.
 Shadow rays pass see-through surfaces (``null``, ``thindielectric``, ``mask``) with
 their null transmission; the cosine rays follow them and delta bounces, and light that
 reaches a surfel by way of mirrors and glass is theirs alone. Delta (mirror,
@@ -207,20 +207,26 @@ SPREAD_STEPS = (0.7548776662466927, 0.5698402909980532)
 
 
 def spread_point(scene, s, origin, k, shift, frame):
-    """Where surfel `s`'s k-th light sample starts: a point of its disc (its own area,
-    radius sqrt(area / pi), in the plane `frame` spans at `origin`), the k-th of the R2
-    sequence shifted by `shift` (per surfel), pulled in to the mesh edges the disc stops
-    at; the centre `origin` where the way there, parallel to the surface, is blocked (a
-    crease: a wall standing on the floor; a surface that curves up).
+    """Where surfel `s`'s k-th light sample is taken, and its uv: a point of the surfel's
+    surface under its disc (its own area, radius sqrt(area / pi), in the plane `frame`
+    spans at `origin`, which lies just off the surfel), the k-th of the R2 sequence
+    shifted by `shift` (per surfel), pulled in to the mesh edges the disc stops at. The
+    centre `origin` (and the surfel's uv) where the way there, parallel to the surface,
+    is blocked (a crease: a wall standing on the floor; a surface that curves up), or
+    where the surfel's own shape does not lie under the point within a radius (past the
+    edge of a shape that has no edge lines, a rectangle; a strip narrower than the disc).
 
-    A surfel lit at its centre alone is lit or not as a whole, and a light boundary with
-    straight edges (a sun patch, a hard shadow) aliases against the surfel lattice: a
-    sun patch's captured power swung by +-4 % with the surfel count. Spread over the
-    disc, a surfel's light is the mean over the area it stands for."""
+    A surfel lit and coloured at its centre alone is lit or not as a whole, and its
+    colour is one texel's: a light boundary with straight edges (a sun patch, a hard
+    shadow) aliases against the surfel lattice, a sun patch's captured power swung by
+    +-4 % with the surfel count, and so does a texture as fine as the lattice (a
+    checkerboard's mean albedo by +-20 %). Spread over the disc, a surfel's light and
+    albedo are the means over the area it stands for."""
     w = mi.Point2f(dr.fma(mi.Float(k), SPREAD_STEPS[0], shift.x),
                    dr.fma(mi.Float(k), SPREAD_STEPS[1], shift.y))
     w = w - dr.floor(w)
-    disc = mi.warp.square_to_uniform_disk_concentric(w) * dr.sqrt(s.area / dr.pi)
+    radius = dr.sqrt(s.area / dr.pi)
+    disc = mi.warp.square_to_uniform_disk_concentric(w) * radius
     q = frame.to_world(mi.Vector3f(disc.x, disc.y, 0.0))
     # Pulled in along its radius to the nearest edge line it crosses.
     reach = mi.Float(1.0)
@@ -232,8 +238,14 @@ def spread_point(scene, s, origin, k, shift, frame):
     moved = distance > 0.0
     ray = mi.Ray3f(origin, q / dr.select(moved, distance, 1.0))
     ray.maxt = distance
-    blocked = scene.ray_test(ray, moved)
-    return dr.select(moved & ~blocked, origin + q, origin)
+    moved &= ~scene.ray_test(ray, moved)
+    # The surfel's own shape lies under the point, within a radius.
+    down = mi.Ray3f(origin + q, -s.n)
+    down.maxt = radius
+    hit = scene.ray_intersect(down, mi.RayFlags.Minimal | mi.RayFlags.UV, False, moved)
+    moved &= hit.is_valid() & (dr.reinterpret_array(mi.UInt32, hit.shape) == s.shape)
+    return (dr.select(moved, hit.p + (origin - s.p), origin),
+            dr.select(moved, hit.uv, s.uv))
 
 
 def light_sample_count(scene, light_samples):
@@ -285,7 +297,7 @@ def surfel_lighting(scene, s, light_samples, seed=0):
         u = u - dr.floor(u)
         # Each sample starts at its own point of the surfel's disc (spread_point).
         here = mi.SurfaceInteraction3f(si)
-        here.p = spread_point(scene, s, si.p, k, spread_shift, frame)
+        here.p, here.uv = spread_point(scene, s, si.p, k, spread_shift, frame)
         ds, weight = scene.sample_emitter_direction(here, u, not see_through)
         if see_through:
             weight *= null_transmittance(scene, here, ds, ds.pdf > 0)
@@ -304,7 +316,7 @@ def surfel_lighting(scene, s, light_samples, seed=0):
                                              pdf=local.z / dr.pi)
         irradiance += dr.pi * straight
         caustic += dr.pi * bent
-        bs, bsdf_weight = bsdf.sample(ctx, si, rng.next_float32(),
+        bs, bsdf_weight = bsdf.sample(ctx, here, rng.next_float32(),
                                       mi.Point2f(rng.next_float32(), rng.next_float32()),
                                       smooth)
         # Light a sampled null lobe (a mask's see-through part) passes on is not

@@ -23,8 +23,8 @@ of consistently wound normals: a fin folded back onto itself is open). Triangles
 area neither meet nor continue anything. A line is used only where the surfel's foot on
 it lies within the edge. Not handled: at a reflex corner of a non-convex outline (an
 L-shaped plate), an edge's line runs on past the corner and may cut surface there; meshes
-only (Mitsuba's ``rectangle``, ``disk`` and ``sphere`` shapes, and camera-mode surfels,
-which come from ray hits, carry no edge lines).
+only (Mitsuba's ``rectangle`` and ``cube`` are meshes; its ``disk`` and ``sphere`` shapes,
+and camera-mode surfels, which come from ray hits, carry no edge lines).
 """
 
 import functools

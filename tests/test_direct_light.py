@@ -454,3 +454,53 @@ def test12_light_samples_stay_out_of_a_box_standing_on_the_floor(variants_ad_rgb
     outside = (np.abs(p[:, 0] - 0.1) > 0.3) | (np.abs(p[:, 1] + 0.05) > 0.3)
     assert outside.sum() > 0.8 * len(p)
     assert irradiance[outside] == pytest.approx(1.0, rel=1e-4), irradiance[outside].min()
+
+
+def annulus(inner, outer, z, segments=256):
+    """A mesh ring between radii `inner` and `outer` (its polygon's corners on the circles)
+    at height z, facing +z."""
+    angle = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    ring = np.stack([np.cos(angle), np.sin(angle), np.zeros(segments)], -1)
+    vertices = np.concatenate([ring * [inner, inner, 0], ring * [outer, outer, 0]]) + [0, 0, z]
+    k = np.arange(segments)
+    k1 = (k + 1) % segments
+    faces = np.concatenate([np.stack([k, k + segments, k1 + segments], -1),
+                            np.stack([k, k1 + segments, k1], -1)])
+    return triangle_mesh(vertices, faces)
+
+
+def test13_light_samples_stay_on_their_shape(variants_ad_rgb):
+    # A floor disk (Mitsuba's shape: no edge lines) fully lit by a sun straight down, with
+    # a ring over the plane just past its rim: every floor surfel's irradiance is 1. The
+    # discs of its rim reach past it, where the ring shades the plane; a light sample
+    # spread there (spread_point) finds no floor under it and keeps the centre. Sampled on
+    # the plane past the rim, the rim's surfels read down to 0.44.
+    scene = mi.load_dict({'type': 'scene',
+                          'floor': {'type': 'disk',
+                                    'bsdf': {'type': 'diffuse', 'reflectance': 0.5}},
+                          'ring': annulus(1.0001, 3, 0.5),
+                          'sun': {'type': 'directional', 'direction': [0, 0, -1],
+                                  'irradiance': 1.0}})
+    _, irradiance, _ = floor_irradiance(mi_pcb.bake(scene, surfels=6000, light_samples=16))
+    assert len(irradiance) > 500
+    assert irradiance == pytest.approx(1.0, rel=1e-4), irradiance.min()
+
+
+@pytest.mark.parametrize('checks', [31, 64])
+def test14_a_texture_as_fine_as_the_lattice_keeps_its_mean_albedo(variants_ad_rgb, checks):
+    # A checkerboard floor (0.1 and 0.9, mean 0.5) of 31 or 64 checks a side over 2 m,
+    # with 1000 surfels: checks as wide as the surfels' spacing (6.3 cm) or half of it.
+    # Coloured at their centres alone, the surfels read one texel each and the mean
+    # albedo aliased to +18.9 % and -22.4 %. Each BSDF sample at its own point of the disc
+    # (spread_point), the mean albedo is the texture's within the disc's residual (7 % of
+    # the lattice's first harmonic: 1.6 %) and the 16 samples' noise over 1000 surfels
+    # (about 0.3 %).
+    scene = mi.load_dict({'type': 'scene',
+                          'floor': {'type': 'rectangle', 'bsdf': {
+                              'type': 'diffuse', 'reflectance': {
+                                  'type': 'checkerboard', 'color0': 0.1, 'color1': 0.9,
+                                  'to_uv': mi.ScalarTransform4f().scale([checks, checks, 1])}}},
+                          'sun': {'type': 'directional', 'direction': [0, 0, -1],
+                                  'irradiance': 1.0}})
+    cloud = mi_pcb.bake(scene, surfels=1000, light_samples=16)
+    assert np.mean(cloud.albedo[:, 0]) == pytest.approx(0.5, rel=0.025)
