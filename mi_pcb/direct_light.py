@@ -6,7 +6,8 @@ normal (exact for diffuse materials, the energy-preserving diffuse stand-in for
 glossy ones) and irradiance is estimated with ``light_samples`` emitter samples with
 visibility, weighted against as many cosine-sampled rays (multiple importance sampling),
 each pair, and a BSDF sample for the albedo, taken at its own point of the surfel's disc
-(spread_point): a surfel's light and albedo are the means over the area it stands for.
+(spread_point): a surfel's light and albedo approach the means over the area it stands
+for. Its emission is read at its centre.
 Shadow rays pass see-through surfaces (``null``, ``thindielectric``, ``mask``) with
 their null transmission; the cosine rays follow them and delta bounces, and light that
 reaches a surfel by way of mirrors and glass is theirs alone. Delta (mirror,
@@ -212,16 +213,20 @@ def spread_point(scene, s, origin, k, shift, frame):
     spans at `origin`, which lies just off the surfel), the k-th of the R2 sequence
     shifted by `shift` (per surfel), pulled in to the mesh edges the disc stops at. The
     centre `origin` (and the surfel's uv) where the way there, parallel to the surface,
-    is blocked (a crease: a wall standing on the floor; a surface that curves up), or
-    where the surfel's own shape does not lie under the point within a radius (past the
-    edge of a shape that has no edge lines, a rectangle; a strip narrower than the disc).
+    is blocked (a crease: a wall standing on the floor; a surface that curves up, so
+    concave surfaces are hardly spread), or where the surfel's own shape does not lie
+    under the point within a radius (past the rim of a shape that has no edge lines, a
+    disk; a strip narrower than the disc). Not told apart: another part of the same
+    shape within a radius under the point (another instance of its shape group, a
+    second sheet of one mesh).
 
     A surfel lit and coloured at its centre alone is lit or not as a whole, and its
     colour is one texel's: a light boundary with straight edges (a sun patch, a hard
     shadow) aliases against the surfel lattice, a sun patch's captured power swung by
     +-4 % with the surfel count, and so does a texture as fine as the lattice (a
     checkerboard's mean albedo by +-20 %). Spread over the disc, a surfel's light and
-    albedo are the means over the area it stands for."""
+    albedo are close to the means over the area it stands for: the samples that cannot
+    move weigh its centre more, and those past an edge line sit on it."""
     w = mi.Point2f(dr.fma(mi.Float(k), SPREAD_STEPS[0], shift.x),
                    dr.fma(mi.Float(k), SPREAD_STEPS[1], shift.y))
     w = w - dr.floor(w)
@@ -239,9 +244,10 @@ def spread_point(scene, s, origin, k, shift, frame):
     ray = mi.Ray3f(origin, q / dr.select(moved, distance, 1.0))
     ray.maxt = distance
     moved &= ~scene.ray_test(ray, moved)
-    # The surfel's own shape lies under the point, within a radius.
+    # The surfel's own shape lies under the point, within a radius of the surfel's plane
+    # (the ray starts off it: far from the origin, the offset outgrows the radius).
     down = mi.Ray3f(origin + q, -s.n)
-    down.maxt = radius
+    down.maxt = radius + dr.norm(origin - s.p)
     hit = scene.ray_intersect(down, mi.RayFlags.Minimal | mi.RayFlags.UV, False, moved)
     moved &= hit.is_valid() & (dr.reinterpret_array(mi.UInt32, hit.shape) == s.shape)
     return (dr.select(moved, hit.p + (origin - s.p), origin),

@@ -156,7 +156,8 @@ PARAMETERS = (
     _p('leaf_size', 'int', 8, 'Most surfels per octree leaf.', ('bake',), low=1, high=1024),
     _p('light_samples', 'int', 16, 'Emitter samples (with visibility) per surfel for its '
        'direct light, stratified per surfel and each taken at its own point of the '
-       'surfel\'s disc (its light is the mean over the area it stands for); raised to the '
+       'surfel\'s disc where it can (its light is then close to the mean over the area '
+       'it stands for); raised to the '
        'number of emitters where the scene has more (at most 1024), so that every surfel '
        'samples each of them.',
        ('bake',), low=1),

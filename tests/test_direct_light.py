@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import mi_pcb
-from meshes import triangle_mesh
-from surfel_discs import rim_spread
+from meshes import quad_mesh, triangle_mesh
+from surfel_discs import disc_spread
 
 
 
@@ -55,10 +55,16 @@ def rectangle_form_factor(xy, x0, x1, y0, y1, h):
             - corner_form_factor(x1 - x, y0 - y, h) + corner_form_factor(x0 - x, y0 - y, h))
 
 
+def on_floor(cloud, height=0.0):
+    """The cloud's floor surfels (z = `height`, facing up)."""
+    return (np.abs(cloud.positions[:, 2] - height) < 1e-4 + 1e-6 * abs(height)) & \
+        (cloud.normals[:, 2] > 0)
+
+
 def floor_radiance(cloud):
     """Floor surfels (z = 0, facing up): positions (N, 3) and radiance (N, 3)."""
-    on_floor = (np.abs(cloud.positions[:, 2]) < 1e-4) & (cloud.normals[:, 2] > 0)
-    return cloud.positions[on_floor], cloud.radiance[on_floor]
+    floor = on_floor(cloud)
+    return cloud.positions[floor], cloud.radiance[floor]
 
 
 def light_quadrature(xy, transmittance=None, grid=200):
@@ -267,8 +273,8 @@ def test07_the_mirrors_part_is_kept_apart_and_left_out_at_max_depth_3(variants_a
     # -1 (path's own rule for the longest path).
     scene = mi.load_dict(floor_beside_a_mirror())
     cloud = mi_pcb.bake(scene, surfels=12000, light_samples=16)
-    on_floor = (np.abs(cloud.positions[:, 2]) < 1e-4) & (cloud.normals[:, 2] > 0)
-    p, radiance, caustic = (a[on_floor] for a in (cloud.positions, cloud.radiance,
+    floor = on_floor(cloud)
+    p, radiance, caustic = (a[floor] for a in (cloud.positions, cloud.radiance,
                                                    cloud.caustic))
     direct, image = light_and_its_image(p)
     relvar = np.interp(np.arange(len(p)), np.arange(0, len(p), 16),
@@ -342,8 +348,8 @@ def test08_every_surfel_samples_every_emitter(variants_ad_rgb):
     # 20 point lights and light_samples 16: the count is raised to 20, so the stratified
     # set picks each light once and every floor surfel's light is exact up to where on
     # its disc each light was sampled (spread_point): rho / pi sum I cos / r^2, each
-    # light's term within the most it varies over the disc (its rim's extremes, the
-    # terms being smooth and the disc small). With 16 samples four lights went
+    # light's term within the most it varies over the disc (read on a polar grid of the
+    # disc: the terms are smooth and the disc small). With 16 samples four lights went
     # unsampled per surfel (many_lights' 64 lights: its surfels' light 2.3x RMS off).
     rng = np.random.default_rng(3)
     lights = [(x, y, z, i) for x, y, z, i in zip(rng.uniform(-1, 1, 20), rng.uniform(-1, 1, 20),
@@ -353,12 +359,11 @@ def test08_every_surfel_samples_every_emitter(variants_ad_rgb):
     assert mi_pcb.direct_light.light_sample_count(scene, 16) == 20
     cloud = mi_pcb.bake(scene, surfels=4000, light_samples=16)
     p, radiance = floor_radiance(cloud)
-    on_floor = (np.abs(cloud.positions[:, 2]) < 1e-4) & (cloud.normals[:, 2] > 0)
-    radius = np.sqrt(np.asarray(cloud.areas)[on_floor] / np.pi)
+    radius = np.sqrt(np.asarray(cloud.areas)[on_floor(cloud)] / np.pi)
     exact = point_light_radiance(p[:, :2], lights)
-    spread = sum(rim_spread(lambda xy: point_light_radiance(xy, [light]), p[:, :2], radius)
+    spread = sum(disc_spread(lambda xy: point_light_radiance(xy, [light]), p[:, :2], radius)
                  for light in lights)
-    assert np.all(np.abs(radiance[:, 0] - exact) <= 1.01 * spread + 1e-4 * exact), \
+    assert np.all(np.abs(radiance[:, 0] - exact) <= spread + 1e-4 * exact), \
         (np.abs(radiance[:, 0] - exact) / spread).max()
 
 
@@ -405,38 +410,37 @@ def test10_emitter_samples_weighted_against_the_bsdf_sample(variants_ad_rgb):
     assert abs(ratio.mean() - 1) < 4 * ratio.std() / res + 1e-4, (ratio.mean(), ratio.std())
 
 
-def quad(x0, x1, y0, y1, z):
-    """A mesh quad over [x0, x1] x [y0, y1] at height z, facing +z."""
-    return triangle_mesh([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]],
-                         [[0, 1, 2], [0, 2, 3]])
+def floor_irradiance(cloud, height=0.0):
+    """Floor surfels (z = `height`, facing up): positions, irradiance (pi radiance /
+    albedo) and areas."""
+    floor = on_floor(cloud, height)
+    return (cloud.positions[floor], np.pi * cloud.radiance[floor, 0] / cloud.albedo[floor, 0],
+            np.asarray(cloud.areas)[floor])
 
 
-def floor_irradiance(cloud):
-    """Floor surfels (z = 0, facing up): positions, irradiance (pi radiance / albedo) and
-    areas."""
-    on_floor = (np.abs(cloud.positions[:, 2]) < 1e-4) & (cloud.normals[:, 2] > 0)
-    return (cloud.positions[on_floor],
-            np.pi * cloud.radiance[on_floor, 0] / cloud.albedo[on_floor, 0],
-            np.asarray(cloud.areas)[on_floor])
-
-
-def test11_a_shadow_edge_along_the_lattice_keeps_its_lit_area(variants_ad_rgb):
-    # A floor quad (2 x 2) under a sun straight down, shaded by a cover over x < 0.1
-    # whose edge runs along the floor lattice's rows: the lit area is 1.8 exactly. Lit at
-    # their centres alone, the surfels of the edge's row are lit or not as a whole, and
-    # the area the cloud captures is off by up to half a row of cells (0.5 h L / 1.8,
+@pytest.mark.parametrize('far', [0.0, 2e4])
+def test11_a_shadow_edge_along_the_lattice_keeps_its_lit_area(variants_ad_rgb, far):
+    # A floor quad (2 x 2) under a sun straight down, shaded by a cover 5 m above it over
+    # x < 0.1 whose edge runs along the floor lattice's rows: the lit area is 1.8 exactly.
+    # Lit at their centres alone, the surfels of the edge's row are lit or not as a
+    # whole, and the area the cloud captures is off by up to half a row of cells (0.5 h L / 1.8,
     # 7.8-13 % at 68-205 floor surfels; measured +11, -6.2, -7.4, -4.8 %). Spread over
     # each surfel's disc (spread_point), a surfel's light is the mean over its disc: the
     # disc passes 7 % of the lattice's first harmonic (2 J1(x) / x at x = 2 sqrt(pi)),
     # under 0.9 %, and 64 samples a surfel over the edge's ~10 cells add about 0.2 %.
-    scene = mi.load_dict({'type': 'scene', 'floor': quad(-1, 1, -1, 1, 0),
-                          'cover': quad(-1.5, 0.1, -1.5, 1.5, 1),
+    # `far`: the whole scene moved 2e4 m up, where the surfels' rays start 0.15 m off
+    # their surface (float32's spacing), more than a disc's radius (0.08-0.14 m): the
+    # spread must still find the floor under its points. (Mitsuba's shadow rays start
+    # 1.8 m past their origin there: the cover lies farther.)
+    at = [0.0, 0.0, far]
+    scene = mi.load_dict({'type': 'scene', 'floor': quad_mesh(-1, 1, -1, 1, far),
+                          'cover': quad_mesh(-1.5, 0.1, -1.5, 1.5, far + 5),
                           'sun': {'type': 'directional', 'direction': [0, 0, -1],
                                   'irradiance': 1.0}})
     for count in (150, 200, 300, 450):
         _, irradiance, areas = floor_irradiance(mi_pcb.bake(scene, surfels=count,
-                                                            light_samples=64))
-        assert np.sum(irradiance * areas) == pytest.approx(1.8, rel=0.015), count
+                                                            light_samples=64), far)
+        assert np.sum(irradiance * areas) == pytest.approx(1.8, rel=0.015), (count, at)
 
 
 def test12_light_samples_stay_out_of_a_box_standing_on_the_floor(variants_ad_rgb):
@@ -445,7 +449,7 @@ def test12_light_samples_stay_out_of_a_box_standing_on_the_floor(variants_ad_rgb
     # reach under the box; a light sample spread there (spread_point) is in the box's
     # shade, so the way to it, along the floor, is tested and a blocked one keeps the
     # centre. Without that test the surfels beside the box read up to half dark.
-    scene = mi.load_dict({'type': 'scene', 'floor': quad(-1, 1, -1, 1, 0),
+    scene = mi.load_dict({'type': 'scene', 'floor': quad_mesh(-1, 1, -1, 1, 0),
                           'box': {'type': 'cube', 'to_world': mi.ScalarTransform4f()
                                   .translate([0.1, -0.05, 0.3]).scale(0.3)},
                           'sun': {'type': 'directional', 'direction': [0, 0, -1],
@@ -471,17 +475,19 @@ def annulus(inner, outer, z, segments=256):
 
 def test13_light_samples_stay_on_their_shape(variants_ad_rgb):
     # A floor disk (Mitsuba's shape: no edge lines) fully lit by a sun straight down, with
-    # a ring over the plane just past its rim: every floor surfel's irradiance is 1. The
-    # discs of its rim reach past it, where the ring shades the plane; a light sample
-    # spread there (spread_point) finds no floor under it and keeps the centre. Sampled on
-    # the plane past the rim, the rim's surfels read down to 0.44.
+    # a ring over the plane just past its rim and a ground 1 mm under it: every floor
+    # surfel's irradiance is 1. The discs of its rim reach past it, where the ring shades
+    # the plane; a light sample spread there (spread_point) finds the ground, not the
+    # floor, under it and keeps the centre. Sampled past the rim (no test of what lies
+    # under the point, or only that something does), the rim's surfels read 0.44.
     scene = mi.load_dict({'type': 'scene',
                           'floor': {'type': 'disk',
                                     'bsdf': {'type': 'diffuse', 'reflectance': 0.5}},
                           'ring': annulus(1.0001, 3, 0.5),
+                          'ground': quad_mesh(-3, 3, -3, 3, -0.001),
                           'sun': {'type': 'directional', 'direction': [0, 0, -1],
                                   'irradiance': 1.0}})
-    _, irradiance, _ = floor_irradiance(mi_pcb.bake(scene, surfels=6000, light_samples=16))
+    _, irradiance, _ = floor_irradiance(mi_pcb.bake(scene, surfels=12000, light_samples=16))
     assert len(irradiance) > 500
     assert irradiance == pytest.approx(1.0, rel=1e-4), irradiance.min()
 

@@ -134,7 +134,7 @@ def test06_sunroom_matches_its_reference(variants_ad_rgb):
     # (64x64, 20 000 surfels, max_depth -1), 16 spp twice (seeds 0 and 1) against its
     # 16384-spp path reference, under the suite's bias bounds (above). Its walls and
     # ceiling are lit by the patch's bounce: with each surfel lit at its centre alone, the
-    # surfel lattice aliased the patch's straight edges (its power -3.8 % at 20 000
+    # surfel lattice aliased the patch's straight edges (its power -4.2 % at 20 000
     # surfels) and the image's mean read -1.78 % +- 0.07 % in red.
     ref = np.asarray(read_exr(os.path.join(REFERENCES, 'sunroom_full_64.exr')), np.float64)
     scene = mi.load_file(os.path.join(SCENES, 'sunroom.xml'))

@@ -11,7 +11,7 @@ import pytest
 import mi_pcb
 
 from meshes import triangle_mesh
-from surfel_discs import rim_spread
+from surfel_discs import disc_spread
 from paths import SCENES
 
 
@@ -69,7 +69,7 @@ def test03_camera_mode_footprints_sum_to_area(variants_ad_rgb):
 def test04_point_light_over_diffuse_plane(variants_ad_rgb):
     # L = rho / pi * I cos(theta) / d^2 with cos(theta) = h / d, at the centre; each light
     # sample is taken at a point of the surfel's disc, so within the most L varies over
-    # the disc (rim_spread).
+    # the disc (disc_spread).
     rho, intensity, h = 0.6, 5.0, 0.7
     scene = mi.load_dict({
         'type': 'scene',
@@ -82,9 +82,9 @@ def test04_point_light_over_diffuse_plane(variants_ad_rgb):
         return rho / np.pi * intensity * h / d2 ** 1.5
 
     xy = cloud.positions[:, :2]
-    spread = rim_spread(radiance, xy, np.sqrt(np.asarray(cloud.areas) / np.pi))
+    spread = disc_spread(radiance, xy, np.sqrt(np.asarray(cloud.areas) / np.pi))
     error = np.abs(cloud.radiance - radiance(xy)[:, None])
-    assert np.all(error <= 1.01 * spread[:, None] + 1e-4 * radiance(xy)[:, None]), \
+    assert np.all(error <= spread[:, None] + 1e-4 * radiance(xy)[:, None]), \
         (error / spread[:, None]).max()
     assert np.allclose(cloud.albedo, rho, rtol=1e-6)
     assert np.all(cloud.emission == 0)
