@@ -22,6 +22,7 @@ import drjit as dr
 import mitsuba as mi
 
 from .edge_clips import CLIP_ARRAYS
+from .raycast import edge_reach
 from .surfels import glass_flags
 
 
@@ -234,10 +235,7 @@ def spread_point(scene, s, origin, k, shift, frame):
     disc = mi.warp.square_to_uniform_disk_concentric(w) * radius
     q = frame.to_world(mi.Vector3f(disc.x, disc.y, 0.0))
     # Pulled in along its radius to the nearest edge line it crosses.
-    reach = mi.Float(1.0)
-    for name in CLIP_ARRAYS:
-        reach = dr.maximum(reach, dr.dot(q, getattr(s, name)))
-    q = q / reach
+    q = q / edge_reach(q, [getattr(s, name) for name in CLIP_ARRAYS])
     # The way there, parallel to the surface just off it, must be free.
     distance = dr.norm(q)
     moved = distance > 0.0

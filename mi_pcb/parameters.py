@@ -157,9 +157,8 @@ PARAMETERS = (
     _p('light_samples', 'int', 16, 'Emitter samples (with visibility) per surfel for its '
        'direct light, stratified per surfel and each taken at its own point of the '
        'surfel\'s disc where it can (its light is then close to the mean over the area '
-       'it stands for); raised to the '
-       'number of emitters where the scene has more (at most 1024), so that every surfel '
-       'samples each of them.',
+       'it stands for); raised to the number of emitters where the scene has more (at '
+       'most 1024), so that every surfel samples each of them.',
        ('bake',), low=1),
     _p('frustum_scale', 'float', 1.5, '``camera`` mode: enlargement of the sensor\'s '
        'frustum per image axis.', ('bake',), low=1.0),

@@ -46,6 +46,16 @@ def opaque_constant(dtype, value):
     return constant
 
 
+def edge_reach(q, clips):
+    """How far points q of discs (from their centres) reach past the edges their discs
+    stop at, `clips` (as within_edges): at least 1, and q / edge_reach(q, clips) is the
+    point pulled in along its radius onto the nearest edge it crosses."""
+    reach = mi.Float(1.0)
+    for clip in clips:
+        reach = dr.maximum(reach, dr.dot(q, clip))
+    return reach
+
+
 def within_edges(q, clips):
     """Whether points q of discs (from their centres) lie on the near side of the edges
     their discs stop at, `clips` (one mi.Vector3f per edge: see :mod:`mi_pcb.edge_clips`)."""

@@ -358,8 +358,9 @@ def test08_every_surfel_samples_every_emitter(variants_ad_rgb):
     scene = mi.load_dict(floor_under_point_lights(lights))
     assert mi_pcb.direct_light.light_sample_count(scene, 16) == 20
     cloud = mi_pcb.bake(scene, surfels=4000, light_samples=16)
-    p, radiance = floor_radiance(cloud)
-    radius = np.sqrt(np.asarray(cloud.areas)[on_floor(cloud)] / np.pi)
+    floor = on_floor(cloud)
+    p, radiance = cloud.positions[floor], cloud.radiance[floor]
+    radius = np.sqrt(np.asarray(cloud.areas)[floor] / np.pi)
     exact = point_light_radiance(p[:, :2], lights)
     spread = sum(disc_spread(lambda xy: point_light_radiance(xy, [light]), p[:, :2], radius)
                  for light in lights)
@@ -432,7 +433,6 @@ def test11_a_shadow_edge_along_the_lattice_keeps_its_lit_area(variants_ad_rgb, f
     # their surface (float32's spacing), more than a disc's radius (0.08-0.14 m): the
     # spread must still find the floor under its points. (Mitsuba's shadow rays start
     # 1.8 m past their origin there: the cover lies farther.)
-    at = [0.0, 0.0, far]
     scene = mi.load_dict({'type': 'scene', 'floor': quad_mesh(-1, 1, -1, 1, far),
                           'cover': quad_mesh(-1.5, 0.1, -1.5, 1.5, far + 5),
                           'sun': {'type': 'directional', 'direction': [0, 0, -1],
@@ -440,7 +440,7 @@ def test11_a_shadow_edge_along_the_lattice_keeps_its_lit_area(variants_ad_rgb, f
     for count in (150, 200, 300, 450):
         _, irradiance, areas = floor_irradiance(mi_pcb.bake(scene, surfels=count,
                                                             light_samples=64), far)
-        assert np.sum(irradiance * areas) == pytest.approx(1.8, rel=0.015), (count, at)
+        assert np.sum(irradiance * areas) == pytest.approx(1.8, rel=0.015), (count, far)
 
 
 def test12_light_samples_stay_out_of_a_box_standing_on_the_floor(variants_ad_rgb):
