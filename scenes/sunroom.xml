@@ -6,8 +6,12 @@
     <default name="res" value="64"/>
     <default name="spp" value="16"/>
     <default name="rfilter" value="gaussian"/>
+    <default name="surfels" value="20000"/>
     <default name="max_depth" value="-1"/>
-    <integrator type="pcb"><integer name="max_depth" value="$max_depth"/></integrator>
+    <integrator type="pcb">
+        <integer name="surfels" value="$surfels"/>
+        <integer name="max_depth" value="$max_depth"/>
+    </integrator>
     <sensor type="perspective">
         <float name="fov" value="75"/>
         <transform name="to_world"><lookat origin="-1.8, 0.3, 1.8" target="0.5, -0.4, -0.5" up="0, 1, 0"/></transform>

@@ -146,3 +146,17 @@ def test06_sunroom_matches_its_reference(variants_ad_rgb):
     channel_bias, channel_noise = mean_bias_and_noise(first, second, ref)
     assert np.all(np.abs(channel_bias) <= MEAN_BIAS + 4 * channel_noise), \
         (channel_bias, channel_noise)
+
+
+#: The parameters mi_pcb's tools set on any scene of scenes/ (mi_pcb.stress: res, spp,
+#: surfels; bench and make_references: res, max_depth): every scene file takes them.
+TOOL_PARAMETERS = dict(res=4, spp=1, surfels=1000, max_depth=-1)
+
+
+@pytest.mark.parametrize('name', sorted(f[:-4] for f in os.listdir(SCENES)
+                                        if f.endswith('.xml')))
+def test07_scene_takes_the_tools_parameters(variants_ad_rgb, name):
+    # mi.load_file refuses a parameter the file does not use ("Found unused
+    # parameters"): the stress report crashed on sunroom.xml, which lacked $surfels.
+    scene = mi.load_file(os.path.join(SCENES, f'{name}.xml'), **TOOL_PARAMETERS)
+    assert scene.sensors()[0].film().size()[0] == TOOL_PARAMETERS['res']
