@@ -33,6 +33,10 @@ The raster is turned about the normal by a per-lane angle (``rotation``, a numbe
 same pixel layout, so its discretisation error is the same smooth function of position
 everywhere and shows as stripes; random angles turn it into noise uncorrelated between
 gathers (as micro-rendering does).
+Each gather also samples every pixel at its own point, jittered over the pixel
+(:func:`raster_jitter`, hashed from the rotation; :func:`pixel_sample`): a pixel's fixed
+centroid left the band of directions near the horizon unseen, which turning does not
+change (it moves pixels only around the normal).
 
 :func:`reference_gather` is the slow obvious version: every pixel's ray cast against
 every surfel disc, no octree, no clusters.
@@ -247,6 +251,54 @@ def index_rotation(index):
     return mi.sample_tea_float32(mi.UInt32(index), mi.UInt32(0x2545F491))
 
 
+def raster_jitter(rotation):
+    """Where a lane samples each raster pixel: an offset in [0, 1)^2 of the pixel's side,
+    hashed from the lane's raster rotation (None, with no rotation: each pixel's
+    centroid). Every call with one rotation gives the same offsets (a recorded gather's
+    pixels are re-integrated along the same directions)."""
+    if rotation is None:
+        return None
+    bits = dr.reinterpret_array(mi.UInt32, mi.Float(rotation))
+    a, b = mi.sample_tea_32(bits, mi.UInt32(0x68E31DA4))
+    return mi.Point2f(mi.Float(a >> 8), mi.Float(b >> 8)) * (1.0 / (1 << 24))
+
+
+#: A pixel sample this close to the unit circle (squared radius) is not taken: its
+#: direction would lie in the tangent plane.
+RIM_LIMIT = 1.0 - 1e-4
+
+
+def pixel_sample(raster, k, jitter, active=True):
+    """Pixel k's sample: (local direction, z along the normal; weight). With no `jitter`,
+    the pixel's cosine-weighted centroid and its weight (the projected area of its part
+    of the unit disc). With one (:func:`raster_jitter`), the point at that offset in the
+    pixel, lifted onto the hemisphere, and the pixel's whole area where the point lies
+    in the unit disc (else 0): over the offsets, weight x radiance is an unbiased
+    estimate of the pixel's light, rim pixels included (the sum over pixels is pi on
+    average; :func:`_normalised` makes it pi in every lane). The centroid alone cannot
+    see light close to the horizon: directions within 10 degrees of the tangent plane
+    were never sampled at raster_res 12, and half of the band within 16 degrees (a
+    street's sky beyond the houses across it: -10 % in blue on their walls)."""
+    if jitter is None:
+        return (dr.gather(mi.Vector3f, raster.direction, k, active),
+                dr.gather(mi.Float, raster.cos_weight, k, active))
+    side = 2.0 / raster.res
+    xy = mi.Point2f(mi.Float(k // raster.res), mi.Float(k % raster.res)) * side - 1.0 \
+        + side * jitter
+    r2 = dr.squared_norm(xy)
+    inside = r2 < RIM_LIMIT
+    return (mi.Vector3f(xy.x, xy.y, dr.safe_sqrt(1.0 - r2)),
+            dr.select(inside, side * side, 0.0))
+
+
+def _normalised(weights, *sums):
+    """`sums` (per lane, over the pixels) scaled so that the lane's pixel `weights` sum
+    to pi: a closed furnace (every pixel sees a surfel) stays exact with jittered
+    pixels, whose weights sum to pi only on average."""
+    scale = dr.pi / dr.maximum(weights, 1e-30)
+    return tuple(value * scale for value in sums)
+
+
 def _nodes_holding(cloud, flags):
     """Per node (mi.Bool): whether its subtree holds a surfel with `flags` (mi.Bool per
     surfel); a node's surfels are the range [start, start + count)."""
@@ -297,7 +349,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     raster = device_raster(settings.raster_res)
     res = raster.res
     p, n = mi.Point3f(p), mi.Vector3f(n)
-    frame = raster_frame(n, rotation)
+    frame, jitter = raster_frame(n, rotation), raster_jitter(rotation)
     width = dr.width(p)
     active = mi.Bool(active)
     scale = settings.disc_scale
@@ -472,8 +524,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         splat = active & (s['cursor'] < s['box_size'])
         k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
             + s['cursor'] % s['box_w']
-        w_k = dr.gather(mi.Float, raster.cos_weight, k, splat)
-        d_k = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, splat))
+        local_k, w_k = pixel_sample(raster, k, jitter, splat)
+        d_k = frame.to_world(local_k)
         cos_m = dr.dot(d_k, s['e_nrm'])
         t_s = dr.dot(s['e_pos'] - p, s['e_nrm']) / cos_m
         q_k = p + t_s * d_k - s['e_pos']
@@ -525,21 +577,21 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                            label='mi_pcb.gather')
     cost = values[names.index('cost')]
     depth, ids, rim = values[-3:]
-    return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim,
-                    lobe, cost, active, record, mirror_tint, environment,
+    return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, depth, ids,
+                    rim, lobe, cost, active, record, mirror_tint, environment,
                     min(mirror_bounces, MAX_MIRROR_BOUNCES), glass_ior)
 
 
-def _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q, element, lobe,
-                 active, arrival=None, tint=1.0, sky=None):
+def _pixel_light(cloud, radiance, sh_power, raster, frame, jitter, lobe_frame, q, element,
+                 lobe, active, arrival=None, tint=1.0, sky=None):
     """Pixel q's lobe-weighted radiance from `element`, and its cosine weight (`frame`:
     the raster's, :func:`raster_frame`; `lobe_frame`: the lobe's, ``mi.Frame3f(n)``).
     `arrival`: the direction the light travels from the element (default: back along the
     pixel's), `tint` the mirrors' reflectance on the way; `sky`: the radiance of a pixel
     that sees no element (None: nothing)."""
     k = dr.gather(mi.UInt32, raster.pixels, q, active)
-    w = dr.gather(mi.Float, raster.cos_weight, k, active)
-    d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
+    local, w = pixel_sample(raster, k, jitter, active)
+    d = frame.to_world(local)
     seen = active & (element != NO_ELEMENT)
     L = element_radiance(cloud, radiance, sh_power, element, -d if arrival is None else arrival,
                          seen)
@@ -554,25 +606,26 @@ def regather(cloud, n, settings, elements, radiance, sh_power, lobe=cosine_lobe,
     tints and arrivals where it followed mirrors; made with this `rotation`) for new
     surfel radiance and node power: the same pixels see the same elements."""
     raster = device_raster(settings.raster_res)
-    frame = raster_frame(mi.Vector3f(n), rotation)
+    frame, jitter = raster_frame(mi.Vector3f(n), rotation), raster_jitter(rotation)
     lobe_frame = mi.Frame3f(frame.n)
     width = dr.width(frame.n)
     lane = dr.arange(mi.UInt32, width)
     count = raster.count
 
-    def body(q, total):
+    def body(q, total, weights):
         slot = lane * count + q
         element = dr.gather(mi.UInt32, elements, slot, active)
         tint = 1.0 if tints is None else dr.gather(mi.Color3f, tints, slot, active)
         arrival = None if arrivals is None else dr.gather(mi.Vector3f, arrivals, slot, active)
-        light, _ = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
-                                element, lobe, active, arrival, tint)
-        return q + 1, total + light
+        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, jitter, lobe_frame,
+                                q, element, lobe, active, arrival, tint)
+        return q + 1, total + light, weights + w
 
-    q, total = dr.while_loop(state=(mi.UInt32(0), dr.zeros(mi.Color3f, width)),
-                             cond=lambda q, total: active & (q < count), body=body,
-                             labels=('q', 'total'), label='mi_pcb.regather')
-    return total
+    q, total, weights = dr.while_loop(
+        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width)),
+        cond=lambda q, total, weights: active & (q < count), body=body,
+        labels=('q', 'total', 'weights'), label='mi_pcb.regather')
+    return total if jitter is None else _normalised(weights, total)[0]
 
 
 def _is_glass(glass_ior, element, active):
@@ -672,8 +725,8 @@ def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
     return element, d, tint, visits, escaped
 
 
-def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, rim, lobe,
-             cost, active, record, mirror_tint=None, environment=None,
+def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, depth, ids, rim,
+             lobe, cost, active, record, mirror_tint=None, environment=None,
              mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None):
     """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
     covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
@@ -693,12 +746,14 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
     arrivals = dr.zeros(mi.Vector3f, width * count) if record and follows else None
     lobe_frame = mi.Frame3f(frame.n)
 
-    def body(q, total, covered, nearness, cost, depth, ids, rim):
+    def body(q, total, covered, nearness, weights, cost, depth, ids, rim):
         k = dr.gather(mi.UInt32, raster.pixels, q, active)
         element = ids.read(k, active)
-        disputed = active & ((element == NO_ELEMENT)
-                             | (rim.read(k, active) < margin * depth.read(k, active)))
-        d = frame.to_world(dr.gather(mi.Vector3f, raster.direction, k, active))
+        local, w = pixel_sample(raster, k, jitter, active)
+        # (A jittered rim pixel whose sample lies outside the unit disc has no weight.)
+        disputed = active & (w > 0) & ((element == NO_ELEMENT)
+                                       | (rim.read(k, active) < margin * depth.read(k, active)))
+        d = frame.to_world(local)
         t_cast, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
                                              disputed, plane=frame.n)
         # A disc crossed from behind occludes but sends nothing this way (glass is
@@ -741,20 +796,24 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, depth, ids, 
                 # not repeated there).
                 through = active & lanes & escaped
                 sky = dr.select(through, sky_radiance(last, through), sky)
-        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, lobe_frame, q,
-                                element, lobe, active, arrival, tint, sky)
+        light, w = _pixel_light(cloud, radiance, sh_power, raster, frame, jitter, lobe_frame,
+                                q, element, lobe, active, arrival, tint, sky)
         total += light
         covered += dr.select(active & occluded, w, 0.0)
         nearness += dr.select(active & occluded, w / dr.maximum(distance, tmin), 0.0)
+        weights += dr.select(active, w, 0.0)
         cost += dr.select(disputed, visits, 0)
-        return q + 1, total, covered, nearness, cost + 1, depth, ids, rim
+        return q + 1, total, covered, nearness, weights, cost + 1, depth, ids, rim
 
-    q, total, covered, nearness, cost, depth, ids, rim = dr.while_loop(
-        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width),
-               dr.zeros(mi.Float, width), cost, depth, ids, rim),
-        cond=lambda q, total, covered, nearness, cost, depth, ids, rim: active & (q < count),
-        body=body, labels=('q', 'total', 'covered', 'nearness', 'cost', 'depth', 'ids', 'rim'),
+    q, total, covered, nearness, weights, cost, depth, ids, rim = dr.while_loop(
+        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), *(dr.zeros(mi.Float, width)
+                                                            for _ in range(3)),
+               cost, depth, ids, rim),
+        cond=lambda q, *rest: active & (q < count), body=body,
+        labels=('q', 'total', 'covered', 'nearness', 'weights', 'cost', 'depth', 'ids', 'rim'),
         label='mi_pcb.gather_resolve')
+    if jitter is not None:
+        total, covered, nearness = _normalised(weights, total, covered, nearness)
     return GatherResult(radiance=total, occlusion=covered / dr.pi, cost=cost,
                         nearness=nearness / dr.pi, elements=elements, tints=tints,
                         arrivals=arrivals)
@@ -769,26 +828,30 @@ def reference_gather(cloud, p, n, settings, radiance=None, lobe=cosine_lobe, act
     raster = device_raster(settings.raster_res)
     p, n = mi.Point3f(p), mi.Vector3f(n)
     frame, lobe_frame = raster_frame(n, rotation), mi.Frame3f(n)
+    jitter = raster_jitter(rotation)
     width = dr.width(p)
     tmin = cloud.ray_tmin
 
-    def body(q, total, covered):
+    def body(q, total, covered, weights):
         k = dr.gather(mi.UInt32, raster.pixels, q)
-        local = dr.gather(mi.Vector3f, raster.direction, k)
+        local, w = pixel_sample(raster, k, jitter)
         d = frame.to_world(local)
         _, hit = raycast_brute_force(cloud, p, d, tmin, dr.inf, settings.disc_scale, active,
                                      plane=n)
         some = active & (hit != NO_HIT)
         seen = some & (dr.dot(dr.gather(mi.Vector3f, cloud.normals, hit, some), d) < 0)
-        w = dr.gather(mi.Float, raster.cos_weight, k)
         L = dr.gather(mi.Color3f, radiance, hit, seen)
         total += dr.select(seen, lobe(lobe_frame.to_local(d), w) * L, 0.0)
+        some &= w > 0
         covered += dr.select(some, w, 0.0)
-        return q + 1, total, covered
+        return q + 1, total, covered, weights + w
 
-    q, total, covered = dr.while_loop(
-        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width)),
-        cond=lambda q, total, covered: active & (q < raster.count), body=body,
-        labels=('q', 'total', 'covered'), label='mi_pcb.reference_gather')
+    q, total, covered, weights = dr.while_loop(
+        state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), dr.zeros(mi.Float, width),
+               dr.zeros(mi.Float, width)),
+        cond=lambda q, *rest: active & (q < raster.count), body=body,
+        labels=('q', 'total', 'covered', 'weights'), label='mi_pcb.reference_gather')
+    if jitter is not None:
+        total, covered = _normalised(weights, total, covered)
     return GatherResult(radiance=total, occlusion=covered / dr.pi,
                         cost=dr.zeros(mi.UInt32, width))

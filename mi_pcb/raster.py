@@ -10,7 +10,8 @@ with exact inner integrals:
 * solid angle:  int_pixel dw     = int_x [asin(min(y1, c)/c) - asin(max(y0, -c)/c)]_+ dx,
 
 with c = sqrt(1 - x^2), the outer integrals by tanh-sinh quadrature between the kinks. A
-pixel's direction is its cosine-weighted centroid lifted onto the hemisphere.
+pixel's direction is its cosine-weighted centroid lifted onto the hemisphere (a turned
+gather samples a jittered point of the pixel instead: ``mi_pcb.gather.pixel_sample``).
 """
 
 from dataclasses import dataclass

@@ -209,9 +209,12 @@ def test06_raster_error_is_not_a_pattern_along_a_floor(variants_ad_rgb):
     assert max(autocorrelation(turned, lag) for lag in (1, 2, 3, 4)) < bound
     # The fixed raster fails the same bound.
     assert min(autocorrelation(error(None), lag) for lag in (1, 2, 3, 4)) > bound
-    # Mean: the turned raster keeps the radial quadrature's error of rings 0.25 wide in
-    # the unit disc on a crescent this thin (measured +3.2 %); 5 % bounds it.
-    assert turned.mean() == pytest.approx(0.0, abs=0.05 * exact.mean())
+    # Mean: each pixel sampled at a jittered point is unbiased (measured -0.2 % +- 0.3 %);
+    # the pixels' centroids kept the radial quadrature's error of rings 0.17 wide in the
+    # unit disc on a crescent this thin (+3.2 %). Bound: 4 standard errors of the mean
+    # plus 1 % for the discs (as test16).
+    bound = 4 * turned.std() / np.sqrt(count) + 0.01 * exact.mean()
+    assert turned.mean() == pytest.approx(0.0, abs=bound)
 
 
 def test07_pixels_that_see_a_mirror_follow_it(variants_ad_rgb):
@@ -530,3 +533,46 @@ def test15_spreads_that_prefix_sums_lose_are_summed_again(variants_ad_rgb, monke
     trace = expected[:, :3].sum(axis=1)
     assert np.all(np.abs(got - expected) <= 1e-3 * trace[:, None])
     assert sum(summed_again) > 0
+
+
+def low_walls(height, surfels):
+    """Four inward-facing walls (rectangles: meshes, whose discs stop at their edges) of a
+    square of half-side 1 about the origin, from z = 0 to `height`, baked; with the
+    irradiance they give the origin (normal +z) at radiance 1 (Lambert's formula)."""
+    T = mi.ScalarTransform4f
+    walls = {f'wall{k}': {'type': 'rectangle', 'to_world': T().rotate([0, 0, 1], 90 * k)
+                          @ T().translate([0, 1, height / 2]) @ T().rotate([1, 0, 0], 90)
+                          @ T().scale([1, height / 2, 1])} for k in range(4)}
+    scene = mi.load_dict(dict(type='scene', light={'type': 'point', 'position': [0, 0, 3]},
+                              **walls))
+    corners = np.array([[-1, 1, 0], [1, 1, 0], [1, 1, height], [-1, 1, height]], np.float64)
+    exact = 0.0
+    for k in range(4):
+        c, s = round(np.cos(np.pi / 2 * k)), round(np.sin(np.pi / 2 * k))
+        turn = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]], np.float64)
+        exact += rectangle_irradiance(corners @ turn.T, np.zeros(3))
+    return mi_pcb.bake(scene, surfels=surfels, light_samples=1), exact
+
+
+@pytest.mark.parametrize('height', [0.15, 0.3])
+def test16_light_near_the_horizon_is_gathered(variants_ad_rgb, height):
+    # Walls of radiance 1 that the origin sees only within 8.5 (or 16.7) degrees of its
+    # tangent plane, gathered by N = 2048 lanes at the origin with their own raster
+    # rotations: the mean over lanes estimates the raster's expectation, which is
+    # Lambert's irradiance once each pixel is sampled at a jittered point (at the pixels'
+    # centroids the same lanes gave -94 % at 0.15 and -71 % at 0.3: a centroid never
+    # looks below 10 degrees at raster_res 12).
+    # Allowance: 4 standard errors of the mean, plus 1 % for the discs (flat, stopped at
+    # the walls' edges; measured -0.1 to -1.1 % with and without clusters).
+    host, exact = low_walls(height, 20000)
+    count = 2048
+    p = dr.zeros(mi.Point3f, count)
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, 1)
+    ones = dr.full(mi.Color3f, 1.0, len(host))
+    power = host.node_harmonics().power(ones)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+    for settings in (GatherSettings(), GatherSettings(max_solid_angle=0.0)):
+        g = gather(host.device(), p, n, settings, radiance=ones, sh_power=power,
+                   rotation=rotation).radiance.numpy()[0]
+        error = 4 * g.std() / np.sqrt(count) + 0.01 * exact
+        assert g.mean() == pytest.approx(exact, abs=error), (settings, g.mean(), exact)
