@@ -21,15 +21,24 @@ plane's first ring). An edge is open where no other triangle of the mesh meets i
 than two do, or the one that does folds away by more than CREASE_COS (the signed angle
 of consistently wound normals: a fin folded back onto itself is open). Triangles of no
 area neither meet nor continue anything. A line is used only where the surfel's foot on
-it lies within the edge. Not handled: at a reflex corner of a non-convex outline (an
+it lies within the edge.
+
+:func:`clip_vectors` computes the clips on the device, one lane a surfel, from the mesh's
+edge tables (:func:`edge_tables`, built once on the host); :func:`edge_clips` is its slow
+obvious twin on the host (numpy), which the tests hold it to. Not handled: at a reflex corner of a non-convex outline (an
 L-shaped plate), an edge's line runs on past the corner and may cut surface there; meshes
 only (Mitsuba's ``rectangle`` and ``cube`` are meshes; its ``disk`` and ``sphere`` shapes,
 and camera-mode surfels, which come from ray hits, carry no edge lines).
 """
 
 import functools
+from dataclasses import dataclass
 
+import drjit as dr
+import mitsuba as mi
 import numpy as np
+
+from .transfers import to_device
 
 #: An edge between triangles whose normals are further apart than this cosine (about 25
 #: degrees, as the sparse gather's NORMAL_COS: a fold the gather raster does not resolve
@@ -106,6 +115,97 @@ def open_edges(vertices, faces, mesh_of_face):
                             normal[np.maximum(other, 0)])
     continues = (other >= 0) & (cos >= CREASE_COS)
     return ~continues.reshape(triangles, 3), np.where(continues, other, -1).reshape(triangles, 3)
+
+
+#: An across entry where no triangle continues the surface.
+NONE = 0xFFFFFFFF
+
+
+@dataclass
+class EdgeTables:
+    """A stack of meshes' buffers on the device, flat as Mitsuba's meshes hold them, and
+    their edges (see :func:`open_edges`): bit k of ``open`` is triangle t's edge k's
+    openness, ``across[3 t + k]`` the triangle continuing it (NONE where none)."""
+    faces: object      # mi.UInt32, 3 per triangle
+    vertices: object   # mi.Float, 3 per vertex (float32, as the meshes)
+    open: object       # mi.UInt32, one per triangle
+    across: object     # mi.UInt32, 3 per triangle
+
+
+def edge_tables(vertices, faces, mesh_of_face):
+    """EdgeTables of stacked meshes: `vertices` (V, 3) float32, `faces` (T, 3) and
+    `mesh_of_face` (T,)."""
+    is_open, across = open_edges(vertices.astype(np.float64), faces, mesh_of_face)
+    bits = (is_open * np.array([1, 2, 4])).sum(axis=1)
+    return EdgeTables(
+        faces=to_device(mi.UInt32, np.ravel(faces).astype(np.uint32), 'mesh_faces'),
+        vertices=to_device(mi.Float, np.ravel(vertices).astype(np.float32), 'mesh_vertices'),
+        open=to_device(mi.UInt32, bits.astype(np.uint32), 'edge_open'),
+        across=to_device(mi.UInt32, np.where(across >= 0, across, NONE).ravel()
+                         .astype(np.uint32), 'edge_across'))
+
+
+def clip_vectors(tables, triangle, b1, b2, area, active=True):
+    """The MAX_CLIPS clip vectors (mi.Vector3f each, zero where no edge clips) of surfels
+    on triangles `triangle` (mi.UInt32) of `tables` (EdgeTables) at barycentrics (b1, b2),
+    each standing for `area`: :func:`edge_clips` in one kernel, in float64 like it."""
+    def corner(tri, k, valid):
+        vertex = dr.gather(mi.UInt32, tables.faces, tri * 3 + k, valid)
+        return mi.Vector3d(dr.gather(mi.Vector3f, tables.vertices, vertex, valid))
+
+    # The surfel's point, its plane's normal and the least distance of a clipping edge.
+    p = [corner(triangle, k, active) for k in range(3)]
+    b1, b2 = mi.Float64(b1), mi.Float64(b2)
+    x = p[0] * (1.0 - b1 - b2) + p[1] * b1 + p[2] * b2
+    n = dr.cross(p[1] - p[0], p[2] - p[0])
+    n /= dr.maximum(dr.norm(n), 1e-300)
+    reach = min_distance() * dr.sqrt(mi.Float64(area) / np.pi)
+    # Candidate edges: the triangle's own three and those of each triangle across them.
+    triangles = [(triangle, active)]
+    for j in range(3):
+        other = dr.gather(mi.UInt32, tables.across, triangle * 3 + j, active)
+        triangles.append((other, active & (other != NONE)))
+    # The MAX_CLIPS nearest kept lines, nearest first; ties keep the earlier candidate.
+    nearest = [(mi.Float64(dr.inf), mi.Vector3d(0.0)) for _ in range(MAX_CLIPS)]
+    for tri, valid in triangles:
+        bits = dr.gather(mi.UInt32, tables.open, tri, valid)
+        for k in range(3):
+            is_open = valid & ((bits & (1 << k)) != 0)
+            # The edge's ends (opposite corner k), in the surfel's plane, from its point.
+            start, end = (corner(tri, (k + step) % 3, is_open) - x for step in (1, 2))
+            start -= dr.dot(start, n) * n
+            end -= dr.dot(end, n) * n
+            edge = end - start
+            length2 = dr.squared_norm(edge)
+            along = -dr.dot(start, edge) / dr.maximum(length2, 1e-300)
+            v = start + along * edge
+            distance = dr.norm(v)
+            keep = is_open & (length2 > 0) & (along >= 0) & (along <= 1) \
+                & (distance >= reach) & (distance > 0)
+            distance = dr.select(keep, distance, dr.inf)
+            # Insert it where it belongs (strictly nearer than those after it).
+            closer = [distance < held for held, _ in nearest]
+            nearest = _inserted(nearest, closer, distance, v)
+    clips = []
+    for distance, v in nearest:
+        c = v / dr.select(dr.isfinite(distance), dr.square(distance), 1.0)
+        keep = dr.isfinite(distance)
+        clips.append(mi.Vector3f(*(dr.select(keep & dr.isfinite(axis), axis, 0.0)
+                                   for axis in c)))
+    return clips
+
+
+def _inserted(nearest, closer, distance, v):
+    """`nearest` ((distance, v) pairs, ascending) with (distance, v) put before the first
+    pair it is `closer` than, those after it shifted down one (the last one drops out)."""
+    result = [tuple(dr.select(closer[0], new, held) for new, held in
+                    zip((distance, v), nearest[0]))]
+    for i in range(1, len(nearest)):
+        here = tuple(dr.select(closer[i], new, held) for new, held in
+                     zip((distance, v), nearest[i]))
+        result.append(tuple(dr.select(closer[i - 1], shifted, kept) for shifted, kept in
+                            zip(nearest[i - 1], here)))
+    return result
 
 
 def _candidate_edges(faces, is_open, across):

@@ -12,7 +12,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .edge_clips import CLIP_ARRAYS, MAX_CLIPS, edge_clips
+from .edge_clips import CLIP_ARRAYS, clip_vectors, edge_tables
 from .parameters import FLOOR_SHARE, MIN_SURFELS_PER_SHAPE, auto_surfel_count
 from .transfers import to_device
 
@@ -484,7 +484,6 @@ class _Placement:
     triangle: np.ndarray   # (N,) uint32: a face of the stacked meshes, 0 off meshes
     sample: np.ndarray     # (2, N) float32: (b1, b2) or the Hammersley point
     area: np.ndarray       # (N,) float32
-    clips: np.ndarray      # (N, MAX_CLIPS, 3) float32: mi_pcb.edge_clips, zero off meshes
 
 
 def _place(shapes, areas, counts, is_mesh, meshes):
@@ -502,19 +501,13 @@ def _place(shapes, areas, counts, is_mesh, meshes):
     placement = _Placement(shape=shape_of_surfel,
                            triangle=np.zeros(len(shape_of_surfel), np.uint32),
                            sample=np.zeros((2, len(shape_of_surfel)), np.float32),
-                           area=np.zeros(len(shape_of_surfel), np.float32),
-                           clips=np.zeros((len(shape_of_surfel), MAX_CLIPS, 3), np.float32))
+                           area=np.zeros(len(shape_of_surfel), np.float32))
     if meshes is not None:
         at = (shape_start[mesh_shapes][mesh_of_point] + np.arange(len(mesh_of_point))
               - mesh_point_start[mesh_of_point])
         placement.triangle[at] = triangle
         placement.sample[0, at], placement.sample[1, at] = b1, b2
         placement.area[at] = mesh_area
-        placement.clips[at] = edge_clips(meshes.vertices.astype(np.float64), meshes.faces,
-                                         meshes.mesh_of_face, triangle,
-                                         placement.sample[0, at].astype(np.float64),
-                                         placement.sample[1, at].astype(np.float64),
-                                         placement.area[at].astype(np.float64))
     if len(other_shapes):
         at = np.flatnonzero(~is_mesh[shape_of_surfel])
         placement.sample[0, at], placement.sample[1, at] = hammersley(counts[other_shapes])
@@ -527,18 +520,16 @@ def _place(shapes, areas, counts, is_mesh, meshes):
 _MESH, _FLIPPED, _TEXCOORDS = 1, 2, 4
 
 
-def _mesh_surface(meshes, triangle, barycentric, kind, on_mesh):
+def _mesh_surface(meshes, tables, triangle, barycentric, kind, on_mesh):
     """Position, face normal and uv at barycentrics (b1, b2) of triangles of stacked
-    meshes (lanes on_mesh), by the operations of Mitsuba's
+    meshes (lanes on_mesh; their faces and vertices on the device in `tables`, an
+    edge_clips.EdgeTables), by the operations of Mitsuba's
     Mesh::compute_surface_interaction (the same floats), for all meshes at once."""
-    # Flat buffers, as Mitsuba's meshes hold them.
-    faces = to_device(mi.UInt32, np.ravel(meshes.faces).astype(np.uint32), 'mesh_faces')
-    vertices = to_device(mi.Float, np.ravel(meshes.vertices).astype(np.float32),
-                         'mesh_vertices')
     texcoords = to_device(mi.Float, np.ravel(meshes.texcoords).astype(np.float32),
                           'mesh_texcoords')
-    corner = dr.gather(mi.Vector3u, faces, triangle, on_mesh)
-    p0, p1, p2 = (dr.gather(mi.Point3f, vertices, vertex, on_mesh) for vertex in corner)
+    corner = dr.gather(mi.Vector3u, tables.faces, triangle, on_mesh)
+    p0, p1, p2 = (dr.gather(mi.Point3f, tables.vertices, vertex, on_mesh)
+                  for vertex in corner)
     uv0, uv1, uv2 = (dr.gather(mi.Point2f, texcoords, vertex, on_mesh) for vertex in corner)
     b1, b2 = barycentric.x, barycentric.y
     b0 = 1.0 - b1 - b2
@@ -595,12 +586,17 @@ def sample_area(scene, count):
                                     f'surfel_sample_{axis}') for axis in (0, 1)))
     on_mesh = (lane_kind & _MESH) != 0
 
+    area = to_device(mi.Float, placement.area[lane_of].astype(np.float32), 'surfel_area')
+
     # Device: one kernel for every lane.
+    clips = [dr.zeros(mi.Vector3f, len(lane_of)) for _ in CLIP_ARRAYS]
     if meshes is not None:
-        position, normal, uv = _mesh_surface(
-            meshes, to_device(mi.UInt32, placement.triangle[lane_of].astype(np.uint32),
-                               'surfel_triangle'), sample,
-            lane_kind, on_mesh)
+        tables = edge_tables(meshes.vertices, meshes.faces, meshes.mesh_of_face)
+        triangle = to_device(mi.UInt32, placement.triangle[lane_of].astype(np.uint32),
+                             'surfel_triangle')
+        position, normal, uv = _mesh_surface(meshes, tables, triangle, sample, lane_kind,
+                                             on_mesh)
+        clips = clip_vectors(tables, triangle, sample.x, sample.y, area, on_mesh)
     if not is_mesh.all():
         others = dr.reinterpret_array(mi.ShapePtr, dr.select(on_mesh, 0, shape_id))
         # Evaluated, not symbolic: a symbolic call traces every shape alive in the
@@ -617,12 +613,8 @@ def sample_area(scene, count):
             position, normal, uv = (dr.select(on_mesh, on, off) for on, off in
                                     zip((position, normal, uv), surface))
     twin = dr.arange(mi.UInt32, len(lane_of)) >= dr.opaque(mi.UInt32, surfels)
-    clips = {name: to_device(mi.Vector3f, placement.clips[lane_of, k], 'surfel_' + name)
-             for k, name in enumerate(CLIP_ARRAYS)}
     return SurfelSamples(p=position, n=dr.select(twin, -normal, normal), n_geo=normal, uv=uv,
-                         area=to_device(mi.Float, placement.area[lane_of].astype(np.float32),
-                                        'surfel_area'),
-                         shape=shape_id, **clips)
+                         area=area, shape=shape_id, **dict(zip(CLIP_ARRAYS, clips)))
 
 
 def _camera_rays(sensor, grid, frustum_scale):

@@ -3,7 +3,10 @@ brute force on meshes small enough to list their edges by hand."""
 
 import numpy as np
 
-from mi_pcb.edge_clips import CREASE_COS, edge_clips, min_distance, open_edges
+import mitsuba as mi
+
+from mi_pcb.edge_clips import (CREASE_COS, clip_vectors, edge_clips, edge_tables, min_distance,
+                               open_edges)
 
 
 def quad(z=0.0):
@@ -72,3 +75,48 @@ def test05_clips_lie_on_the_edges_a_disc_reaches():
     assert 0.025 >= min_distance() * np.sqrt(area[0] / np.pi)   # the end is near enough
     assert np.allclose(lengths[0], [1 / 0.035, 1 / 0.035, 1 / 0.025], rtol=1e-5)
     assert np.allclose(lengths[1], [1 / 0.5, 1 / 0.035, 1 / 0.035], rtol=1e-5)
+
+
+def bumpy_mesh(rng):
+    """A 6x6 grid of quads with random heights (folds beyond CREASE_COS among them), a
+    fin standing on one row, and a triangle of no area: every kind of edge."""
+    cells = 6
+    i, j = np.meshgrid(np.arange(cells + 1), np.arange(cells + 1), indexing='ij')
+    heights = rng.uniform(0.0, 0.12, i.shape)
+    vertices = np.stack([i.ravel() / cells, j.ravel() / cells, heights.ravel()], axis=1)
+    at = lambda a, b: a * (cells + 1) + b
+    faces = [(at(a, b), at(a + 1, b), at(a + 1, b + 1)) for a in range(cells)
+             for b in range(cells)] + [(at(a, b), at(a + 1, b + 1), at(a, b + 1))
+                                       for a in range(cells) for b in range(cells)]
+    fin = len(vertices)
+    vertices = np.concatenate([vertices, [[0, 0.5, 0.1], [1, 0.5, 0.1], [1, 0.5, 0.4],
+                                          [0.5, 0.5, 0.1]]])
+    faces += [(fin, fin + 1, fin + 2), (fin, fin + 3, fin + 1)]
+    return vertices.astype(np.float32), np.array(faces, np.int64)
+
+
+def test06_the_device_kernel_agrees_with_its_host_twin(variants_ad_rgb):
+    # clip_vectors (one kernel, float64) against edge_clips (numpy, float64) at random
+    # points and areas of the strip of test05 and of a bumpy mesh: the same lines, so the
+    # same vectors to float32's rounding (both round the same float64 values).
+    rng = np.random.default_rng(5)
+    strip = (np.array([[0, 0, 0], [1, 0, 0], [1, 0.07, 0], [0, 0.07, 0]], np.float32),
+             np.array([[0, 1, 2], [0, 2, 3]]))
+    for vertices, faces in (strip, bumpy_mesh(rng)):
+        count = 4000
+        mesh_of_face = np.zeros(len(faces), np.int64)
+        triangle = rng.integers(0, len(faces), count)
+        b1, b2 = rng.uniform(0, 1, (2, count))
+        b1, b2 = np.where(b1 + b2 > 1, 1 - b1, b1), np.where(b1 + b2 > 1, 1 - b2, b2)
+        b1, b2 = b1.astype(np.float32), b2.astype(np.float32)
+        area = rng.uniform(1e-4, 1e-2, count).astype(np.float32)
+        expected = edge_clips(vertices.astype(np.float64), faces, mesh_of_face, triangle,
+                              b1.astype(np.float64), b2.astype(np.float64),
+                              area.astype(np.float64))
+        tables = edge_tables(vertices, faces, mesh_of_face)
+        clips = clip_vectors(tables, mi.UInt32(triangle.astype(np.uint32)), mi.Float(b1),
+                             mi.Float(b2), mi.Float(area))
+        got = np.stack([clip.numpy().T for clip in clips], axis=1)
+        assert (expected != 0).any(axis=2).sum() > count // 4      # edges do clip
+        assert np.array_equal((got != 0).any(axis=2), (expected != 0).any(axis=2))
+        assert np.allclose(got, expected, rtol=1e-6, atol=0)
