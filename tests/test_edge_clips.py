@@ -98,7 +98,8 @@ def bumpy_mesh(rng):
 def test06_the_device_kernel_agrees_with_its_host_twin(variants_ad_rgb):
     # clip_vectors (one kernel, float64) against edge_clips (numpy, float64) at random
     # points and areas of the strip of test05 and of a bumpy mesh: the same lines, so the
-    # same vectors to float32's rounding (both round the same float64 values).
+    # same vectors to float32's rounding of each (2^-24 of the vector's length a component;
+    # the float64 sums of either, in their own order, add under 1e-12 of it): within 1e-6.
     rng = np.random.default_rng(5)
     strip = (np.array([[0, 0, 0], [1, 0, 0], [1, 0.07, 0], [0, 0.07, 0]], np.float32),
              np.array([[0, 1, 2], [0, 2, 3]]))
@@ -119,4 +120,5 @@ def test06_the_device_kernel_agrees_with_its_host_twin(variants_ad_rgb):
         got = np.stack([clip.numpy().T for clip in clips], axis=1)
         assert (expected != 0).any(axis=2).sum() > count // 4      # edges do clip
         assert np.array_equal((got != 0).any(axis=2), (expected != 0).any(axis=2))
-        assert np.allclose(got, expected, rtol=1e-6, atol=0)
+        error = np.linalg.norm(got - expected, axis=2)
+        assert np.all(error <= 1e-6 * np.linalg.norm(expected, axis=2)), error.max()

@@ -18,14 +18,14 @@ from mi_pcb.settings import BakeSettings
 #: What a bake copies: the surfels' geometry and layers down (the host builds the octree), the
 #: octree's order and node arrays up (its surfel ranges once, for the traversals and the
 #: node harmonics alike), besides the placement's inputs, made on the host (its lattice
-#: and the meshes' buffers), and the shapes' one-sidedness and opacity, which the test
-#: for surfels inside solids reads.
+#: and the meshes' buffers and edge tables; the edge clips are computed on the device), and
+#: the shapes' one-sidedness and opacity, which the test for surfels inside solids reads.
 DOWN = {'positions', 'normals', 'radii', 'layers'}
 UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'is_leaf', 'area',
       'radius_max', 'normal', 'cone_angle'}
 PLACEMENT = {'mesh_faces', 'mesh_vertices', 'mesh_texcoords', 'surfel_shape', 'surfel_kind',
              'surfel_sample_0', 'surfel_sample_1', 'surfel_triangle', 'surfel_area',
-             'surfel_clip0', 'surfel_clip1', 'surfel_clip2', 'one_sided', 'opaque'}
+             'edge_open', 'edge_across', 'one_sided', 'opaque'}
 
 
 def test01_a_bake_copies_each_array_once(variants_ad_rgb):
