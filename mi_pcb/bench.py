@@ -3,7 +3,7 @@
     python -m mi_pcb.bench bake    [-m VARIANT] [--sizes 10000,100000,1000000]
     python -m mi_pcb.bench surfels [-m VARIANT] [--res 2000] [--surfels 1000000] [--spp 1]
     python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 16]
-                                   [--max-depth 3] [--ref-spp 8192]
+                                   [--max-depth 3] [--ref-spp 8192] [--gather-spacing 4,8]
     python -m mi_pcb.bench accuracy [-m VARIANT] [--res 256] [--spp 64] [SCENE.xml ...]
     python -m mi_pcb.bench flicker [-m VARIANT] [--scene scenes/bleeding_room.xml] [--res 128]
                                    [--frames 8] [--spp 16] [--max-depth -1]
@@ -14,7 +14,8 @@ best of ``--repeats`` warm runs (kernels compiled), the first run's total beside
 with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same device.
 ``pcb``: the pcb integrator on the Cornell box: first (cold) render, warm full render
 (bake + bounces + gather, a fresh integrator), warm render with the cloud reused, relMSE
-against a path reference made on the same device, and path's spp ladder (time, relMSE)
+against a path reference made on the same device (per ``--gather-spacing`` value, if
+given), and path's spp ladder (time, relMSE)
 up to the point where it reaches pcb's error; the kernels a warm render launches with
 its cloud in hand (``dr.kernel_history``), and the gather's throughput in raster samples
 per second (2^20 warm gathers at the cloud's surfels, 2^14 on the CPU, times the
@@ -93,13 +94,8 @@ def bench_surfels(resolution, surfels, spp, repeats):
           f'{path_first * 1e3:.1f} ms first')
 
 
-def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
-    from .denoise import INSTALL_HINT, Denoiser, available
-    # Box filter: every method and the reference under the one filter OIDN needs.
-    scene = cornell_box(resolution, 'box')
-    ref_seconds, (ref, ref_noise) = timed(lambda: path_reference(scene, max_depth, ref_spp))
-    # No cloud cache: a fresh integrator bakes, so the warm full render holds the bake.
-    props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels, 'cache': ''}
+def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
+    """One pcb configuration of :func:`bench_pcb`, printed: (warm full seconds, relMSE)."""
     # First render: JIT compile + bake + bounces + gather.
     integrator = mi.load_dict(props)
     first, _ = timed(lambda: mi.render(scene, integrator=integrator, spp=spp))
@@ -113,10 +109,7 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
             full, full_timings = seconds, dict(integrator.timings)
     _, render_only = _timed_render(scene, integrator, spp, repeats)
     error = relmse(image, ref)
-    print(f'pcb, Cornell box {resolution}x{resolution} (box filter), max_depth {max_depth}, '
-          f'{spp} spp, {surfels} surfels; {mi.variant()} on {device_label()}')
-    print(f'  reference: path {ref_spp} spp, {ref_seconds:.1f} s; its own noise adds relMSE '
-          f'{ref_noise:.2e} to every error below')
+    print(f'  gather_spacing {integrator.gather_spacing}:')
     print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
     print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
     print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in full_timings.items()))
@@ -129,16 +122,34 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats):
           f'samples/s ({points / seconds / 1e6:.1f} M gathers/s, {points} gathers at the '
           'surfels)')
     print(f'  pcb relMSE                      {error:.3e}')
-    denoiser = Denoiser() if available() else None
-    if denoiser is None:
-        print(f'  path + OIDN, pcb + OIDN: left out, {INSTALL_HINT}')
-    else:
+    if denoiser is not None:
         seconds, denoised = timed(lambda: denoiser(
             scene, mi.render(scene, integrator=integrator, spp=spp, seed=5), spp))
         seconds = min(seconds, timed(lambda: denoiser(
             scene, mi.render(scene, integrator=integrator, spp=spp, seed=6), spp))[0])
         print(f'  pcb + OIDN ({denoiser.device}), cloud reused  {seconds * 1e3:9.1f} ms, '
               f'relMSE {relmse(denoised, ref):.3e}')
+    return full, error
+
+
+def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats, gather_spacings=(None,)):
+    from .denoise import INSTALL_HINT, Denoiser, available
+    # Box filter: every method and the reference under the one filter OIDN needs.
+    scene = cornell_box(resolution, 'box')
+    ref_seconds, (ref, ref_noise) = timed(lambda: path_reference(scene, max_depth, ref_spp))
+    denoiser = Denoiser() if available() else None
+    print(f'pcb, Cornell box {resolution}x{resolution} (box filter), max_depth {max_depth}, '
+          f'{spp} spp, {surfels} surfels; {mi.variant()} on {device_label()}')
+    print(f'  reference: path {ref_spp} spp, {ref_seconds:.1f} s; its own noise adds relMSE '
+          f'{ref_noise:.2e} to every error below')
+    if denoiser is None:
+        print(f'  path + OIDN, pcb + OIDN: left out, {INSTALL_HINT}')
+    # No cloud cache: a fresh integrator bakes, so the warm full render holds the bake.
+    props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels, 'cache': ''}
+    runs = [_bench_pcb_run(scene, ref, dict(props) if spacing is None else
+                           dict(props, gather_spacing=spacing), spp, repeats, denoiser)
+            for spacing in gather_spacings]
+    full, error = min(runs, key=lambda run: run[1])
     # Path at growing spp (and path + OIDN): time and error, until both reach pcb's.
     path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
     reached = None
@@ -280,6 +291,9 @@ def main(argv=None):
     pcb.add_argument('--max-depth', type=int, default=3)
     pcb.add_argument('--ref-spp', type=int, default=8192)
     pcb.add_argument('--repeats', type=int, default=3)
+    pcb.add_argument('--gather-spacing', default='',
+                     help='comma-separated gather_spacing values, one pcb run each '
+                          '(default: the parameter default)')
     accuracy = sub.add_parser('accuracy')
     accuracy.add_argument('scenes', nargs='*')
     accuracy.add_argument('--res', type=int, default=256)
@@ -305,7 +319,9 @@ def main(argv=None):
     elif args.command == 'flicker':
         bench_flicker(args.scene, args.res, args.frames, args.spp, args.max_depth, args.ref_spp)
     else:
-        bench_pcb(args.res, args.surfels, args.spp, args.max_depth, args.ref_spp, args.repeats)
+        spacings = [int(v) for v in args.gather_spacing.split(',') if v] or [None]
+        bench_pcb(args.res, args.surfels, args.spp, args.max_depth, args.ref_spp, args.repeats,
+                  spacings)
 
 
 if __name__ == '__main__':

@@ -3,7 +3,9 @@
 L_{b+1} = D + albedo / pi x G(L_b), where D is the surfels' direct light and G the
 gather (cosine lobe) with node power harmonics re-aggregated from L_b. Which element
 each raster pixel sees does not depend on radiance, so only the first bounce walks the
-octree; later ones re-integrate the recorded pixels (:func:`~mi_pcb.gather.regather`).
+octree and records what each raster pixel sees (split over several lanes a surfel where
+the surfels are few for the device: :mod:`mi_pcb.banded_record`); every bounce integrates
+that record with its radiance (:func:`~mi_pcb.gather.regather`).
 For a converged
 solution (``bounces=-1``) the iteration stops when the update is below a tolerance,
 or, once the decay ratio of successive updates is stable (stiff cases: albedo near 1),
@@ -18,7 +20,8 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .gather import gather, index_rotation, regather
+from .banded_record import record_gather
+from .gather import index_rotation, regather
 
 #: Two successive decay-ratio estimates lambda this close, relative to 1 - lambda, allow
 #: the closed-form tail: the tail factor lambda / (1 - lambda) is then known to ~1 %.
@@ -81,25 +84,20 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
     area = dr.pi * dr.square(cloud.radii)
     mirror_tint = cloud.mirror if delta_surfels and host_cloud.has_mirrors else None
     glass_ior = cloud.ior if delta_surfels and host_cloud.has_glass else None
-    tints = arrivals = None
     light, power = direct, direct_power
     previous, previous_change, ratio = None, None, None
     limit = bounces if bounces > 0 else max_bounces
     solution = BounceSolution(radiance=light, sh_power=power)
-    elements = None
+    record = None
     for bounce in range(1, limit + 1):
-        # The first bounce walks the octree and records what each pixel sees; the
-        # others re-integrate that with the new radiance.
-        if elements is None:
-            first = gather(cloud, position, normal, settings, radiance=light, sh_power=power,
-                           record=True, rotation=rotation, mirror_tint=mirror_tint,
-                           glass_ior=glass_ior)
-            gathered, elements = first.radiance, first.elements
-            tints, arrivals = first.tints, first.arrivals
-            dr.eval(gathered, elements, tints, arrivals)
-        else:
-            gathered = regather(cloud, normal, settings, elements, light, power,
-                                rotation=rotation, tints=tints, arrivals=arrivals)
+        # The first bounce walks the octree and records what each pixel sees; every
+        # bounce integrates that record with its radiance.
+        if record is None:
+            record = record_gather(cloud, position, normal, settings, rotation, mirror_tint,
+                                   glass_ior)
+            dr.eval(record.elements, record.tints, record.arrivals)
+        gathered = regather(cloud, normal, settings, record.elements, light, power,
+                            rotation=rotation, tints=record.tints, arrivals=record.arrivals)
         update = dr.zeros(mi.Color3f, cloud.surfel_count)
         dr.scatter(update, albedo * gathered * (1.0 / dr.pi), reflecting)
         new_light = direct + update
