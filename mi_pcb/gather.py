@@ -53,7 +53,7 @@ from .parameters import parameter
 from .point_cloud import SPREAD_TERMS
 from .raster import make_raster
 from .edge_clips import CLIP_ARRAYS
-from .raycast import (BACKFACE_BIAS, NO_HIT, PLANE_TOLERANCE, opaque_constant,
+from .raycast import (BACKFACE_BIAS, CENTRE_BIAS, NO_HIT, PLANE_TOLERANCE, opaque_constant,
                       raycast_brute_force, raycast_octree, within_edges)
 from .sh import SH_COEFFS, sh_basis
 
@@ -584,8 +584,11 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # ceiling hidden 1 cm behind a light panel (another layer, mi_pcb.octree) took
         # the pixels where its centroid lay nearer than the panel cap's.
         t_cap = dr.clip(dr.select(on_plane, t_s, box_near), dr.maximum(box_near, 0.0), box_far)
+        # Of overlapping discs of one plane, the one centred nearest takes the pixel (as
+        # in the exact cast: CENTRE_BIAS).
         t_hit = dr.select(is_node, t_cap,
-                          t_s + dr.select(s['e_id'] == BACK_FACE, BACKFACE_BIAS * s['e_r'], 0.0))
+                          t_s + dr.select(s['e_id'] == BACK_FACE, BACKFACE_BIAS * s['e_r'], 0.0)
+                          + CENTRE_BIAS * q2 / s['e_r'])
         win = core & (t_hit < depth.read(k, core))
         depth.write(t_hit, k, win)
         ids.write(s['e_id'], k, win)

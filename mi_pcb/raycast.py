@@ -20,6 +20,16 @@ NO_HIT = 0xFFFFFFFF
 #: Back-facing hits are pushed back by this fraction of the disc radius.
 BACKFACE_BIAS = 1e-3
 
+#: Every disc hit is pushed back by this fraction of the radius times its squared distance
+#: from the disc's centre over the radius squared: of overlapping discs of one plane,
+#: the one whose centre lies nearest takes the point (each disc then stands for about its
+#: own cell of the surface), not the one met first. The first one met took the overlaps in
+#: octree order, so a sharp shadow line kept the light of one side of it: the canyon's
+#: sunlit strip, 0.8 m tall at the top of a wall, lost 9-14 % of its light in the gathers
+#: of the wall across the street (docs/compare_cpu/session19/red_wall_gather.py).
+#: No larger than BACKFACE_BIAS: a back face never wins over the front face it lies on.
+CENTRE_BIAS = 1e-3
+
 #: A disc counts as above a gather's tangent plane when its centre rises more than this
 #: fraction of its (scaled) radius over it.
 PLANE_TOLERANCE = 1e-3
@@ -75,7 +85,7 @@ def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
     cos = dr.dot(d, n)
     t = dr.dot(p - o, n) / cos
     q = o + t * d - p
-    key = t + dr.select(cos > 0, BACKFACE_BIAS * r, 0.0)
+    key = t + dr.select(cos > 0, BACKFACE_BIAS * r, 0.0) + CENTRE_BIAS * dr.squared_norm(q) / r
     hit = active & (dr.abs(cos) > 1e-12) & (t > tmin) & (dr.squared_norm(q) <= r * r) \
         & (key < best_t)
     hit &= within_edges(q, [dr.gather(mi.Vector3f, getattr(cloud, name), j, hit)

@@ -576,3 +576,35 @@ def test16_light_near_the_horizon_is_gathered(variants_ad_rgb, height):
                    rotation=rotation).radiance.numpy()[0]
         error = 4 * g.std() / np.sqrt(count) + 0.01 * exact
         assert g.mean() == pytest.approx(exact, abs=error), (settings, g.mean(), exact)
+
+
+def test17_overlapping_discs_of_a_plane_go_to_the_nearest_centre(variants_ad_rgb):
+    # The raster's twin of test_raycast test04: lanes above a baked floor looking down at
+    # it, discs only (max_solid_angle 0), recorded. A pixel whose ray meets the floor sees
+    # the surfel centred nearest its hit point, not the first of the overlapping discs
+    # splatted (with CENTRE_BIAS 0: 89 % of them did; now all).
+    from test_raycast import floor_hits, nearest_centres
+    from mi_pcb.gather import NO_ELEMENT, device_raster, pixel_sample, raster_frame, raster_jitter
+    host, o, _, _ = floor_hits(64, seed=3)
+    count = 64
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+    settings = GatherSettings(max_solid_angle=0.0)
+    elements = gather(host.device(), o, n, settings, record=True, rotation=rotation).elements
+    # Each slot's pixel direction, as the gather samples it (lane * pixels + q).
+    raster = device_raster(settings.raster_res)
+    slot = dr.arange(mi.UInt32, count * raster.count)
+    lane, q = slot // raster.count, slot % raster.count
+    frame = raster_frame(dr.gather(mi.Vector3f, n, lane), dr.gather(mi.Float, rotation, lane))
+    local, w = pixel_sample(raster, dr.gather(mi.UInt32, raster.pixels, q),
+                            raster_jitter(dr.gather(mi.Float, rotation, lane)))
+    d = np.asarray(frame.to_world(local).numpy()).T
+    origin = np.asarray(o.numpy()).T[np.asarray(lane.numpy())]
+    down = d[:, 2] < -1e-3
+    t = np.divide(-origin[:, 2], d[:, 2], out=np.full(len(d), np.inf), where=down)
+    target = origin + np.where(down, t, 0.0)[:, None] * d
+    seen = np.asarray(elements.numpy())
+    # Pixels with weight whose ray meets the floor well inside its edges.
+    inner = (np.asarray(w.numpy()) > 0) & down & np.all(np.abs(target[:, :2]) < 0.9, axis=1)
+    assert inner.sum() > 2000 and np.all(seen[inner] != NO_ELEMENT)
+    assert np.mean(seen[inner] == nearest_centres(host, target[inner])) > 0.99

@@ -62,3 +62,39 @@ def test03_opaque_constants_are_kept_for_the_clouds_in_use_only(variants_ad_rgb)
         assert value[0] == count
     assert len(raycast._OPAQUE) == raycast.MAX_OPAQUE_CONSTANTS
     assert raycast.opaque_constant(mi.UInt32, 7)[0] == 7
+
+
+def floor_hits(count, seed):
+    """A baked floor (the unit rectangle, z = 0, normal +z) and `count` rays from above
+    it down to random points of its middle: (cloud, origins, directions, hit points)."""
+    scene = mi.load_dict({'type': 'scene', 'floor': {'type': 'rectangle'},
+                          'light': {'type': 'point', 'position': [0, 0, 3]}})
+    host = mi_pcb.bake(scene, surfels=3000, light_samples=1)
+    rng = np.random.default_rng(seed)
+    target = np.concatenate([rng.uniform(-0.8, 0.8, (count, 2)), np.zeros((count, 1))], 1)
+    o = target + np.concatenate([rng.uniform(-1, 1, (count, 2)), rng.uniform(0.3, 1, (count, 1))], 1)
+    d = (target - o) / np.linalg.norm(target - o, axis=1, keepdims=True)
+    return host, mi.Point3f(o.T.astype(np.float32)), mi.Vector3f(d.T.astype(np.float32)), target
+
+
+def nearest_centres(host, points):
+    """Index of the surfel centre nearest each point (brute force)."""
+    d = ((points[:, None, :] - host.positions[None]) ** 2).sum(-1)
+    return d.argmin(1)
+
+
+def test04_overlapping_discs_of_a_plane_go_to_the_nearest_centre(variants_ad_rgb):
+    # At radius_scale 1.5 the discs of a plane overlap: a ray meets several at one
+    # distance. The one whose centre lies nearest the hit point takes it (so each disc
+    # stands for about its own cell of the surface), whatever order the walk meets them
+    # in (measured: all 2000 rays). Taking the first one met (CENTRE_BIAS 0) gave 49.9 % of
+    # the rays to the nearest centre; a canyon's sunlit strip lost 9-14 % of its light
+    # that way.
+    host, o, d, target = floor_hits(2000, seed=2)
+    cloud = host.device()
+    for cast in (raycast_octree, raycast_brute_force):
+        hit = np.asarray(cast(cloud, o, d, 0.0, 1e30, 1.5)[1].numpy())
+        assert np.all(hit != NO_HIT)
+        # float32 distances along the ray separate centres that are this much apart only
+        # to about 1e-3 of a radius: all but ties within that.
+        assert np.mean(hit == nearest_centres(host, target)) > 0.99, cast.__name__
