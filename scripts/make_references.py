@@ -30,6 +30,7 @@ REFERENCES = {
     'bleeding_room_depth3_64': ('scenes/bleeding_room.xml', {'res': 64}, 3, 16384),
     'bleeding_room_full_64': ('scenes/bleeding_room.xml', {'res': 64}, -1, 16384),
     'sunroom_full_64': ('scenes/sunroom.xml', {'res': 64}, -1, 16384),
+    'canyon_full_64': ('scenes/canyon.xml', {'res': 64}, -1, 16384),
 }
 #: The scene suite at 256x256, max_depth 3 and -1, 32768 spp (mi-pcb compare's references).
 SUITE = ('cornell_box', 'bleeding_room', 'glossy', 'mirror_glass', 'env_constant', 'env_map',
