@@ -7,7 +7,8 @@ octree and records what each raster pixel sees (split over several lanes a surfe
 the surfels are few for the device: :mod:`mi_pcb.banded_record`); every bounce integrates
 that record with its radiance (:func:`~mi_pcb.gather.regather`).
 For a converged
-solution (``bounces=-1``) the iteration stops when the update is below a tolerance,
+solution (``bounces=-1``) the iteration stops when the update is below a tolerance
+(the area-weighted RMS of each surfel's update relative to its own light),
 or, once the decay ratio of successive updates is stable (stiff cases: albedo near 1),
 adds the geometric tail of the remaining updates in closed form:
 sum_{m>0} lambda^m Delta_b = Delta_b lambda / (1 - lambda), per RGB channel.
@@ -40,15 +41,23 @@ class BounceSolution:
     tail: bool = False          # whether the closed-form tail was added
 
 
-def _area_dots(area, pairs):
-    """Per-channel area-weighted inner products sum_i area_i a_i b_i of each pair (a, b)
-    of mi.Color3f, as a (pairs, 3) float64 host array: one kernel and one read for all
-    of them (float64 atomics; a host read per sum cost a device sync each)."""
-    sums = dr.zeros(mi.Float64, 3 * len(pairs))
-    for p, (a, b) in enumerate(pairs):
-        for c in range(3):
-            dr.scatter_reduce(dr.ReduceOp.Add, sums, mi.Float64(area * a[c] * b[c]), 3 * p + c)
-    return sums.numpy().reshape(len(pairs), 3)
+def _relative_dots(area, light, pairs):
+    """Per-channel sums over the surfels lit in that channel of area_i a_i b_i / L_i^2, for
+    each pair (a, b) of mi.Color3f, and the lit surfels' area: a (pairs + 1, 3) float64
+    host array (the area last), from one kernel and one read (float64 atomics; a host read
+    per sum cost a device sync each). Relative to each surfel's own light L, so that a
+    shaded corner's slow updates count as much as a sunlit field's, whatever their
+    brightness."""
+    sums = dr.zeros(mi.Float64, 3 * (len(pairs) + 1))
+    for c in range(3):
+        lit = light[c] > 0
+        weight = dr.select(lit, mi.Float64(area) / dr.square(mi.Float64(light[c])), 0.0)
+        for p, (a, b) in enumerate(pairs):
+            dr.scatter_reduce(dr.ReduceOp.Add, sums, weight * mi.Float64(a[c]) * mi.Float64(b[c]),
+                              3 * p + c)
+        dr.scatter_reduce(dr.ReduceOp.Add, sums, dr.select(lit, mi.Float64(area), 0.0),
+                          3 * len(pairs) + c)
+    return sums.numpy().reshape(len(pairs) + 1, 3)
 
 
 def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
@@ -85,7 +94,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
     mirror_tint = cloud.mirror if delta_surfels and host_cloud.has_mirrors else None
     glass_ior = cloud.ior if delta_surfels and host_cloud.has_glass else None
     light, power = direct, direct_power
-    previous, previous_change, ratio = None, None, None
+    previous, ratio = None, None
     limit = bounces if bounces > 0 else max_bounces
     solution = BounceSolution(radiance=light, sh_power=power)
     record = None
@@ -108,15 +117,18 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
         solution = BounceSolution(radiance=light, sh_power=power, bounces=bounce)
         if bounces > 0:
             continue
-        # The update's size, the light's, and the update against the last one (whose
-        # own size is the last bounce's `change`).
-        pairs = [(delta, delta), (light, light)] + ([] if previous is None
-                                                    else [(delta, previous)])
-        change, size, *cross = _area_dots(area, pairs)
+        # The updates relative to each surfel's light, area-weighted: this one's size, and
+        # against the last one (and the last one's size, in this bounce's weights). Sizes
+        # summed over the whole cloud's light let a sunlit field's fast convergence stop
+        # the bounces while a shaded street between two walls still gained light: the
+        # canyon's walls were 1.4 % short in red after 7 bounces, of 40.
+        pairs = [(delta, delta)] + ([] if previous is None
+                                    else [(delta, previous), (previous, previous)])
+        change, *cross, size = _relative_dots(area, light, pairs)
         if np.all(change <= (tolerance ** 2) * np.maximum(size, 1e-30)):
             break
         if previous is not None:
-            new_ratio = np.clip(cross[0] / np.maximum(previous_change, 1e-30), 0.0, MAX_RATIO)
+            new_ratio = np.clip(cross[0] / np.maximum(cross[1], 1e-30), 0.0, MAX_RATIO)
             # The tail's error is d lambda / (1 - lambda)^2 per unit update: a stability test
             # relative to lambda itself accepted lambda 0.988 for 0.989 in the cube furnace
             # (albedo 0.99: 84 instead of 93), so it is measured against 1 - lambda.
@@ -135,7 +147,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
                 solution = BounceSolution(radiance=light, sh_power=power, bounces=bounce,
                                           ratio=ratio.tolist(), tail=True)
                 break
-        previous, previous_change = delta, change
+        previous = delta
     else:
         if bounces < 0:
             _warn_no_convergence(cloud, limit, ratio)

@@ -348,10 +348,7 @@ SUITE_CAUSES = {'mirror_glass': 'light focused by glass and mirrors onto diffuse
                                 'at 256x256, 64 spp see docs/RESULTS.md',
                 'thin_blind': 'at 32x32 the blind\'s slats are under a pixel wide, so the '
                               'image mean weighs a few slat pixels heavily; at 64x64 its '
-                              'channel means are within 0.2 % of path (docs/RESULTS.md)',
-                'canyon': 'the gathers of its walls lose about 2 % of their light a bounce '
-                          '(open); converged red -2.4 % at 64x64 (docs/RESULTS.md, '
-                          '2026-12-24, second)'}
+                              'channel means are within 0.2 % of path (docs/RESULTS.md)'}
 
 
 def suite_cases(res=32):

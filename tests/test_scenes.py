@@ -152,11 +152,11 @@ def test08_canyon_matches_its_reference(variants_ad_rgb):
     # A street between a red house and a white one under a low sun (scenes/canyon.xml:
     # the sun lights only a strip at the top of the white wall; the street and the red
     # wall live on its bounces) at its defaults, 16 spp twice against its 16384-spp path
-    # reference, under the suite's bias bounds. The overlapping discs of a wall went to
-    # the first one met: the gathers across the street lost the strip's light, and the
-    # converged red read -4.27 % (squared bias 8.1e-4). With the nearest centre taking
-    # them: -2.40 % +- 0.05 % (4.4e-4). Still open: about 2 % a bounce lost in the walls'
-    # gathers (docs/RESULTS.md, 2026-12-24, second): red is expected to fail its 1 %.
+    # reference, under the suite's bias bounds. Two faults found there read -4.27 % in
+    # red (squared bias 8.1e-4): the overlapping discs of a wall went to the first one
+    # met, so the gathers across the street lost part of the strip's light (-2.40 % once
+    # mended), and the bounces stopped on the whole cloud's update, which the sunlit field
+    # around the street made small after 7 bounces (-0.77 %, 3.0e-4, once mended).
     ref = np.asarray(read_exr(os.path.join(REFERENCES, 'canyon_full_64.exr')), np.float64)
     scene = mi.load_file(os.path.join(SCENES, 'canyon.xml'))
     first, second = (np.asarray(mi.render(scene, spp=16, seed=seed), np.float64)
@@ -165,11 +165,8 @@ def test08_canyon_matches_its_reference(variants_ad_rgb):
     bias, noise = bias_and_noise(first, second, ref)
     assert bias <= BIAS_RELMSE + 4 * noise, (bias, noise)
     channel_bias, channel_noise = mean_bias_and_noise(first, second, ref)
-    within = np.abs(channel_bias) <= MEAN_BIAS + 4 * channel_noise
-    assert np.all(within[1:]), (channel_bias, channel_noise)
-    assert not within[0], 'the canyon\'s red is within the suite\'s bound: drop this xfail'
-    pytest.xfail(f'canyon red {100 * channel_bias[0]:+.2f} %: the loss in the walls\' '
-                 'gathers is open')
+    assert np.all(np.abs(channel_bias) <= MEAN_BIAS + 4 * channel_noise), \
+        (channel_bias, channel_noise)
 
 
 #: The parameters mi_pcb's tools set on any scene of scenes/ (mi_pcb.stress: res, spp,

@@ -109,13 +109,16 @@ for name, points in sets.items():
     true_gather = np.asarray(gather(device, gp, gn, settings, radiance=true_radiance,
                                     sh_power=true_power, rotation=rotation)
                              .radiance.numpy()).T / np.pi
+    true_brute = np.asarray(reference_gather(device, gp, gn, settings, radiance=true_radiance,
+                                             rotation=rotation).radiance.numpy()).T / np.pi
     print(f'{name} ({count}, {K} rays each): gather / pi against the rays\' hits, %')
     for lo, hi in bands + [(0, 16)]:
         m = (points[:, 1] >= lo) & (points[:, 1] < hi)
         row = [np.round(100 * (g[m].mean(0) / hits[m].mean(0) - 1), 1)
-               for g in (octree, brute, true_gather)]
+               for g in (octree, brute, true_gather, true_brute)]
         print(f'  y in [{lo:2d}, {hi:2d}) ({m.sum():4d}): hits {np.round(hits[m].mean(0), 4)}  '
-              f'octree {row[0]}  reference {row[1]}  octree of the true light {row[2]}',
+              f'octree {row[0]}  reference {row[1]}  of the true light: octree {row[2]} '
+              f'reference {row[3]}',
               flush=True)
 
 # The gather of the true light at the random points under other settings: which one
