@@ -7,8 +7,8 @@ octree and records what each raster pixel sees (split over several lanes a surfe
 the surfels are few for the device: :mod:`mi_pcb.banded_record`); every bounce integrates
 that record with its radiance (:func:`~mi_pcb.gather.regather`).
 For a converged
-solution (``bounces=-1``) the iteration stops when the update is below a tolerance
-(the area-weighted RMS of each surfel's update relative to its own light),
+solution (``bounces=-1``) the iteration stops when every surfel's update is within a
+tolerance of its own light,
 or, once the decay ratio of successive updates is stable (stiff cases: albedo near 1),
 adds the geometric tail of the remaining updates in closed form:
 sum_{m>0} lambda^m Delta_b = Delta_b lambda / (1 - lambda), per RGB channel.
@@ -41,23 +41,26 @@ class BounceSolution:
     tail: bool = False          # whether the closed-form tail was added
 
 
-def _relative_dots(area, light, pairs):
-    """Per-channel sums over the surfels lit in that channel of area_i a_i b_i / L_i^2, for
-    each pair (a, b) of mi.Color3f, and the lit surfels' area: a (pairs + 1, 3) float64
-    host array (the area last), from one kernel and one read (float64 atomics; a host read
-    per sum cost a device sync each). Relative to each surfel's own light L, so that a
-    shaded corner's slow updates count as much as a sunlit field's, whatever their
-    brightness."""
-    sums = dr.zeros(mi.Float64, 3 * (len(pairs) + 1))
+def _relative_updates(area, light, delta, pairs):
+    """How the update `delta` compares with each surfel's own light L, per channel over the
+    surfels lit in it: the largest |delta| / L (a (3,) host array), and for each pair (a, b)
+    of mi.Color3f the sum of area_i a_i b_i / L_i^2 (a (pairs, 3) float64 host array), from
+    one kernel (float64 sums and the maxima as the bits of non-negative floats, atomics;
+    a host read per sum cost a device sync each). Relative to each surfel's own light, so
+    that a shaded street's slow updates count, however dark it is and however small."""
+    sums = dr.zeros(mi.Float64, 3 * max(len(pairs), 1))
+    largest = dr.zeros(mi.UInt32, 3)
     for c in range(3):
         lit = light[c] > 0
         weight = dr.select(lit, mi.Float64(area) / dr.square(mi.Float64(light[c])), 0.0)
         for p, (a, b) in enumerate(pairs):
             dr.scatter_reduce(dr.ReduceOp.Add, sums, weight * mi.Float64(a[c]) * mi.Float64(b[c]),
                               3 * p + c)
-        dr.scatter_reduce(dr.ReduceOp.Add, sums, dr.select(lit, mi.Float64(area), 0.0),
-                          3 * len(pairs) + c)
-    return sums.numpy().reshape(len(pairs) + 1, 3)
+        relative = dr.select(lit, dr.abs(delta[c]) / dr.maximum(light[c], 1e-30), 0.0)
+        dr.scatter_reduce(dr.ReduceOp.Max, largest, dr.reinterpret_array(mi.UInt32, relative), c)
+    dr.eval(sums, largest)
+    return (np.asarray(dr.reinterpret_array(mi.Float, largest).numpy(), np.float64),
+            sums.numpy().reshape(-1, 3)[:len(pairs)])
 
 
 def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
@@ -117,15 +120,15 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
         solution = BounceSolution(radiance=light, sh_power=power, bounces=bounce)
         if bounces > 0:
             continue
-        # The updates relative to each surfel's light, area-weighted: this one's size, and
-        # against the last one (and the last one's size, in this bounce's weights). Sizes
-        # summed over the whole cloud's light let a sunlit field's fast convergence stop
-        # the bounces while a shaded street between two walls still gained light: the
-        # canyon's walls were 1.4 % short in red after 7 bounces, of 40.
-        pairs = [(delta, delta)] + ([] if previous is None
-                                    else [(delta, previous), (previous, previous)])
-        change, *cross, size = _relative_dots(area, light, pairs)
-        if np.all(change <= (tolerance ** 2) * np.maximum(size, 1e-30)):
+        # Converged when every surfel's update is within the tolerance of its own light.
+        # The whole cloud's update against its light let a sunlit field's fast
+        # convergence stop the bounces while a shaded street between two walls still
+        # gained light: the canyon's walls were 1.4 % short in red after 7 bounces, of 40.
+        # The decay ratio: this update against the last one, weighted alike (area over
+        # light squared: the slow regions set it once the fast ones have converged).
+        pairs = [] if previous is None else [(delta, previous), (previous, previous)]
+        largest, cross = _relative_updates(area, light, delta, pairs)
+        if np.all(largest <= tolerance):
             break
         if previous is not None:
             new_ratio = np.clip(cross[0] / np.maximum(cross[1], 1e-30), 0.0, MAX_RATIO)

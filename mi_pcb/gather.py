@@ -348,8 +348,9 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     multiple of their radius, finds open too. Not with `record` (regather re-integrates
     the cloud's light alone).
     `rows` (a :class:`RasterRows`, or None): each lane rasterizes and resolves only its
-    band of raster rows, and records them as the pixels of its `slot`; its radiance is
-    that band's part (see :mod:`mi_pcb.banded_record`, which splits gathers this way).
+    band of raster rows, and records them as the pixels of its `slot`; only that record
+    is meant (its radiance, occlusion and nearness are of the band alone, each normalised
+    over the band's own pixel weights: :mod:`mi_pcb.banded_record` integrates the record).
     """
     if record and environment is not None:
         raise ValueError('mi_pcb: gather records no environment light (record and '
@@ -457,11 +458,16 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # opened so that its discs occlude what lies behind them, as they do in the ray cast.
         cull = take_n & (below | (facing_away & small))
         if rows is not None:
-            # A node whose bounding sphere's directions miss the lane's rows holds nothing
-            # it rasterizes (one row of margin for the floor's rounding).
+            # A node whose bounding sphere, grown by its discs' rims (splatted out to
+            # disc_scale times their radius, past the bounds of the baked discs), is seen
+            # wholly outside the lane's rows holds nothing it rasterizes (one row of margin
+            # for the floor's rounding).
+            reach = radius_n + dr.gather(mi.Float, cloud.radius_max, node, take_n) * (scale - 1.0)
+            reach_sin = dr.minimum(reach / dr.maximum(dist_n, 1e-30), 1.0)
             first_row, last_row, _, _ = _cap_box(frame.to_local(nv / dr.maximum(dist_n, 1e-30)),
-                                                 spread_cos, res)
-            cull |= take_n & outside & ((last_row + 1 < rows.first) | (first_row > rows.end))
+                                                 dr.safe_sqrt(1.0 - reach_sin * reach_sin), res)
+            cull |= take_n & (dist_n > reach) & ((last_row + 1 < rows.first)
+                                                 | (first_row > rows.end))
         # Clusters carry a bias against reference_gather, bounded by tests (test_gather):
         # the node harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0
         # at grazing per unit area), and a cap stands for its node's surfels as one

@@ -213,8 +213,8 @@ PARAMETERS = (
        '(silhouettes, creases, contact shadows) and on glossy surfaces. 1: every pixel '
        'gathers.', ('pcb',), low=1),
     _p('bounce_tolerance', 'float', 1e-3, '``max_depth=-1``: update at which the surfel '
-       'bounces stop (the area-weighted RMS of each surfel\'s update relative to its own '
-       'light), or the geometric tail is added once the decay ratio of the updates is '
+       'bounces stop (every surfel\'s update within this fraction of its own light), '
+       'or the geometric tail is added once the decay ratio of the updates is '
        'stable.', ('pcb',), low=0.0, high=1.0, low_open=True),
     _p('max_bounces', 'int', 64, '``max_depth=-1``: most surfel bounces.', ('pcb',), low=1),
     _p('env_light', 'string', 'auto', 'How the environment light (``envmap``, ``constant``) '

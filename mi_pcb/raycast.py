@@ -27,8 +27,12 @@ BACKFACE_BIAS = 1e-3
 #: octree order, so a sharp shadow line kept the light of one side of it: the canyon's
 #: sunlit strip, 0.8 m tall at the top of a wall, lost 9-14 % of its light in the gathers
 #: of the wall across the street (docs/compare_cpu/session19/red_wall_gather.py).
-#: No larger than BACKFACE_BIAS: a back face never wins over the front face it lies on.
-CENTRE_BIAS = 1e-3
+#: Below BACKFACE_BIAS, so that a back face never wins over the front face it lies on.
+#: Of discs of unequal radii (camera mode), the boundary lies where q^2 / r are equal:
+#: a disc's share grows with its radius, not with its area. The key is also the distance
+#: the gathers take for nearness and for following a mirror: at most 5e-4 of a radius
+#: beyond the disc's plane, within PLANE_TOLERANCE.
+CENTRE_BIAS = 0.5 * BACKFACE_BIAS
 
 #: A disc counts as above a gather's tangent plane when its centre rises more than this
 #: fraction of its (scaled) radius over it.

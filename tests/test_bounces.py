@@ -19,12 +19,14 @@ def test01_converged_bounces_wait_for_the_shaded_street(variants_ad_rgb):
     # scenes/canyon.xml: a sunlit field of 80 m square around a street in shade whose
     # walls trade light over many bounces. Measured over the whole cloud, the updates fell
     # below the tolerance after 7 bounces while the walls still gained light: their red
-    # was 1.35-1.43 % short of 40 plain bounces. Measured relative to each surfel's own
-    # light, the bounces stop only when a surfel's update is (in RMS) within the
-    # tolerance t of its light; the updates left then sum to at most t lambda / (1 -
-    # lambda) of it, lambda <= 0.75 (the largest albedo): 3 t (or the tail adds them once
-    # the decay ratio is stable, to within its own error: smaller). Bound: 3 t on each
-    # face's area-weighted mean (measured: at most 1.7e-4, the tail added at bounce 11).
+    # was 1.35-1.43 % short of 40 plain bounces. Now the bounces stop only when every
+    # surfel's update is within the tolerance t of its own light; the updates left then
+    # sum to at most t lambda / (1 - lambda) of it, lambda <= 0.75 (the largest albedo):
+    # 3 t (or the tail adds them once the decay ratio is stable, to within its own
+    # error). Bound: 3 t on each face's area-weighted mean (measured: within 2e-4, the
+    # tail added at bounce 11). An area-weighted RMS of the relative updates, tried
+    # first, would let the street, 2 % of the cloud's area, stop with updates of
+    # t / sqrt(0.02) = 7 t.
     scene = mi.load_file(os.path.join(SCENES, 'canyon.xml'), res=8, spp=1)
     host = mi_pcb.bake(scene, surfels=5000, light_samples=4)
     tolerance = 1e-3

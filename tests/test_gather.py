@@ -582,7 +582,7 @@ def test17_overlapping_discs_of_a_plane_go_to_the_nearest_centre(variants_ad_rgb
     # The raster's twin of test_raycast test04: lanes above a baked floor looking down at
     # it, discs only (max_solid_angle 0), recorded. A pixel whose ray meets the floor sees
     # the surfel centred nearest its hit point, not the first of the overlapping discs
-    # splatted (with CENTRE_BIAS 0: 89 % of them did; now all).
+    # splatted (with CENTRE_BIAS 0: 89 % of them did; now 99.9 %, near-ties aside).
     from test_raycast import floor_hits, nearest_centres
     from mi_pcb.gather import NO_ELEMENT, device_raster, pixel_sample, raster_frame, raster_jitter
     host, o, _, _ = floor_hits(64, seed=3)

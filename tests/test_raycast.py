@@ -87,7 +87,7 @@ def test04_overlapping_discs_of_a_plane_go_to_the_nearest_centre(variants_ad_rgb
     # At radius_scale 1.5 the discs of a plane overlap: a ray meets several at one
     # distance. The one whose centre lies nearest the hit point takes it (so each disc
     # stands for about its own cell of the surface), whatever order the walk meets them
-    # in (measured: all 2000 rays). Taking the first one met (CENTRE_BIAS 0) gave 49.9 % of
+    # in (measured: 1997 of 2000 rays). Taking the first one met (CENTRE_BIAS 0) gave 49.9 % of
     # the rays to the nearest centre; a canyon's sunlit strip lost 9-14 % of its light
     # that way.
     host, o, d, target = floor_hits(2000, seed=2)
@@ -95,6 +95,6 @@ def test04_overlapping_discs_of_a_plane_go_to_the_nearest_centre(variants_ad_rgb
     for cast in (raycast_octree, raycast_brute_force):
         hit = np.asarray(cast(cloud, o, d, 0.0, 1e30, 1.5)[1].numpy())
         assert np.all(hit != NO_HIT)
-        # float32 distances along the ray separate centres that are this much apart only
-        # to about 1e-3 of a radius: all but ties within that.
+        # float32 distances along the ray separate the keys of centres nearly as near only
+        # to about 1e-7 of the distance: all but such near-ties.
         assert np.mean(hit == nearest_centres(host, target)) > 0.99, cast.__name__
