@@ -25,10 +25,11 @@ it lies within the edge.
 
 :func:`clip_vectors` computes the clips on the device, one lane a surfel, from the mesh's
 edge tables (:func:`edge_tables`, built once on the host); :func:`edge_clips` is its slow
-obvious twin on the host (numpy), which the tests hold it to. Not handled: at a reflex corner of a non-convex outline (an
-L-shaped plate), an edge's line runs on past the corner and may cut surface there; meshes
-only (Mitsuba's ``rectangle`` and ``cube`` are meshes; its ``disk`` and ``sphere`` shapes,
-and camera-mode surfels, which come from ray hits, carry no edge lines).
+obvious twin on the host (numpy), which the tests hold it to. Not handled: at a reflex
+corner of a non-convex outline (an L-shaped plate), an edge's line runs on past the
+corner and may cut surface there; meshes only (Mitsuba's ``rectangle`` and ``cube`` are
+meshes; its ``disk`` and ``sphere`` shapes, and camera-mode surfels, which come from ray
+hits, carry no edge lines).
 """
 
 import functools

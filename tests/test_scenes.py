@@ -129,15 +129,11 @@ def test05_many_lights_has_64_emitters(variants_ad_rgb):
     assert len(scene.emitters()) >= 64
 
 
-def test06_sunroom_matches_its_reference(variants_ad_rgb):
-    # A room lit by a sun patch through a window (scenes/sunroom.xml) at its defaults
-    # (64x64, 20 000 surfels, max_depth -1), 16 spp twice (seeds 0 and 1) against its
-    # 16384-spp path reference, under the suite's bias bounds (above). Its walls and
-    # ceiling are lit by the patch's bounce: with each surfel lit at its centre alone, the
-    # surfel lattice aliased the patch's straight edges (its power -4.2 % at 20 000
-    # surfels) and the image's mean read -1.78 % +- 0.07 % in red.
-    ref = np.asarray(read_exr(os.path.join(REFERENCES, 'sunroom_full_64.exr')), np.float64)
-    scene = mi.load_file(os.path.join(SCENES, 'sunroom.xml'))
+def assert_matches_64x64_reference(name):
+    """scenes/NAME.xml at its defaults (64x64), 16 spp twice (seeds 0 and 1), against its
+    16384-spp path reference NAME_full_64.exr, under the suite's bias bounds (above)."""
+    ref = np.asarray(read_exr(os.path.join(REFERENCES, f'{name}_full_64.exr')), np.float64)
+    scene = mi.load_file(os.path.join(SCENES, f'{name}.xml'))
     first, second = (np.asarray(mi.render(scene, spp=16, seed=seed), np.float64)
                      for seed in (0, 1))
     assert np.all(np.isfinite(first)) and first.min() >= 0
@@ -146,6 +142,16 @@ def test06_sunroom_matches_its_reference(variants_ad_rgb):
     channel_bias, channel_noise = mean_bias_and_noise(first, second, ref)
     assert np.all(np.abs(channel_bias) <= MEAN_BIAS + 4 * channel_noise), \
         (channel_bias, channel_noise)
+
+
+def test06_sunroom_matches_its_reference(variants_ad_rgb):
+    # A room lit by a sun patch through a window (scenes/sunroom.xml) at its defaults
+    # (64x64, 20 000 surfels, max_depth -1), 16 spp twice (seeds 0 and 1) against its
+    # 16384-spp path reference, under the suite's bias bounds (above). Its walls and
+    # ceiling are lit by the patch's bounce: with each surfel lit at its centre alone, the
+    # surfel lattice aliased the patch's straight edges (its power -4.2 % at 20 000
+    # surfels) and the image's mean read -1.78 % +- 0.07 % in red.
+    assert_matches_64x64_reference('sunroom')
 
 
 def test08_canyon_matches_its_reference(variants_ad_rgb):
@@ -156,17 +162,8 @@ def test08_canyon_matches_its_reference(variants_ad_rgb):
     # red (squared bias 8.1e-4): the overlapping discs of a wall went to the first one
     # met, so the gathers across the street lost part of the strip's light (-2.40 % once
     # mended), and the bounces stopped on the whole cloud's update, which the sunlit field
-    # around the street made small after 7 bounces (-0.77 %, 3.0e-4, once mended).
-    ref = np.asarray(read_exr(os.path.join(REFERENCES, 'canyon_full_64.exr')), np.float64)
-    scene = mi.load_file(os.path.join(SCENES, 'canyon.xml'))
-    first, second = (np.asarray(mi.render(scene, spp=16, seed=seed), np.float64)
-                     for seed in (0, 1))
-    assert np.all(np.isfinite(first)) and first.min() >= 0
-    bias, noise = bias_and_noise(first, second, ref)
-    assert bias <= BIAS_RELMSE + 4 * noise, (bias, noise)
-    channel_bias, channel_noise = mean_bias_and_noise(first, second, ref)
-    assert np.all(np.abs(channel_bias) <= MEAN_BIAS + 4 * channel_noise), \
-        (channel_bias, channel_noise)
+    # around the street made small after 7 bounces (-0.64 %, 3.0e-4, once mended).
+    assert_matches_64x64_reference('canyon')
 
 
 #: The parameters mi_pcb's tools set on any scene of scenes/ (mi_pcb.stress: res, spp,
