@@ -51,13 +51,16 @@ MAX_CONTRAST = 0.1
 #: and three pixels tall, read 0.52 where path reads 0.30, and 0.44 with a gather at
 #: every pixel, where one row of a cell lay on the slat: the slat above is 5 cm off.)
 EXTRAPOLATION = MAX_CONTRAST
-#: Rounds of gathers for the samples of a pixel that gather themselves: a pixel on a
-#: silhouette holds two surfaces, at a corner three. A gather stands in only for
+#: Gathers a pixel's samples that gather themselves may share per group (rounds, as if
+#: each gathered after the last): a pixel on a silhouette holds two surfaces, at a
+#: corner three. A gather stands in only for
 #: samples of its own surface (a normal within NORMAL_COS, on its tangent plane) and of
 #: its group (kind, diffuse or not): with one gather a pixel, sunroom's table legs (1.4
 #: pixels wide at 96x96, lit by a sunlit floor) took the dark floor's light behind them
 #: in some pixels and were dashed.
 ALONE_ROUNDS = 3
+#: No lane (a gatherer not chosen yet).
+NO_LANE = 0xFFFFFFFF
 
 
 def grid_size(width, height, spacing):
@@ -135,21 +138,66 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     return total * inv, ao * inv, cost * inv, ok
 
 
-def _first_of_slot(alone, key, spp):
-    """Per lane (`alone`: evaluated mi.Bool, `key`: evaluated mi.UInt32 per lane): whether
-    it is alone and no earlier lane of its pixel (`spp` consecutive lanes) is alone with
-    the same key."""
+def _gatherers(alone, group, p, n, spp):
+    """Per lane (`alone`, `group`, `p`, `n`: evaluated per-lane arrays, `spp` consecutive
+    lanes a pixel): the lane whose gather an alone lane takes, by ALONE_ROUNDS rounds
+    decided at once from the lanes' geometry. A pixel's alone lanes of one group, in
+    order, take the first of its gatherers that stands in for them (:func:`stands_in`);
+    a lane none of them stands in for becomes the next gatherer, and past ALONE_ROUNDS
+    gatherers takes the last one. (In rounds of gathers, one round a gatherer, that took
+    three kernel launches a round; :func:`gatherers_reference` is the slow twin.)"""
     lane = dr.arange(mi.UInt32, dr.width(alone))
+    none = dr.full(mi.UInt32, NO_LANE, dr.width(alone))
 
-    def body(j, first):
-        earlier = dr.gather(mi.Bool, alone, j, first) & \
-            (dr.gather(mi.UInt32, key, j, first) == key)
-        return j + 1, first & ~earlier
+    def body(j, mine, *chosen):
+        # Lane j of the pixel, if alone in this lane's group, takes or becomes a gatherer.
+        same = dr.gather(mi.Bool, alone, j) & (dr.gather(mi.UInt32, group, j) == group)
+        p_j, n_j = dr.gather(mi.Point3f, p, j, same), dr.gather(mi.Vector3f, n, j, same)
+        placed, source, chosen = ~same, mi.UInt32(NO_LANE), list(chosen)
+        for r in range(ALONE_ROUNDS):
+            empty = chosen[r] == NO_LANE
+            takes = ~placed & ~empty
+            if r < ALONE_ROUNDS - 1:
+                takes &= stands_in(dr.gather(mi.Point3f, p, chosen[r], takes),
+                                   dr.gather(mi.Vector3f, n, chosen[r], takes), p_j, n_j)
+            becomes = ~placed & empty
+            source = dr.select(takes, chosen[r], dr.select(becomes, j, source))
+            chosen[r] = dr.select(becomes, j, chosen[r])
+            placed |= takes | becomes
+        mine = dr.select(j == lane, source, mine)
+        return (j + 1, mine, *chosen)
 
-    _, first = dr.while_loop(state=(lane - lane % spp, mi.Bool(alone)),
-                             cond=lambda j, first: first & (j < lane), body=body,
-                             labels=('j', 'first'), label='mi_pcb.first_of_slot')
-    return first
+    state = dr.while_loop(
+        state=(lane - lane % spp, none, *(mi.UInt32(none) for _ in range(ALONE_ROUNDS))),
+        cond=lambda j, mine, *chosen: alone & (j <= lane), body=body,
+        labels=('j', 'mine') + tuple(f'chosen{r}' for r in range(ALONE_ROUNDS)),
+        label='mi_pcb.gatherers')
+    return state[1]
+
+
+def gatherers_reference(alone, group, p, n, spp):
+    """:func:`_gatherers` with numpy, one pixel and one lane at a time (the slow twin)."""
+    import numpy as np
+    alone, group = np.array(alone), np.array(group)
+    p, n = np.array(p).T, np.array(n).T
+    source = np.full(len(alone), NO_LANE, dtype=np.uint32)
+    for first in range(0, len(alone), spp):
+        chosen = {}
+        for j in range(first, first + spp):
+            if not alone[j]:
+                continue
+            gatherers = chosen.setdefault(int(group[j]), [])
+            for r, q in enumerate(gatherers):
+                offset = p[j] - p[q]
+                last = r == ALONE_ROUNDS - 1
+                if last or (np.dot(n[j], n[q]) > NORMAL_COS and abs(np.dot(offset, n[q]))
+                            <= PLANE_TOLERANCE * np.linalg.norm(offset) + 1e-7):
+                    source[j] = q
+                    break
+            else:
+                gatherers.append(j)
+                source[j] = j
+    return source
 
 
 def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=None,
@@ -208,8 +256,8 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     # or light weighted by a BSDF).
     group = mi.UInt32(diffuse) if kind is None else mi.UInt32(diffuse) * 2 + mi.UInt32(kind)
     dr.eval(alone, group, n)
-    own_light, own_ao, own_cost = alone_gathers(si, n, alone, spp, width * height, diffuse,
-                                                group, kind, gather_at)
+    own_light, own_ao, own_cost = alone_gathers(si, n, alone, spp, diffuse, group, kind,
+                                                gather_at)
 
     # 3. Irradiance (interpolated, or the pixel's own) times the lane's own albedo; a
     #    glossy lane's own gather is weighted by its BSDF already.
@@ -253,52 +301,35 @@ def _pooled(grid, samples):
     return pooled
 
 
-def alone_gathers(si, n, alone, spp, pixels, diffuse, group, kind, gather_at):
+def alone_gathers(si, n, alone, spp, diffuse, group, kind, gather_at):
     """(light, ao, cost) per lane of the lanes `alone` (zero elsewhere), with arrival
-    normals `n`: the gather of the first lane of their slot (pixel and `group`, evaluated
-    mi.UInt32 per lane: kind and diffuse or not) where it stands in for them
-    (:func:`stands_in`), else of the first lane left in a next round, for at most
-    ALONE_ROUNDS rounds; the lanes left then take the last round's (of their group
-    still). Diffuse lanes get irradiance (the cosine lobe of albedo 1), the others their
-    gatherer's BSDF-weighted gather. `alone`, `n` and `group` are evaluated."""
+    normals `n`: the gather of the lane :func:`_gatherers` names (one of its pixel and
+    `group`, evaluated mi.UInt32 per lane: kind and diffuse or not), every gather of the
+    render's alone lanes in one launch. Diffuse lanes get irradiance (the cosine lobe of
+    albedo 1), the others their gatherer's BSDF-weighted gather. `alone`, `n` and
+    `group` are evaluated."""
     lanes = dr.width(alone)
-
-    def slot_of(lane, lane_group):
-        return lane // spp + lane_group * pixels
-
-    slot = slot_of(dr.arange(mi.UInt32, lanes), group)
-    slots = pixels * (2 if kind is None else 4)
-    light = dr.zeros(mi.Color3f, lanes)
-    ao, cost = dr.zeros(mi.Float, lanes), dr.zeros(mi.Float, lanes)
-    left = mi.Bool(alone)
-    rounds = ALONE_ROUNDS if spp > 1 else 1     # one lane a pixel: each gathers for itself
-    for last in [False] * (rounds - 1) + [True]:
-        # The first lane left of each slot gathers for it, compacted straight from the
-        # lanes (a block reduction to the slots took two launches more).
-        own_lane = dr.compress(_first_of_slot(left, group, spp) if spp > 1 else left)
-        if dr.width(own_lane) == 0:
-            break
-        own_kind = None if kind is None else dr.gather(mi.Bool, kind, own_lane)
-        r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True,
-                      dr.gather(mi.Bool, diffuse, own_lane), own_kind)
-        # Each slot keeps the index of its gather (left unset elsewhere: only the lanes
-        # left read it, from their own slots).
-        gatherer = dr.empty(mi.UInt32, slots)
-        dr.scatter(gatherer, dr.arange(mi.UInt32, dr.width(own_lane)),
-                   slot_of(own_lane, dr.gather(mi.UInt32, group, own_lane)))
-        own_light, own_ao, own_cost = r.radiance, 1.0 - r.occlusion, mi.Float(r.cost)
-        dr.eval(gatherer, own_light, own_ao, own_cost)
-        # The lanes left take it where it stands in for them (its own lane always).
-        j = dr.gather(mi.UInt32, gatherer, slot, left)
-        takes = mi.Bool(left)
-        if not last:
-            q = dr.gather(mi.UInt32, own_lane, j, left)
-            takes &= stands_in(dr.gather(mi.Point3f, si.p, q, left),
-                               dr.gather(mi.Vector3f, n, q, left), si.p, n)
-        light = dr.select(takes, dr.gather(mi.Color3f, own_light, j, takes), light)
-        ao = dr.select(takes, dr.gather(mi.Float, own_ao, j, takes), ao)
-        cost = dr.select(takes, dr.gather(mi.Float, own_cost, j, takes), cost)
-        left &= ~takes
-        if not last:    # the last round's choices join the caller's kernel
-            dr.eval(left, light, ao, cost)
-    return light, ao, cost
+    lane = dr.arange(mi.UInt32, lanes)
+    # With one lane a pixel each alone lane gathers for itself.
+    if spp == 1:
+        source, gathers = lane, alone
+    else:
+        source = _gatherers(alone, group, si.p, n, spp)
+        gathers = alone & (source == lane)
+        dr.eval(source, gathers)
+    own_lane = dr.compress(gathers)
+    if dr.width(own_lane) == 0:
+        return dr.zeros(mi.Color3f, lanes), dr.zeros(mi.Float, lanes), dr.zeros(mi.Float, lanes)
+    own_kind = None if kind is None else dr.gather(mi.Bool, kind, own_lane)
+    r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True,
+                  dr.gather(mi.Bool, diffuse, own_lane), own_kind)
+    # Each gatherer lane keeps the index of its gather (left unset elsewhere: only the
+    # alone lanes read it, at their gatherers).
+    index = dr.empty(mi.UInt32, lanes)
+    dr.scatter(index, dr.arange(mi.UInt32, dr.width(own_lane)), own_lane)
+    own_light, own_ao, own_cost = r.radiance, 1.0 - r.occlusion, mi.Float(r.cost)
+    dr.eval(index, own_light, own_ao, own_cost)
+    # The alone lanes take their gatherer's (this joins the caller's kernel).
+    j = dr.gather(mi.UInt32, index, source, alone)
+    return (dr.gather(mi.Color3f, own_light, j, alone), dr.gather(mi.Float, own_ao, j, alone),
+            dr.gather(mi.Float, own_cost, j, alone))

@@ -189,33 +189,31 @@ def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variants_ad_rgb, 
 
 @pytest.mark.parametrize('scene_name, spp, gather_samples, gather_spacing, extra_kernels, '
                          'extra_launches',
-                         [('cornell', 4, 4, 1, 0, 0), ('cornell', 4, 1, 1, 10, 16),
-                          ('cornell', 4, 1, 4, 10, 16), ('cornell', 1, 1, 4, 4, 7),
-                          ('env_map', 4, 1, 1, 11, 18), ('env_map', 4, 1, 4, 11, 18)])
+                         [('cornell', 4, 4, 1, 0, 0), ('cornell', 4, 1, 1, 5, 8),
+                          ('cornell', 4, 1, 4, 5, 8), ('cornell', 1, 1, 4, 4, 7),
+                          ('env_map', 4, 1, 1, 5, 8), ('env_map', 4, 1, 4, 5, 8)])
 def test10_kernel_launches(variants_ad_rgb, scene_name, spp, gather_samples, gather_spacing,
                            extra_kernels, extra_launches):
     # With its cloud in hand, a render compiles what path's does (one kernel for the
     # samples, one to develop the film) and, when not every sample gathers, a grid of
     # gathers (every pixel with gather_spacing 1): the per-lane state, the grid's
     # gathers, the interpolation (deciding which samples gather themselves) and their
-    # own gathers. With one sample per pixel that is all. With several, the samples of a
-    # pixel that gather themselves do so in rounds (ALONE_ROUNDS, 3): each picks the
-    # first of each pixel's samples left (a kernel), gathers there, and but in the last
-    # round gives that gather to the samples it stands in for (a kernel). The Cornell
-    # box at 32x32 runs two rounds and a third's pick that finds no sample left; env_map
-    # runs three. Nothing is evaluated once per field of an interaction.
+    # own gathers. With several samples a pixel, one kernel more: it decides which of a
+    # pixel's samples that gather themselves gather for the others (all of
+    # ALONE_ROUNDS' rounds at once, from the samples' geometry), so that every own
+    # gather of the render runs in one launch. Nothing is evaluated once per field of
+    # an interaction.
     # Launches of every kind (memsets, vcall data 'Aggregate's, compactions, block
     # reductions), against path's own (its memsets, one Aggregate, the film's block
     # reduction): no memset of pcb's own (opaque sizes are made once, not per gather), and
     # an Aggregate only before kernels that call BSDFs (the BSDF facts that decide how a
     # lane gathers are evaluated with the per-lane state): the per-lane state
-    # (Aggregate + JIT), the grid's gathers and the interpolation (JIT each), then per
-    # round a Compress and its gathers (Aggregate + JIT), with spp > 1 its pick (JIT) and
-    # but in the last its hand-out (JIT).
-    # At commit c066293 (llvm) these were 3, 6, 17, 17, 25 and 20 more than path's 12
-    # (the environment's shared gathers with 13 more JIT kernels, its gather run 4 times);
-    # before the rounds (one gather a pixel for its samples on any surface), 2, 5, 4, 4
-    # and 5 more kernels.
+    # (Aggregate + JIT), the grid's gathers and the interpolation (JIT each), with spp > 1
+    # the choice of gatherers (JIT), a Compress and the own gathers (Aggregate + JIT).
+    # Before the choice was made at once (c3055f6's code, llvm) these were 10, 10, 4, 11
+    # and 11 more kernels and 16, 16, 7, 18 and 18 more launches than path's 12 (a round
+    # of gathers each of ALONE_ROUNDS, with a kernel to pick each round's gatherers and
+    # one to hand their gathers out); at commit c066293, 3, 6, 17, 17, 25 and 20 more.
     if scene_name == 'cornell':
         scene = cornell_box(32)
     else:
@@ -470,11 +468,11 @@ def test16_samples_that_gather_alone_share_within_their_surface_and_group(varian
     # One pixel of six samples that gather alone: on planes A, B, C, A (again), D, all
     # diffuse, and a glossy one on a plane of its own. A stand-in gather marks what it
     # returns: 1 + x of the gatherer for irradiance (diffuse), 0.1 + x for a glossy
-    # gather. Round 1 gathers at A's and the glossy sample's first, round 2 at B, round 3
-    # (the last) at C, for C and for D, which is left: ALONE_ROUNDS is 3. The second
-    # sample on A shares A's gather; the glossy sample takes its own whatever the round
-    # (a glossy sample took a diffuse neighbour's irradiance in the last round before
-    # 658c035).
+    # gather. The gatherers, as in rounds: A's first and the glossy sample (round 1), B
+    # (round 2) and C (round 3, the last), for C and for D, which is left: ALONE_ROUNDS
+    # is 3. The second sample on A shares A's gather; the glossy sample takes its own
+    # whatever the round (a glossy sample took a diffuse neighbour's irradiance in the
+    # last round before 658c035). All four gather in one launch.
     from mi_pcb import sparse_gather
     assert sparse_gather.ALONE_ROUNDS == 3
     x = [0.0, 0.1, 0.2, 0.03, 0.4, 0.5]
@@ -495,7 +493,35 @@ def test16_samples_that_gather_alone_share_within_their_surface_and_group(varian
         level = dr.select(unit, 1.0, 0.1) + s.p.x
         return stand_in_result(mi.Color3f(level), True)
 
-    light, _, _ = sparse_gather.alone_gathers(si, n, alone, 6, 1, diffuse, group, None,
+    light, _, _ = sparse_gather.alone_gathers(si, n, alone, 6, diffuse, group, None,
                                               gather_at)
-    assert widths == [2, 1, 1]
+    assert widths == [4]       # every gather in one launch
     assert np.allclose(np.array(light)[0], [1.0, 1.1, 1.2, 1.0, 1.2, 0.6], atol=1e-6)
+
+
+@pytest.mark.parametrize('spp', [2, 5, 16])
+def test17_gatherers_match_their_slow_twin(variants_ad_rgb, spp):
+    # The choice of the samples that gather for a pixel's others (sparse_gather._gatherers,
+    # one kernel) equals gatherers_reference (numpy, one sample at a time) exactly, on
+    # random pixels: samples alone or not, in two groups, on four planes through one
+    # point (normals 0, 10, 60 and 90 degrees apart: some stand in for each other, some
+    # not) with offsets on and off their planes; 16 samples hold more surfaces than
+    # ALONE_ROUNDS gatherers. Every alone sample takes a gatherer of its own pixel and
+    # group, alone itself, and one that gathers for itself.
+    from mi_pcb import sparse_gather
+    rng = np.random.default_rng(spp)
+    lanes = 64 * spp
+    angle = np.radians(rng.choice([0.0, 10.0, 60.0, 90.0], lanes))
+    n = np.stack([np.sin(angle), np.zeros(lanes), np.cos(angle)])
+    p = rng.normal(size=(3, lanes)) * rng.choice([0.0, 1.0], (3, lanes))
+    alone = rng.random(lanes) < 0.7
+    group = rng.integers(0, 2, lanes).astype(np.uint32)
+    args = (mi.Bool(alone), mi.UInt32(group), mi.Point3f(p), mi.Vector3f(n))
+    source = np.array(sparse_gather._gatherers(*args, spp))
+    expected = sparse_gather.gatherers_reference(*args, spp)
+    assert np.array_equal(source[alone], expected[alone])
+    lane = np.flatnonzero(alone)
+    assert np.all(source[lane] // spp == lane // spp)
+    assert np.all(alone[source[lane]]) and np.all(group[source[lane]] == group[lane])
+    assert np.all(source[source[lane]] == source[lane])
+    assert len(np.unique(source[lane])) > lanes // spp   # some pixels gather more than once
