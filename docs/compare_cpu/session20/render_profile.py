@@ -1,0 +1,52 @@
+"""Where a warm pcb render's time goes, kernel by kernel (Cornell box, box filter, max_depth
+-1, its cloud in hand): each launch's type, width, execution time and the pcb loops its
+code holds (their labels: mi_pcb.gather, mi_pcb.gatherers, ...), against the wall
+clock. The widths of the two gather launches are the grid's gathers and those of the
+samples that gather themselves. (The bounces' solve: docs/compare_cpu/session19/bounce_profile.py.)
+
+    python docs/compare_cpu/session20/render_profile.py [-m cuda_ad_rgb] [--res 512] [--spp 4]
+        [--surfels 20000] [--gather-spacing 4]
+"""
+import argparse
+import re
+import time
+
+import mi_pcb  # noqa: F401  (registers the plugins)
+import drjit as dr
+import mitsuba as mi
+
+parser = argparse.ArgumentParser()
+parser.add_argument('-m', '--variant', default='llvm_ad_rgb')
+parser.add_argument('--res', type=int, default=128)
+parser.add_argument('--spp', type=int, default=4)
+parser.add_argument('--surfels', type=int, default=20000)
+parser.add_argument('--gather-spacing', type=int, default=4)
+parser.add_argument('--repeats', type=int, default=3)
+args = parser.parse_args()
+mi.set_variant(args.variant)
+from mi_pcb.bench import cornell_box  # noqa: E402
+
+scene = cornell_box(args.res, 'box')
+integrator = mi.load_dict({'type': 'pcb', 'max_depth': -1, 'surfels': args.surfels,
+                           'gather_spacing': args.gather_spacing, 'cache': ''})
+dr.eval(mi.render(scene, integrator=integrator, spp=args.spp))     # bake, compile
+dr.sync_thread()
+for repeat in range(args.repeats):
+    dr.kernel_history()     # clears it
+    with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+        start = time.perf_counter()
+        image = mi.render(scene, integrator=integrator, spp=args.spp, seed=repeat + 1)
+        dr.eval(image)
+        dr.sync_thread()
+        wall = time.perf_counter() - start
+        history = dr.kernel_history()
+    execution = sum(h.get('execution_time', 0.0) for h in history)
+    print(f'{mi.variant()} {args.res}x{args.res}, {args.spp} spp, gather_spacing '
+          f'{args.gather_spacing}: wall {wall * 1e3:.1f} ms, {len(history)} launches, '
+          f'execution {execution:.1f} ms')
+    if repeat == args.repeats - 1:
+        for h in history:
+            ir = h['ir'].getvalue() if 'ir' in h and hasattr(h['ir'], 'getvalue') else ''
+            loops = sorted(set(re.findall(r'mi_pcb\.[a-z_]+', ir)))
+            print(f"    {str(h['type']).split('.')[-1]:12s} {h.get('size', 0):9d} lanes "
+                  f"{h.get('execution_time', 0.0):8.2f} ms  {' '.join(loops)}")
