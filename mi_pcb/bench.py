@@ -2,7 +2,7 @@
 
     python -m mi_pcb.bench bake    [-m VARIANT] [--sizes 10000,100000,1000000]
     python -m mi_pcb.bench surfels [-m VARIANT] [--res 2000] [--surfels 1000000] [--spp 1]
-    python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 16]
+    python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 1,4]
                                    [--max-depth 3] [--ref-spp 8192] [--gather-spacing 4,8]
     python -m mi_pcb.bench accuracy [-m VARIANT] [--res 256] [--spp 64] [SCENE.xml ...]
     python -m mi_pcb.bench flicker [-m VARIANT] [--scene scenes/bleeding_room.xml] [--res 128]
@@ -14,13 +14,15 @@ best of ``--repeats`` warm runs (kernels compiled), the first run's total beside
 with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same device.
 ``pcb``: the pcb integrator on the Cornell box: first (cold) render, warm full render
 (bake + bounces + gather, a fresh integrator), warm render with the cloud reused, relMSE
-against a path reference made on the same device (per ``--gather-spacing`` value, if
-given), and path's spp ladder (time, relMSE)
-up to the point where it reaches pcb's error; the kernels a warm render launches with
+against a path reference made on the same device (per ``--gather-spacing`` and
+``--spp`` value), and path's spp ladder (time, relMSE) up to the point where it reaches
+pcb's lowest error; the kernels a warm render launches with
 its cloud in hand (``dr.kernel_history``), and the gather's throughput in raster samples
 per second (2^20 warm gathers at the cloud's surfels, 2^14 on the CPU, times the
 raster's pixels); with ``pyoidn``, pcb + OIDN and path + OIDN beside them (denoise and
-guide time included). Every render and the reference use a box pixel filter (OIDN
+guide time included; the ladder goes on until path + OIDN takes longer than every pcb +
+OIDN run with its bake), and each pcb + OIDN run with its bake against path + OIDN's
+error at that time (log-log between its runs). Every render and the reference use a box pixel filter (OIDN
 needs one).
 ``accuracy``: every suite scene (or the scenes given) at default settings against its
 stored reference (``reference_renders/NAME_{depth3,full}_RES.exr``), at max_depth 3 and
@@ -95,7 +97,9 @@ def bench_surfels(resolution, surfels, spp, repeats):
 
 
 def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
-    """One pcb configuration of :func:`bench_pcb`, printed: (warm full seconds, relMSE)."""
+    """One pcb configuration of :func:`bench_pcb`, printed: a dict of its warm full
+    seconds and relMSE, and with `denoiser` pcb + OIDN's seconds (bake included) and
+    relMSE."""
     # First render: JIT compile + bake + bounces + gather.
     integrator = mi.load_dict(props)
     first, _ = timed(lambda: mi.render(scene, integrator=integrator, spp=spp))
@@ -109,7 +113,7 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
             full, full_timings = seconds, dict(integrator.timings)
     _, render_only = _timed_render(scene, integrator, spp, repeats)
     error = relmse(image, ref)
-    print(f'  gather_spacing {integrator.gather_spacing}:')
+    print(f'  gather_spacing {integrator.gather_spacing}, {spp} spp:')
     print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
     print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
     print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in full_timings.items()))
@@ -122,24 +126,39 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
           f'samples/s ({points / seconds / 1e6:.1f} M gathers/s, {points} gathers at the '
           'surfels)')
     print(f'  pcb relMSE                      {error:.3e}')
+    run = dict(spacing=integrator.gather_spacing, spp=spp, full=full, error=error)
     if denoiser is not None:
-        seconds, denoised = timed(lambda: denoiser(
-            scene, mi.render(scene, integrator=integrator, spp=spp, seed=5), spp))
-        seconds = min(seconds, timed(lambda: denoiser(
-            scene, mi.render(scene, integrator=integrator, spp=spp, seed=6), spp))[0])
-        print(f'  pcb + OIDN ({denoiser.device}), cloud reused  {seconds * 1e3:9.1f} ms, '
-              f'relMSE {relmse(denoised, ref):.3e}')
-    return full, error
+        seconds = min(timed(lambda: denoiser(
+            scene, mi.render(scene, integrator=integrator, spp=spp, seed=5 + k), spp))[0]
+            for k in range(2))
+        denoised = denoiser(scene, mi.render(scene, integrator=integrator, spp=spp, seed=7),
+                            spp)
+        # Bake included: the warm full render plus what denoising adds to a render.
+        run.update(oidn_full=full + seconds - render_only, oidn_error=relmse(denoised, ref))
+        print(f'  pcb + OIDN ({denoiser.device}), cloud reused  {seconds * 1e3:9.1f} ms; '
+              f'bake included {run["oidn_full"] * 1e3:.1f} ms, relMSE {run["oidn_error"]:.3e}')
+    return run
 
 
-def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats, gather_spacings=(None,)):
+def at_time(curve, seconds):
+    """The error of a (seconds, error) curve at `seconds`, interpolated log-log between
+    its runs (None outside them)."""
+    curve = sorted(curve)
+    for (t0, e0), (t1, e1) in zip(curve, curve[1:]):
+        if t0 <= seconds <= t1:
+            w = 0.0 if t1 == t0 else np.log(seconds / t0) / np.log(t1 / t0)
+            return float(np.exp((1 - w) * np.log(e0) + w * np.log(e1)))
+    return None
+
+
+def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spacings=(None,)):
     from .denoise import INSTALL_HINT, Denoiser, available
     # Box filter: every method and the reference under the one filter OIDN needs.
     scene = cornell_box(resolution, 'box')
     ref_seconds, (ref, ref_noise) = timed(lambda: path_reference(scene, max_depth, ref_spp))
     denoiser = Denoiser() if available() else None
     print(f'pcb, Cornell box {resolution}x{resolution} (box filter), max_depth {max_depth}, '
-          f'{spp} spp, {surfels} surfels; {mi.variant()} on {device_label()}')
+          f'{surfels} surfels; {mi.variant()} on {device_label()}')
     print(f'  reference: path {ref_spp} spp, {ref_seconds:.1f} s; its own noise adds relMSE '
           f'{ref_noise:.2e} to every error below')
     if denoiser is None:
@@ -148,32 +167,45 @@ def bench_pcb(resolution, surfels, spp, max_depth, ref_spp, repeats, gather_spac
     props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels, 'cache': ''}
     runs = [_bench_pcb_run(scene, ref, dict(props) if spacing is None else
                            dict(props, gather_spacing=spacing), spp, repeats, denoiser)
-            for spacing in gather_spacings]
-    full, error = min(runs, key=lambda run: run[1])
-    # Path at growing spp (and path + OIDN): time and error, until both reach pcb's.
+            for spacing in gather_spacings for spp in spps]
+    best = min(runs, key=lambda run: run['error'])
+    longest = max(run.get('oidn_full', 0.0) for run in runs)
+    # Path at growing spp (and path + OIDN): time and error, until path reaches pcb's
+    # lowest error and path + OIDN has run past every pcb + OIDN time.
     path = mi.load_dict({'type': 'path', 'max_depth': max_depth})
-    reached = None
+    reached, oidn_curve = None, []
     print(f"  {'path spp':>10} {'warm ms':>10} {'relMSE':>10} {'+OIDN ms':>10} {'relMSE':>10}")
     for path_spp in (1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024):
         _, seconds = _timed_render(scene, path, path_spp, repeats)
         path_image = mi.render(scene, integrator=path, spp=path_spp, seed=77)
         path_error = relmse(path_image, ref)
         line = f'  {path_spp:>10} {seconds * 1e3:>10.1f} {path_error:>10.3e}'
+        oidn_seconds = 0.0
         if denoiser is not None:
             oidn_seconds = min(timed(lambda: denoiser(scene, mi.render(
                 scene, integrator=path, spp=path_spp, seed=78 + k), path_spp))[0]
                 for k in range(repeats))
-            oidn_error = relmse(denoiser(scene, path_image, path_spp), ref)
-            line += f' {oidn_seconds * 1e3:>10.1f} {oidn_error:>10.3e}'
+            oidn_curve.append((oidn_seconds, relmse(denoiser(scene, path_image, path_spp), ref)))
+            line += f' {oidn_seconds * 1e3:>10.1f} {oidn_curve[-1][1]:>10.3e}'
         print(line, flush=True)
-        if path_error <= error:
+        if path_error <= best['error'] and reached is None:
             reached = (path_spp, seconds)
+        if reached and oidn_seconds >= longest:
             break
     if reached:
         print(f'  path reaches pcb relMSE at {reached[0]} spp in {reached[1] * 1e3:.1f} ms '
-              f'(pcb warm full {full * 1e3:.1f} ms: ratio path/pcb {reached[1] / full:.2f})')
+              f'(pcb warm full {best["full"] * 1e3:.1f} ms: ratio path/pcb '
+              f'{reached[1] / best["full"]:.2f})')
     else:
         print('  path does not reach pcb relMSE within 1024 spp')
+    # pcb + OIDN, bake included, against path + OIDN's curve at the same time.
+    for run in runs if denoiser is not None else ():
+        peer = at_time(oidn_curve, run['oidn_full'])
+        verdict = 'outside path + OIDN\'s runs' if peer is None else \
+            f"path + OIDN there {peer:.3e}: {'below' if run['oidn_error'] < peer else 'above'}" \
+            f" by {max(peer, run['oidn_error']) / min(peer, run['oidn_error']):.2f}x"
+        print(f"  pcb + OIDN, gather_spacing {run['spacing']}, {run['spp']} spp: "
+              f"{run['oidn_full'] * 1e3:.1f} ms bake included, {run['oidn_error']:.3e}; {verdict}")
 
 
 def _gather_throughput(integrator, repeats):
@@ -287,7 +319,8 @@ def main(argv=None):
     pcb = sub.add_parser('pcb')
     pcb.add_argument('--res', type=int, default=512)
     pcb.add_argument('--surfels', type=int, default=200_000)
-    pcb.add_argument('--spp', type=int, default=16)
+    pcb.add_argument('--spp', default='16', help='comma-separated spp values, one pcb run '
+                                                 'each (per gather_spacing)')
     pcb.add_argument('--max-depth', type=int, default=3)
     pcb.add_argument('--ref-spp', type=int, default=8192)
     pcb.add_argument('--repeats', type=int, default=3)
@@ -320,8 +353,8 @@ def main(argv=None):
         bench_flicker(args.scene, args.res, args.frames, args.spp, args.max_depth, args.ref_spp)
     else:
         spacings = [int(v) for v in args.gather_spacing.split(',') if v] or [None]
-        bench_pcb(args.res, args.surfels, args.spp, args.max_depth, args.ref_spp, args.repeats,
-                  spacings)
+        bench_pcb(args.res, args.surfels, [int(v) for v in args.spp.split(',') if v],
+                  args.max_depth, args.ref_spp, args.repeats, spacings)
 
 
 if __name__ == '__main__':
