@@ -4,6 +4,7 @@
     python -m mi_pcb.bench surfels [-m VARIANT] [--res 2000] [--surfels 1000000] [--spp 1]
     python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 1,4]
                                    [--max-depth 3] [--ref-spp 8192] [--gather-spacing 4,8]
+                                   [--emitter-samples 1,4]
     python -m mi_pcb.bench accuracy [-m VARIANT] [--res 256] [--spp 64] [SCENE.xml ...]
     python -m mi_pcb.bench flicker [-m VARIANT] [--scene scenes/bleeding_room.xml] [--res 128]
                                    [--frames 8] [--spp 16] [--max-depth -1]
@@ -14,8 +15,8 @@ best of ``--repeats`` warm runs (kernels compiled), the first run's total beside
 with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same device.
 ``pcb``: the pcb integrator on the Cornell box: first (cold) render, warm full render
 (bake + bounces + gather, a fresh integrator), warm render with the cloud reused, relMSE
-against a path reference made on the same device (per ``--gather-spacing`` and
-``--spp`` value), and path's spp ladder (time, relMSE) up to the point where it reaches
+against a path reference made on the same device (per ``--gather-spacing``,
+``--emitter-samples`` and ``--spp`` value), and path's spp ladder (time, relMSE) up to the point where it reaches
 pcb's lowest error; the kernels a warm render launches with
 its cloud in hand (``dr.kernel_history``), and the gather's throughput in raster samples
 per second (2^20 warm gathers at the cloud's surfels, 2^14 on the CPU, times the
@@ -113,7 +114,8 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
             full, full_timings = seconds, dict(integrator.timings)
     _, render_only = _timed_render(scene, integrator, spp, repeats)
     error = relmse(image, ref)
-    print(f'  gather_spacing {integrator.gather_spacing}, {spp} spp:')
+    print(f'  gather_spacing {integrator.gather_spacing}, emitter_samples '
+          f'{integrator.emitter_samples}, {spp} spp:')
     print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
     print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
     print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in full_timings.items()))
@@ -126,7 +128,8 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
           f'samples/s ({points / seconds / 1e6:.1f} M gathers/s, {points} gathers at the '
           'surfels)')
     print(f'  pcb relMSE                      {error:.3e}')
-    run = dict(spacing=integrator.gather_spacing, spp=spp, full=full, error=error)
+    run = dict(name=f'gather_spacing {integrator.gather_spacing}, emitter_samples '
+               f'{integrator.emitter_samples}, {spp} spp', full=full, error=error)
     if denoiser is not None:
         seconds = min(timed(lambda: denoiser(
             scene, mi.render(scene, integrator=integrator, spp=spp, seed=5 + k), spp))[0]
@@ -151,7 +154,8 @@ def at_time(curve, seconds):
     return None
 
 
-def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spacings=(None,)):
+def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spacings=(None,),
+              emitter_samples=(None,)):
     from .denoise import INSTALL_HINT, Denoiser, available
     # Box filter: every method and the reference under the one filter OIDN needs.
     scene = cornell_box(resolution, 'box')
@@ -165,9 +169,10 @@ def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spa
         print(f'  path + OIDN, pcb + OIDN: left out, {INSTALL_HINT}')
     # No cloud cache: a fresh integrator bakes, so the warm full render holds the bake.
     props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels, 'cache': ''}
-    runs = [_bench_pcb_run(scene, ref, dict(props) if spacing is None else
-                           dict(props, gather_spacing=spacing), spp, repeats, denoiser)
-            for spacing in gather_spacings for spp in spps]
+    runs = [_bench_pcb_run(scene, ref, dict(props, **{k: v for k, v in (
+                ('gather_spacing', spacing), ('emitter_samples', samples)) if v is not None}),
+                spp, repeats, denoiser)
+            for spacing in gather_spacings for samples in emitter_samples for spp in spps]
     best = min(runs, key=lambda run: run['error'])
     longest = max(run.get('oidn_full', 0.0) for run in runs)
     # Path at growing spp (and path + OIDN): time and error, until path reaches pcb's
@@ -204,8 +209,7 @@ def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spa
         verdict = 'outside path + OIDN\'s runs' if peer is None else \
             f"path + OIDN there {peer:.3e}: {'below' if run['oidn_error'] < peer else 'above'}" \
             f" by {max(peer, run['oidn_error']) / min(peer, run['oidn_error']):.2f}x"
-        print(f"  pcb + OIDN, gather_spacing {run['spacing']}, {run['spp']} spp: "
-              f"{run['oidn_full'] * 1e3:.1f} ms bake included, {run['oidn_error']:.3e}; {verdict}")
+        print(f"  pcb + OIDN, {run['name']}: {run['oidn_full'] * 1e3:.1f} ms bake included, {run['oidn_error']:.3e}; {verdict}")
 
 
 def _gather_throughput(integrator, repeats):
@@ -327,6 +331,9 @@ def main(argv=None):
     pcb.add_argument('--gather-spacing', default='',
                      help='comma-separated gather_spacing values, one pcb run each '
                           '(default: the parameter default)')
+    pcb.add_argument('--emitter-samples', default='',
+                     help='comma-separated emitter_samples values, one pcb run each '
+                          '(default: the parameter default)')
     accuracy = sub.add_parser('accuracy')
     accuracy.add_argument('scenes', nargs='*')
     accuracy.add_argument('--res', type=int, default=256)
@@ -353,8 +360,9 @@ def main(argv=None):
         bench_flicker(args.scene, args.res, args.frames, args.spp, args.max_depth, args.ref_spp)
     else:
         spacings = [int(v) for v in args.gather_spacing.split(',') if v] or [None]
+        samples = [int(v) for v in args.emitter_samples.split(',') if v] or [None]
         bench_pcb(args.res, args.surfels, [int(v) for v in args.spp.split(',') if v],
-                  args.max_depth, args.ref_spp, args.repeats, spacings)
+                  args.max_depth, args.ref_spp, args.repeats, spacings, samples)
 
 
 if __name__ == '__main__':
