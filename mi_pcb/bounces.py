@@ -3,9 +3,8 @@
 L_{b+1} = D + albedo / pi x G(L_b), where D is the surfels' direct light and G the
 gather (cosine lobe) with node power harmonics re-aggregated from L_b. Which element
 each raster pixel sees does not depend on radiance, so only the first bounce walks the
-octree and records what each raster pixel sees (split over several lanes a surfel where
-the surfels are few for the device: :mod:`mi_pcb.banded_record`); every bounce integrates
-that record with its radiance (:func:`~mi_pcb.gather.regather`).
+octree and records what each raster pixel sees; every bounce integrates that record with
+its radiance (:func:`~mi_pcb.gather.regather`).
 For a converged
 solution (``bounces=-1``) the iteration stops when every surfel's update is within a
 tolerance of its own light,
@@ -21,8 +20,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .banded_record import record_gather
-from .gather import index_rotation, regather
+from .gather import gather, index_rotation, regather
 
 #: Two successive decay-ratio estimates lambda this close, relative to 1 - lambda, allow
 #: the closed-form tail: the tail factor lambda / (1 - lambda) is then known to ~1 %.
@@ -100,16 +98,20 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
     previous, ratio = None, None
     limit = bounces if bounces > 0 else max_bounces
     solution = BounceSolution(radiance=light, sh_power=power)
-    record = None
+    elements = None
     for bounce in range(1, limit + 1):
         # The first bounce walks the octree and records what each pixel sees; every
         # bounce integrates that record with its radiance.
-        if record is None:
-            record = record_gather(cloud, position, normal, settings, rotation, mirror_tint,
-                                   glass_ior)
-            dr.eval(record.elements, record.tints, record.arrivals)
-        gathered = regather(cloud, normal, settings, record.elements, light, power,
-                            rotation=rotation, tints=record.tints, arrivals=record.arrivals)
+        # (Split into bands of raster rows, a lane each, so that a GPU has more lanes than
+        # 20 000 surfels, the record took 27.6 ms for 20.2 on an H200: every band walks
+        # most of the octree again. docs/RESULTS.md, 2026-12-24, third session.)
+        if elements is None:
+            first = gather(cloud, position, normal, settings, record=True, rotation=rotation,
+                           mirror_tint=mirror_tint, glass_ior=glass_ior)
+            elements, tints, arrivals = first.elements, first.tints, first.arrivals
+            dr.eval(elements, tints, arrivals)
+        gathered = regather(cloud, normal, settings, elements, light, power,
+                            rotation=rotation, tints=tints, arrivals=arrivals)
         update = dr.zeros(mi.Color3f, cloud.surfel_count)
         dr.scatter(update, albedo * gathered * (1.0 / dr.pi), reflecting)
         new_light = direct + update

@@ -139,16 +139,6 @@ class GatherResult:
     arrivals: object = None  # mi.Vector3f (as elements): the light's direction off the element
 
 
-@dataclass
-class RasterRows:
-    """A band of raster rows per lane, for a gather split over several lanes a point
-    (:mod:`mi_pcb.banded_record`)."""
-    first: object      # mi.Int32: the lane's first row
-    end: object        # mi.Int32: one past its last row
-    slot: object       # mi.UInt32: the recorded lane its pixels are stored as
-    slots: int         # how many recorded lanes there are
-
-
 def _cap_box(local, cos_alpha, res):
     """Pixel rows/columns [i0, i1] x [j0, j1] that can hold directions of the cap of
     angular radius alpha around `local`: each component c = cos(theta) ranges over
@@ -324,7 +314,7 @@ def cosine_lobe(direction, cos_weight):
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
            active=True, record=False, rotation=None, mirror_tint=None, environment=None,
-           mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None, rows=None):
+           mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
@@ -347,10 +337,6 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     ``disc_scale`` (else None), only those that a second cast, with discs of that
     multiple of their radius, finds open too. Not with `record` (regather re-integrates
     the cloud's light alone).
-    `rows` (a :class:`RasterRows`, or None): each lane rasterizes and resolves only its
-    band of raster rows, and records them as the pixels of its `slot`; only that record
-    is meant (its radiance, occlusion and nearness are of the band alone, each normalised
-    over the band's own pixel weights: :mod:`mi_pcb.banded_record` integrates the record).
     """
     if record and environment is not None:
         raise ValueError('mi_pcb: gather records no environment light (record and '
@@ -457,17 +443,6 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # back sends nothing, and clusters do not occlude by their back); a larger one is
         # opened so that its discs occlude what lies behind them, as they do in the ray cast.
         cull = take_n & (below | (facing_away & small))
-        if rows is not None:
-            # A node whose bounding sphere, grown by its discs' rims (splatted out to
-            # disc_scale times their radius, past the bounds of the baked discs), is seen
-            # wholly outside the lane's rows holds nothing it rasterizes (one row of margin
-            # for the floor's rounding).
-            reach = radius_n + dr.gather(mi.Float, cloud.radius_max, node, take_n) * (scale - 1.0)
-            reach_sin = dr.minimum(reach / dr.maximum(dist_n, 1e-30), 1.0)
-            first_row, last_row, _, _ = _cap_box(frame.to_local(nv / dr.maximum(dist_n, 1e-30)),
-                                                 dr.safe_sqrt(1.0 - reach_sin * reach_sin), res)
-            cull |= take_n & (dist_n > reach) & ((last_row + 1 < rows.first)
-                                                 | (first_row > rows.end))
         # Clusters carry a bias against reference_gather, bounded by tests (test_gather):
         # the node harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0
         # at grazing per unit area), and a cap stands for its node's surfels as one
@@ -518,15 +493,11 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         sin_s = dr.select(ok_n, cap_sin, dr.minimum(1.0, sr / dr.maximum(e_dist, 1e-30)))
         box_cos = dr.safe_sqrt(1.0 - sin_s * sin_s)
         i0, i1, j0, j1 = _cap_box(frame.to_local(e_dir), box_cos, res)
-        if rows is not None:
-            # Only the lane's rows of the box (none: nothing to splat).
-            i0, i1 = dr.maximum(i0, rows.first), dr.minimum(i1, rows.end - 1)
         box_w = mi.UInt32(j1 - j0 + 1)
         s['box_i'] = dr.select(new, mi.UInt32(i0), s['box_i'])
         s['box_j'] = dr.select(new, mi.UInt32(j0), s['box_j'])
         s['box_w'] = dr.select(new, box_w, s['box_w'])
-        s['box_size'] = dr.select(new, mi.UInt32(dr.maximum(i1 - i0 + 1, 0)) * box_w,
-                                  s['box_size'])
+        s['box_size'] = dr.select(new, mi.UInt32(i1 - i0 + 1) * box_w, s['box_size'])
         s['cursor'] = dr.select(new, 0, s['cursor'])
         s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG,
                                              dr.select(back_s, BACK_FACE, js)), s['e_id'])
@@ -611,7 +582,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     depth, ids, rim = values[-3:]
     return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, depth, ids,
                     rim, lobe, cost, active, record, mirror_tint, environment,
-                    min(mirror_bounces, MAX_MIRROR_BOUNCES), glass_ior, rows)
+                    min(mirror_bounces, MAX_MIRROR_BOUNCES), glass_ior)
 
 
 def _pixel_light(cloud, radiance, sh_power, raster, frame, jitter, lobe_frame, q, element,
@@ -759,32 +730,27 @@ def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
 
 def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, depth, ids, rim,
              lobe, cost, active, record, mirror_tint=None, environment=None,
-             mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None, rows=None):
-    """Sums lobe x radiance over the raster's pixels (those of each lane's `rows`, if
-    given). A pixel is disputed when no core covers it, or when a rim lies clearly in
-    front of its core (a gap between discs, or a silhouette): its ray is then cast exactly
-    through the octree; one the cast finds open takes the `environment`'s radiance."""
+             mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None):
+    """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
+    covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
+    silhouette): its ray is then cast exactly through the octree; one the cast finds
+    open takes the `environment`'s radiance."""
     width = dr.width(cost)
-    count, res, outer = raster.count, raster.res, active
+    count = raster.count
     # Cores on one surface overlap each other's rims at similar depths; only a rim this
     # much nearer than the core disputes it.
     margin = 1.0 - min(0.5, settings.max_solid_angle ** 0.5)
     tmin = cloud.ray_tmin
 
-    # The recorded lane of each lane's pixels, and how many recorded lanes there are.
-    lane, slots = (dr.arange(mi.UInt32, width), width) if rows is None else \
-        (rows.slot, rows.slots)
-    elements = dr.full(mi.UInt32, NO_ELEMENT, slots * count) if record else None
+    lane = dr.arange(mi.UInt32, width)
+    elements = dr.full(mi.UInt32, NO_ELEMENT, width * count) if record else None
     follows = mirror_tint is not None or glass_ior is not None
-    tints = dr.full(mi.Color3f, 1.0, slots * count) if record and follows else None
-    arrivals = dr.zeros(mi.Vector3f, slots * count) if record and follows else None
+    tints = dr.full(mi.Color3f, 1.0, width * count) if record and follows else None
+    arrivals = dr.zeros(mi.Vector3f, width * count) if record and follows else None
     lobe_frame = mi.Frame3f(frame.n)
 
     def body(q, total, covered, nearness, weights, cost, depth, ids, rim):
-        k = dr.gather(mi.UInt32, raster.pixels, q, outer)
-        # A lane takes only the pixels of its rows.
-        active = outer if rows is None else \
-            outer & (mi.Int32(k // res) >= rows.first) & (mi.Int32(k // res) < rows.end)
+        k = dr.gather(mi.UInt32, raster.pixels, q, active)
         element = ids.read(k, active)
         local, w = pixel_sample(raster, k, jitter, active)
         # (A jittered rim pixel whose sample lies outside the unit disc has no weight.)
@@ -846,7 +812,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, dept
         state=(mi.UInt32(0), dr.zeros(mi.Color3f, width), *(dr.zeros(mi.Float, width)
                                                             for _ in range(3)),
                cost, depth, ids, rim),
-        cond=lambda q, *rest: outer & (q < count), body=body,
+        cond=lambda q, *rest: active & (q < count), body=body,
         labels=('q', 'total', 'covered', 'nearness', 'weights', 'cost', 'depth', 'ids', 'rim'),
         label='mi_pcb.gather_resolve')
     if jitter is not None:

@@ -1,7 +1,7 @@
 """Where the converged bounces' time goes (Cornell box, 20 000 surfels, max_depth -1):
-bounce count, kernel launches, their summed execution time against the wall clock; with
-the recorded gather in bands (mi_pcb.banded_record's default) and in one lane a surfel;
-then the gather alone at the surfels' points repeated 1x, 4x, 16x (is its time the
+bounce count, kernel launches, their summed execution time against the wall clock (the
+recorded gather in one lane a surfel: the bands of raster rows this probe also timed were
+taken out on 2026-12-24, slower on an H200); then the gather alone at the surfels' points repeated 1x, 4x, 16x (is its time the
 lanes' work or one lane's latency?).
 
     python docs/compare_cpu/session19/bounce_profile.py [-m cuda_ad_rgb] [--surfels 20000]
@@ -19,7 +19,6 @@ parser.add_argument('--surfels', type=int, default=20000)
 parser.add_argument('--repeats', type=int, default=3)
 args = parser.parse_args()
 mi.set_variant(args.variant)
-import mi_pcb.banded_record as banded_record  # noqa: E402
 from mi_pcb.bench import cornell_box  # noqa: E402
 from mi_pcb.bounces import solve_bounces  # noqa: E402
 from mi_pcb.gather import gather, index_rotation  # noqa: E402
@@ -38,7 +37,6 @@ def solve():
 
 
 def profile_bounces():
-    bands = banded_record.band_count(device.surfel_count, settings.raster_res)
     solve()                  # compiles
     dr.sync_thread()
     for _ in range(args.repeats):
@@ -51,7 +49,7 @@ def profile_bounces():
             history = dr.kernel_history()
         execution = sum(h.get('execution_time', 0.0) for h in history)
         jit = sum(h['type'] == dr.KernelType.JIT for h in history)
-        print(f'{mi.variant()} {device.surfel_count} surfels, {bands} bands a surfel: '
+        print(f'{mi.variant()} {device.surfel_count} surfels: '
               f'{solution.bounces} bounces (tail {solution.tail}), wall {wall * 1e3:.1f} ms, '
               f'{len(history)} launches ({jit} JIT), execution {execution:.1f} ms')
         for h in sorted(history, key=lambda h: -h.get('execution_time', 0.0))[:3]:
@@ -75,7 +73,5 @@ def profile_gather():
               f'({dr.width(index) / best / 1e6:.2f} M gathers/s)')
 
 
-profile_bounces()
-banded_record.GPU_LANES = 1      # one band a surfel
 profile_bounces()
 profile_gather()
