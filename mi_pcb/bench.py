@@ -2,7 +2,7 @@
 
     python -m mi_pcb.bench bake    [-m VARIANT] [--sizes 10000,100000,1000000]
     python -m mi_pcb.bench surfels [-m VARIANT] [--res 2000] [--surfels 1000000] [--spp 1]
-    python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 1,4]
+    python -m mi_pcb.bench pcb     [-m VARIANT] [--res 512] [--surfels 200000] [--spp 16]
                                    [--max-depth 3] [--ref-spp 8192] [--gather-spacing 4,8]
                                    [--emitter-samples 1,4]
     python -m mi_pcb.bench accuracy [-m VARIANT] [--res 256] [--spp 64] [SCENE.xml ...]
@@ -16,15 +16,15 @@ with Mitsuba's ``path`` at ``max_depth=2`` timed in the same process on the same
 ``pcb``: the pcb integrator on the Cornell box: first (cold) render, warm full render
 (bake + bounces + gather, a fresh integrator), warm render with the cloud reused, relMSE
 against a path reference made on the same device (per ``--gather-spacing``,
-``--emitter-samples`` and ``--spp`` value), and path's spp ladder (time, relMSE) up to the point where it reaches
-pcb's lowest error; the kernels a warm render launches with
+``--emitter-samples`` and ``--spp`` value), and path's spp ladder (time, relMSE) up to
+the point where it reaches pcb's lowest error; the kernels a warm render launches with
 its cloud in hand (``dr.kernel_history``), and the gather's throughput in raster samples
 per second (2^20 warm gathers at the cloud's surfels, 2^14 on the CPU, times the
 raster's pixels); with ``pyoidn``, pcb + OIDN and path + OIDN beside them (denoise and
 guide time included; the ladder goes on until path + OIDN takes longer than every pcb +
-OIDN run with its bake), and each pcb + OIDN run with its bake against path + OIDN's
-error at that time (log-log between its runs). Every render and the reference use a box pixel filter (OIDN
-needs one).
+OIDN run with its bake), and each pcb + OIDN run with its bake against the error path +
+OIDN reaches in that time (:func:`at_time`). Every render and the reference use a box
+pixel filter (OIDN needs one).
 ``accuracy``: every suite scene (or the scenes given) at default settings against its
 stored reference (``reference_renders/NAME_{depth3,full}_RES.exr``), at max_depth 3 and
 -1: relMSE, the worst channel mean's deviation, and the render time (bake included).
@@ -133,7 +133,7 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
     if denoiser is not None:
         seconds = min(timed(lambda: denoiser(
             scene, mi.render(scene, integrator=integrator, spp=spp, seed=5 + k), spp))[0]
-            for k in range(2))
+            for k in range(repeats))
         denoised = denoiser(scene, mi.render(scene, integrator=integrator, spp=spp, seed=7),
                             spp)
         # Bake included: the warm full render plus what denoising adds to a render.
@@ -144,14 +144,20 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
 
 
 def at_time(curve, seconds):
-    """The error of a (seconds, error) curve at `seconds`, interpolated log-log between
-    its runs (None outside them)."""
-    curve = sorted(curve)
-    for (t0, e0), (t1, e1) in zip(curve, curve[1:]):
+    """The error a method of (seconds, error) runs `curve` reaches in `seconds`: the lower
+    envelope of its runs (each run's error, or a faster run's lower one), interpolated
+    log-log between the runs on it; None before its fastest run or past its slowest."""
+    envelope = []
+    for t, e in sorted(curve):
+        if not envelope or e < envelope[-1][1]:
+            envelope.append((t, e))
+    if not curve or not envelope[0][0] <= seconds <= max(t for t, _ in curve):
+        return None
+    for (t0, e0), (t1, e1) in zip(envelope, envelope[1:]):
         if t0 <= seconds <= t1:
             w = 0.0 if t1 == t0 else np.log(seconds / t0) / np.log(t1 / t0)
             return float(np.exp((1 - w) * np.log(e0) + w * np.log(e1)))
-    return None
+    return envelope[-1][1]
 
 
 def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spacings=(None,),
@@ -206,10 +212,17 @@ def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spa
     # pcb + OIDN, bake included, against path + OIDN's curve at the same time.
     for run in runs if denoiser is not None else ():
         peer = at_time(oidn_curve, run['oidn_full'])
-        verdict = 'outside path + OIDN\'s runs' if peer is None else \
-            f"path + OIDN there {peer:.3e}: {'below' if run['oidn_error'] < peer else 'above'}" \
-            f" by {max(peer, run['oidn_error']) / min(peer, run['oidn_error']):.2f}x"
-        print(f"  pcb + OIDN, {run['name']}: {run['oidn_full'] * 1e3:.1f} ms bake included, {run['oidn_error']:.3e}; {verdict}")
+        if peer is None:
+            t, e = min(oidn_curve) if run['oidn_full'] < min(oidn_curve)[0] else max(oidn_curve)
+            side = 'faster than' if run['oidn_full'] < t else 'slower than'
+            verdict = f'{side} every path + OIDN run (nearest: {t * 1e3:.1f} ms, {e:.3e})'
+        else:
+            below = run['oidn_error'] < peer
+            ratio = max(peer, run['oidn_error']) / min(peer, run['oidn_error'])
+            verdict = f"path + OIDN there {peer:.3e}: {'below' if below else 'above'} by " \
+                f'{ratio:.2f}x'
+        print(f"  pcb + OIDN, {run['name']}: {run['oidn_full'] * 1e3:.1f} ms bake included, "
+              f"{run['oidn_error']:.3e}; {verdict}")
 
 
 def _gather_throughput(integrator, repeats):
@@ -324,7 +337,7 @@ def main(argv=None):
     pcb.add_argument('--res', type=int, default=512)
     pcb.add_argument('--surfels', type=int, default=200_000)
     pcb.add_argument('--spp', default='16', help='comma-separated spp values, one pcb run '
-                                                 'each (per gather_spacing)')
+                                                 'each (per gather_spacing and emitter_samples)')
     pcb.add_argument('--max-depth', type=int, default=3)
     pcb.add_argument('--ref-spp', type=int, default=8192)
     pcb.add_argument('--repeats', type=int, default=3)

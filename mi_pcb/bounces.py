@@ -3,8 +3,8 @@
 L_{b+1} = D + albedo / pi x G(L_b), where D is the surfels' direct light and G the
 gather (cosine lobe) with node power harmonics re-aggregated from L_b. Which element
 each raster pixel sees does not depend on radiance, so only the first bounce walks the
-octree and records what each raster pixel sees; every bounce integrates that record with
-its radiance (:func:`~mi_pcb.gather.regather`).
+octree and records what each raster pixel sees; later ones re-integrate the recorded
+pixels (:func:`~mi_pcb.gather.regather`).
 For a converged
 solution (``bounces=-1``) the iteration stops when every surfel's update is within a
 tolerance of its own light,
@@ -100,18 +100,21 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
     solution = BounceSolution(radiance=light, sh_power=power)
     elements = None
     for bounce in range(1, limit + 1):
-        # The first bounce walks the octree and records what each pixel sees; every
-        # bounce integrates that record with its radiance.
-        # (Split into bands of raster rows, a lane each, so that a GPU has more lanes than
-        # 20 000 surfels, the record took 27.6 ms for 20.2 on an H200: every band walks
-        # most of the octree again. docs/RESULTS.md, 2026-12-24, third session.)
+        # The first bounce walks the octree and records what each pixel sees; the
+        # others re-integrate that with the new radiance. (Split into bands of raster
+        # rows, a lane each, so that a GPU has more lanes than 20 000 surfels, the walk
+        # took 27.6 ms for 20.2 on an H200: every band walks most of the octree again;
+        # docs/RESULTS.md, 2026-12-24, third session.)
         if elements is None:
-            first = gather(cloud, position, normal, settings, record=True, rotation=rotation,
-                           mirror_tint=mirror_tint, glass_ior=glass_ior)
-            elements, tints, arrivals = first.elements, first.tints, first.arrivals
-            dr.eval(elements, tints, arrivals)
-        gathered = regather(cloud, normal, settings, elements, light, power,
-                            rotation=rotation, tints=tints, arrivals=arrivals)
+            first = gather(cloud, position, normal, settings, radiance=light, sh_power=power,
+                           record=True, rotation=rotation, mirror_tint=mirror_tint,
+                           glass_ior=glass_ior)
+            gathered, elements = first.radiance, first.elements
+            tints, arrivals = first.tints, first.arrivals
+            dr.eval(gathered, elements, tints, arrivals)
+        else:
+            gathered = regather(cloud, normal, settings, elements, light, power,
+                                rotation=rotation, tints=tints, arrivals=arrivals)
         update = dr.zeros(mi.Color3f, cloud.surfel_count)
         dr.scatter(update, albedo * gathered * (1.0 / dr.pi), reflecting)
         new_light = direct + update

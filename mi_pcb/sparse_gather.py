@@ -53,11 +53,10 @@ MAX_CONTRAST = 0.1
 EXTRAPOLATION = MAX_CONTRAST
 #: Gathers a pixel's samples that gather themselves may share per group (rounds, as if
 #: each gathered after the last): a pixel on a silhouette holds two surfaces, at a
-#: corner three. A gather stands in only for
-#: samples of its own surface (a normal within NORMAL_COS, on its tangent plane) and of
-#: its group (kind, diffuse or not): with one gather a pixel, sunroom's table legs (1.4
-#: pixels wide at 96x96, lit by a sunlit floor) took the dark floor's light behind them
-#: in some pixels and were dashed.
+#: corner three. A gather stands in only for samples of its own surface (a normal within
+#: NORMAL_COS, on its tangent plane) and of its group (kind, diffuse or not): with one
+#: gather a pixel, sunroom's table legs (1.4 pixels wide at 96x96, lit by a sunlit floor)
+#: took the dark floor's light behind them in some pixels and were dashed.
 ALONE_ROUNDS = 3
 #: No lane (a gatherer not chosen yet).
 NO_LANE = 0xFFFFFFFF
@@ -144,8 +143,8 @@ def _gatherers(alone, group, p, n, spp):
     decided at once from the lanes' geometry. A pixel's alone lanes of one group, in
     order, take the first of its gatherers that stands in for them (:func:`stands_in`);
     a lane none of them stands in for becomes the next gatherer, and past ALONE_ROUNDS
-    gatherers takes the last one. (In rounds of gathers, one round a gatherer, that took
-    three kernel launches a round; :func:`gatherers_reference` is the slow twin.)"""
+    gatherers takes the last one. (Gathered round by round, that took three kernels and
+    up to five launches a round; :func:`gatherers_reference` is the slow twin.)"""
     lane = dr.arange(mi.UInt32, dr.width(alone))
     none = dr.full(mi.UInt32, NO_LANE, dr.width(alone))
 
@@ -304,10 +303,10 @@ def _pooled(grid, samples):
 def alone_gathers(si, n, alone, spp, diffuse, group, kind, gather_at):
     """(light, ao, cost) per lane of the lanes `alone` (zero elsewhere), with arrival
     normals `n`: the gather of the lane :func:`_gatherers` names (one of its pixel and
-    `group`, evaluated mi.UInt32 per lane: kind and diffuse or not), every gather of the
-    render's alone lanes in one launch. Diffuse lanes get irradiance (the cosine lobe of
-    albedo 1), the others their gatherer's BSDF-weighted gather. `alone`, `n` and
-    `group` are evaluated."""
+    `group`, evaluated mi.UInt32 per lane: kind and diffuse or not; with one lane a pixel,
+    its own), every gather of the render's alone lanes in one launch. Diffuse lanes get
+    irradiance (the cosine lobe of albedo 1), the others their gatherer's BSDF-weighted
+    gather. `alone`, `n` and `group` are evaluated."""
     lanes = dr.width(alone)
     lane = dr.arange(mi.UInt32, lanes)
     # With one lane a pixel each alone lane gathers for itself.

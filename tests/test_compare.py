@@ -210,3 +210,17 @@ def test10_path_reference_renders_at_least_the_samples_asked(variants_ad_rgb, mo
     assert len(rendered) % 2 == 0 and max(rendered) <= per_pass
     assert spp <= sum(rendered) < spp + len(rendered)
     assert np.all(image == 1.0) and noise == 0.0
+
+
+def test11_bench_peer_error_at_a_time_is_its_lower_envelope():
+    # mi_pcb.bench.at_time: the error path + OIDN reaches within a time. Runs (seconds,
+    # relMSE) (1, 1e-2), (2, 2e-2) (slower and worse: off the envelope), (4, 1e-3): at 2 s
+    # the envelope runs log-log from 1e-2 at 1 s to 1e-3 at 4 s, halfway in log time:
+    # sqrt(1e-2 * 1e-3); at 5 s, past the last envelope run but within the runs: 1e-3
+    # (with a slower, worse run at 6 s); before the fastest run or past the slowest, none.
+    from mi_pcb.bench import at_time
+    curve = [(1.0, 1e-2), (2.0, 2e-2), (4.0, 1e-3), (6.0, 5e-3)]
+    assert at_time(curve, 2.0) == pytest.approx(np.sqrt(1e-2 * 1e-3), rel=1e-9)
+    assert at_time(curve, 1.0) == pytest.approx(1e-2) and at_time(curve, 4.0) == pytest.approx(1e-3)
+    assert at_time(curve, 5.0) == pytest.approx(1e-3)
+    assert at_time(curve, 0.5) is None and at_time(curve, 7.0) is None

@@ -499,16 +499,19 @@ def test16_samples_that_gather_alone_share_within_their_surface_and_group(varian
     assert np.allclose(np.array(light)[0], [1.0, 1.1, 1.2, 1.0, 1.2, 0.6], atol=1e-6)
 
 
-@pytest.mark.parametrize('spp', [2, 5, 16])
+@pytest.mark.parametrize('spp', [3, 5, 16])
 def test17_gatherers_match_their_slow_twin(variants_ad_rgb, spp):
     # The choice of the samples that gather for a pixel's others (sparse_gather._gatherers,
     # one kernel) equals gatherers_reference (numpy, one sample at a time) exactly, on
     # random pixels: samples alone or not, in two groups, on four planes through one
     # point (normals 0, 10, 60 and 90 degrees apart: some stand in for each other, some
-    # not) with offsets on and off their planes; 16 samples hold more surfaces than
-    # ALONE_ROUNDS gatherers. Every alone sample takes a gatherer of its own pixel and
-    # group, alone itself, and one that gathers for itself.
+    # not) with offsets on and off their planes. Every alone sample takes a gatherer of
+    # its own pixel and group, alone itself and gathering for itself; some share one; at
+    # most ALONE_ROUNDS gather per pixel and group, and a sample takes a gatherer that
+    # does not stand in for it only where it is the last of them (16 samples hold more
+    # surfaces than ALONE_ROUNDS gatherers: there some do).
     from mi_pcb import sparse_gather
+    from mi_pcb.sparse_gather import ALONE_ROUNDS, NO_LANE, NORMAL_COS, PLANE_TOLERANCE
     rng = np.random.default_rng(spp)
     lanes = 64 * spp
     angle = np.radians(rng.choice([0.0, 10.0, 60.0, 90.0], lanes))
@@ -518,10 +521,25 @@ def test17_gatherers_match_their_slow_twin(variants_ad_rgb, spp):
     group = rng.integers(0, 2, lanes).astype(np.uint32)
     args = (mi.Bool(alone), mi.UInt32(group), mi.Point3f(p), mi.Vector3f(n))
     source = np.array(sparse_gather._gatherers(*args, spp))
-    expected = sparse_gather.gatherers_reference(*args, spp)
-    assert np.array_equal(source[alone], expected[alone])
+    assert np.array_equal(source, sparse_gather.gatherers_reference(*args, spp))
     lane = np.flatnonzero(alone)
+    assert np.all(source[~alone] == NO_LANE)
     assert np.all(source[lane] // spp == lane // spp)
     assert np.all(alone[source[lane]]) and np.all(group[source[lane]] == group[lane])
     assert np.all(source[source[lane]] == source[lane])
-    assert len(np.unique(source[lane])) > lanes // spp   # some pixels gather more than once
+    assert np.any(source[lane] != lane)
+    gatherers = {}
+    for j in lane:
+        slot = gatherers.setdefault((j // spp, group[j]), [])
+        if source[j] not in slot:
+            slot.append(source[j])
+    assert max(len(slot) for slot in gatherers.values()) <= ALONE_ROUNDS
+
+    def stands_in(q, j):
+        offset = p[:, j] - p[:, q]
+        return n[:, j] @ n[:, q] > NORMAL_COS and \
+            abs(offset @ n[:, q]) <= PLANE_TOLERANCE * np.linalg.norm(offset) + 1e-7
+    across = [j for j in lane if not stands_in(source[j], j)]
+    assert all(gatherers[(j // spp, group[j])].index(source[j]) == ALONE_ROUNDS - 1
+               for j in across)
+    assert across or spp < 16

@@ -4,8 +4,8 @@
 # with `mi-pcb plot JOINED.csv`:
 #   bash scripts/gpu/compare_suite.sh a cornell_box bleeding_room glossy env_map
 source scripts/gpu/setup.sh
-# pcb's rungs: its time budget's low end (few surfels, 1 and 4 spp: the rest of a rung
-# runs at --pcb-spp, 64) up to its accuracy (200 000 surfels, a gather every pixel).
+# pcb's rungs: its time budget's low end (few surfels, 1, 4 and 16 spp; the other rungs
+# run at compare's --pcb-spp, 64) up to its accuracy (200 000 surfels, a gather every pixel).
 LADDER='surfels=5000,spp=1;surfels=20000,spp=1;surfels=20000,spp=4;surfels=20000,spp=16'
 LADDER+=';surfels=20000;surfels=50000,gather_spacing=2;surfels=200000,gather_spacing=1'
 name=$1; shift

@@ -1,8 +1,8 @@
 """Where the converged bounces' time goes (Cornell box, 20 000 surfels, max_depth -1):
 bounce count, kernel launches, their summed execution time against the wall clock (the
 recorded gather in one lane a surfel: the bands of raster rows this probe also timed were
-taken out on 2026-12-24, slower on an H200); then the gather alone at the surfels' points repeated 1x, 4x, 16x (is its time the
-lanes' work or one lane's latency?).
+taken out on 2026-12-24, slower on an H200); then the gather alone at the surfels' points
+repeated 1x, 4x, 16x (is its time the lanes' work or one lane's latency?).
 
     python docs/compare_cpu/session19/bounce_profile.py [-m cuda_ad_rgb] [--surfels 20000]
 """
