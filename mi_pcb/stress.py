@@ -229,10 +229,12 @@ OFFSET_CAUSE = ("Mitsuba's own limit (issue 11 item 3), not the gather, which se
                 "there for both. float32 positions there are ulp(x) apart: 1e-3 at 1e4, "
                 "8e-3 at 1e5, 6e-2 at 1e6")
 ALBEDO_1_CAUSE = 'issue 11 item 4: no warning that the bounce series does not converge'
-SPHERE_CAUSE = ("the cloud's density: flat discs on the curved shell lose 4.5e-5 of the light "
-                "per bounce at 5 000 surfels (decay ratio 0.998955 for 0.999), which "
-                "1 / (1 - rho) = 1000 lifts to -4 %; at 20 000 surfels the loss is 3e-6 per "
-                "bounce and this case gives 997 (-0.3 %)")
+SPHERE_CAUSE = ("flat discs on the curved shell: the surfels' gathers see 3.5e-5 of their "
+                "hemisphere open at 5 000 surfels, 2.3e-5 at 20 000 (decay ratio 0.998966 and "
+                "0.998977 for 0.999), which 1 / (1 - rho) = 1000 lifts to -3.3 % and -2.2 %; "
+                "since the raster's jittered pixels (422219e) sample the horizon band, where "
+                "grazing rays slip between the discs, the leak no longer falls with the "
+                "density (before: 1.8e-5 and 3e-6 per bounce)")
 CUBE_CAUSE = ("the surfels' direct light at 4 light samples (emitter samples weighted "
               "against cosine rays): its noise, 1000 times amplified, leaves the first "
               "updates off the equilibrium's and the tail's decay ratio off 0.999; with 64 "
