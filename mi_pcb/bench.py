@@ -114,8 +114,9 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
             full, full_timings = seconds, dict(integrator.timings)
     _, render_only = _timed_render(scene, integrator, spp, repeats)
     error = relmse(image, ref)
-    print(f'  gather_spacing {integrator.gather_spacing}, emitter_samples '
-          f'{integrator.emitter_samples}, {spp} spp:')
+    name = (f'gather_spacing {integrator.gather_spacing}, emitter_samples '
+            f'{integrator.emitter_samples}, {spp} spp')
+    print(f'  {name}:')
     print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
     print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
     print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in full_timings.items()))
@@ -128,8 +129,7 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
           f'samples/s ({points / seconds / 1e6:.1f} M gathers/s, {points} gathers at the '
           'surfels)')
     print(f'  pcb relMSE                      {error:.3e}')
-    run = dict(name=f'gather_spacing {integrator.gather_spacing}, emitter_samples '
-               f'{integrator.emitter_samples}, {spp} spp', full=full, error=error)
+    run = dict(name=name, full=full, error=error)
     if denoiser is not None:
         seconds = min(timed(lambda: denoiser(
             scene, mi.render(scene, integrator=integrator, spp=spp, seed=5 + k), spp))[0]

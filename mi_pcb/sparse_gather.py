@@ -174,6 +174,14 @@ def _gatherers(alone, group, p, n, spp):
     return state[1]
 
 
+def stands_in_reference(q, m, p, n):
+    """:func:`stands_in` for one pair of numpy 3-vectors."""
+    import numpy as np
+    offset = p - q
+    return bool(np.dot(n, m) > NORMAL_COS and abs(np.dot(offset, m))
+                <= PLANE_TOLERANCE * np.linalg.norm(offset) + 1e-7)
+
+
 def gatherers_reference(alone, group, p, n, spp):
     """:func:`_gatherers` with numpy, one pixel and one lane at a time (the slow twin)."""
     import numpy as np
@@ -187,10 +195,7 @@ def gatherers_reference(alone, group, p, n, spp):
                 continue
             gatherers = chosen.setdefault(int(group[j]), [])
             for r, q in enumerate(gatherers):
-                offset = p[j] - p[q]
-                last = r == ALONE_ROUNDS - 1
-                if last or (np.dot(n[j], n[q]) > NORMAL_COS and abs(np.dot(offset, n[q]))
-                            <= PLANE_TOLERANCE * np.linalg.norm(offset) + 1e-7):
+                if r == ALONE_ROUNDS - 1 or stands_in_reference(p[q], n[q], p[j], n[j]):
                     source[j] = q
                     break
             else:

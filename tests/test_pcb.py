@@ -511,7 +511,7 @@ def test17_gatherers_match_their_slow_twin(variants_ad_rgb, spp):
     # does not stand in for it only where it is the last of them (16 samples hold more
     # surfaces than ALONE_ROUNDS gatherers: there some do).
     from mi_pcb import sparse_gather
-    from mi_pcb.sparse_gather import ALONE_ROUNDS, NO_LANE, NORMAL_COS, PLANE_TOLERANCE
+    from mi_pcb.sparse_gather import ALONE_ROUNDS, NO_LANE, stands_in_reference
     rng = np.random.default_rng(spp)
     lanes = 64 * spp
     angle = np.radians(rng.choice([0.0, 10.0, 60.0, 90.0], lanes))
@@ -534,12 +534,8 @@ def test17_gatherers_match_their_slow_twin(variants_ad_rgb, spp):
         if source[j] not in slot:
             slot.append(source[j])
     assert max(len(slot) for slot in gatherers.values()) <= ALONE_ROUNDS
-
-    def stands_in(q, j):
-        offset = p[:, j] - p[:, q]
-        return n[:, j] @ n[:, q] > NORMAL_COS and \
-            abs(offset @ n[:, q]) <= PLANE_TOLERANCE * np.linalg.norm(offset) + 1e-7
-    across = [j for j in lane if not stands_in(source[j], j)]
+    across = [j for j in lane
+              if not stands_in_reference(p[:, source[j]], n[:, source[j]], p[:, j], n[:, j])]
     assert all(gatherers[(j // spp, group[j])].index(source[j]) == ALONE_ROUNDS - 1
                for j in across)
     assert across or spp < 16
