@@ -148,7 +148,11 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
                 if np.any(ratio >= MAX_RATIO):
                     # Light that does not decay: no finite solution (albedo 1, closed).
                     _warn_no_convergence(cloud, bounce, ratio)
-                factor = mi.Color3f(*(ratio / (1.0 - ratio)).astype(np.float32).tolist())
+                # Opaque, not literals: a ratio differs from solve to solve (float64
+                # atomics sum in any order on a GPU), and a literal compiled three power
+                # kernels anew each time (28 ms of a 64-ms solve on an H100).
+                factor = mi.Color3f(*[dr.opaque(mi.Float, f) for f in
+                                      (ratio / (1.0 - ratio)).astype(np.float32).tolist()])
                 light = light + delta * factor
                 power = harmonics.power(light)
                 dr.eval(light, power)

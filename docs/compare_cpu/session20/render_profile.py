@@ -55,9 +55,13 @@ for repeat in range(args.repeats):
         wall = time.perf_counter() - start
         history = dr.kernel_history()
     execution = sum(h.get('execution_time', 0.0) for h in history)
+    compiled = [h for h in history if h['type'] == dr.KernelType.JIT and not h['cache_hit']]
+    compile_ms = sum(h.get('codegen_time', 0.0) + h.get('backend_time', 0.0) for h in compiled)
     print(f'{mi.variant()} {args.res}x{args.res}, {args.spp} spp, gather_spacing '
           f'{args.gather_spacing}: wall {wall * 1e3:.1f} ms, {len(history)} launches, '
-          f'execution {execution:.1f} ms')
+          f'execution {execution:.1f} ms, {len(compiled)} compiled ({compile_ms:.1f} ms)')
+    for h in compiled:
+        print(f'        compiled: {h.get("size", 0)} lanes, {loops_of(h) or "(no pcb loop)"}')
     if args.fresh:
         print('    ' + ', '.join(f'{k} {v * 1e3:.1f}' for k, v in integrator.timings.items()))
         groups = {}
