@@ -1,10 +1,12 @@
-"""Where the bounce solve's wall time goes in a fresh integrator (bake and bounces per
-render) against the same solve repeated on one cloud: each step of
-:func:`mi_pcb.bounces.solve_bounces` (the device cloud, the harmonics, the first recorded
-walk, each regather, each power re-sum, each convergence read) timed with a device sync
-before and after, its launches and their execution time.
+"""Where a fresh integrator's bake and bounce solve spend their wall time (a bake and a
+solve per render), against the same solve repeated on one cloud: each step of
+:func:`mi_pcb.bake.bake` (placement, hidden surfels, surfel light, octree build, device
+cloud) and of :func:`mi_pcb.bounces.solve_bounces` (the device cloud, the harmonics, the
+first recorded walk, each regather, each power re-sum, each convergence read) timed with
+a device sync before and after: its launches, their execution time, the kernels it
+compiled (Dr.Jit's cache missed) and their compile time.
 
-    python docs/compare_cpu/session21/bounce_steps.py [-m cuda_ad_rgb] [--res 512] [--surfels 20000]
+    python docs/compare_cpu/session21/fresh_steps.py [-m cuda_ad_rgb] [--res 512] [--surfels 20000]
 """
 import argparse
 import time
@@ -21,7 +23,9 @@ parser.add_argument('--surfels', type=int, default=20000)
 parser.add_argument('--repeats', type=int, default=3)
 args = parser.parse_args()
 mi.set_variant(args.variant)
+import importlib  # noqa: E402
 from mi_pcb import bounces, node_harmonics, point_cloud  # noqa: E402
+bake = importlib.import_module('mi_pcb.bake')     # the module (mi_pcb.bake is its function)
 from mi_pcb.bench import cornell_box  # noqa: E402
 
 steps = defaultdict(lambda: [0, 0.0, 0, 0.0, 0, 0.0])
@@ -61,6 +65,9 @@ _power = node_harmonics.NodeHarmonics.power
 node_harmonics.NodeHarmonics.power = timed('power re-sum', node_harmonics.NodeHarmonics.power)
 node_harmonics.NodeHarmonics.__init__ = timed('harmonics lobes', node_harmonics.NodeHarmonics.__init__)
 point_cloud.PointCloud.device = timed('device cloud', point_cloud.PointCloud.device)
+for name in ('sample_surfels', 'hidden_surfels', 'surfel_lighting', 'build_octree',
+             'device_cloud'):
+    setattr(bake, name, timed('bake: ' + name, getattr(bake, name)))
 
 scene = cornell_box(args.res, 'box')
 props = {'type': 'pcb', 'max_depth': -1, 'surfels': args.surfels, 'gather_spacing': 4,
