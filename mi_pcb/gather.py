@@ -728,6 +728,15 @@ def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
     return element, d, tint, visits, escaped
 
 
+def _box_entry(cloud, node, p, d, active):
+    """Where the ray p + t d enters `node`'s box (t >= 0; inf where it misses it)."""
+    to_lo = (dr.gather(mi.Point3f, cloud.bbox_min, node, active) - p) * dr.rcp(d)
+    to_hi = (dr.gather(mi.Point3f, cloud.bbox_max, node, active) - p) * dr.rcp(d)
+    near = dr.maximum(dr.max(dr.minimum(to_lo, to_hi)), 0.0)
+    far = dr.min(dr.maximum(to_lo, to_hi))
+    return dr.select(far >= near, near, dr.inf)
+
+
 def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, depth, ids, rim,
              lobe, cost, active, record, mirror_tint=None, environment=None,
              mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None):
@@ -753,10 +762,21 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, dept
         k = dr.gather(mi.UInt32, raster.pixels, q, active)
         element = ids.read(k, active)
         local, w = pixel_sample(raster, k, jitter, active)
+        d = frame.to_world(local)
+        rim_k = rim.read(k, active)
         # (A jittered rim pixel whose sample lies outside the unit disc has no weight.)
         disputed = active & (w > 0) & ((element == NO_ELEMENT)
-                                       | (rim.read(k, active) < margin * depth.read(k, active)))
-        d = frame.to_world(local)
+                                       | (rim_k < margin * depth.read(k, active)))
+        # A cap's core is disputed too where a rim lies in front of its node's whole box:
+        # what the rim stands for is nearer than anything the cap stands for. The margin
+        # alone let a cap 12 % behind a partition's discs take the pixels between their
+        # true-size cores (a lit wall's leaf seen through the partition, 35 times the
+        # light of the partition's surfel there; the hidden-light room's gathers against
+        # reference_gather went from up to +33 % to up to +13 %; docs/RESULTS.md, "A light
+        # behind a partition, fixed").
+        cap = active & (w > 0) & (element >= NODE_FLAG) & (element != NO_ELEMENT) & \
+            (element != BACK_FACE)
+        disputed |= cap & (rim_k < _box_entry(cloud, element & (NODE_FLAG - 1), p, d, cap))
         t_cast, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
                                              disputed, plane=frame.n)
         # A disc crossed from behind occludes but sends nothing this way (glass is
