@@ -229,8 +229,10 @@ def _gather_throughput(integrator, repeats):
     """(gathers, best seconds) of warm gathers at the cloud's surfels (each surfel's point
     repeated, its raster turned by the point's index): 2^20 on a GPU, 2^14 on the CPU."""
     from .gather import gather, index_rotation
+    from .node_harmonics import node_light_spread
     points = 1 << (20 if mi.variant().startswith('cuda') else 14)
     cloud = integrator.cloud().device()
+    spread = node_light_spread(cloud.radiance, cloud.radii, cloud.start, cloud.count)
     index = dr.arange(mi.UInt32, points)
     surfel = index % cloud.surfel_count
     p = dr.gather(mi.Point3f, cloud.positions, surfel)
@@ -239,7 +241,8 @@ def _gather_throughput(integrator, repeats):
     best = float('inf')
     for _ in range(repeats + 1):       # the first run compiles
         seconds, _ = timed(lambda: gather(cloud, p, n, integrator.gather_settings,
-                                          rotation=index_rotation(index)).radiance)
+                                          rotation=index_rotation(index),
+                                          light_spread=spread).radiance)
         best = min(best, seconds)
     return points, best
 

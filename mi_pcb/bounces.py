@@ -34,6 +34,8 @@ MAX_RATIO = 0.9999
 class BounceSolution:
     radiance: object            # mi.Color3f per surfel (direct + bounced)
     sh_power: object            # mi.Float, 27 per node, aggregated from `radiance`
+    light_spread: object = None  # mi.Float per node: the relative spread of `radiance`
+                                 # (node_light_spread), for the gather's cut
     bounces: int = 0            # gathers performed
     ratio: list = field(default_factory=list)   # last decay ratio per channel
     tail: bool = False          # whether the closed-form tail was added
@@ -77,14 +79,15 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
         direct = dr.maximum(cloud.radiance - cloud.caustic, 0.0)
         direct_power = host_cloud.node_harmonics().power(direct)
         dr.eval(direct, direct_power)
+    harmonics = host_cloud.node_harmonics()
+    direct_spread = harmonics.light_spread(direct)
     if bounces == 0:
-        return BounceSolution(radiance=direct, sh_power=direct_power)
+        return BounceSolution(radiance=direct, sh_power=direct_power, light_spread=direct_spread)
     # Only surfels that reflect need to gather; with none (black, mirror and glass
     # surfaces only) there is no bounce to compute.
     reflecting = dr.compress(dr.max(cloud.albedo) > 0)
     if dr.width(reflecting) == 0:
-        return BounceSolution(radiance=direct, sh_power=direct_power)
-    harmonics = host_cloud.node_harmonics()
+        return BounceSolution(radiance=direct, sh_power=direct_power, light_spread=direct_spread)
     position = dr.gather(mi.Point3f, cloud.positions, reflecting)
     normal = dr.gather(mi.Vector3f, cloud.normals, reflecting)
     albedo = dr.gather(mi.Color3f, cloud.albedo, reflecting)
@@ -97,7 +100,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
     light, power = direct, direct_power
     previous, ratio = None, None
     limit = bounces if bounces > 0 else max_bounces
-    solution = BounceSolution(radiance=light, sh_power=power)
+    solution = BounceSolution(radiance=light, sh_power=power, light_spread=direct_spread)
     elements = None
     for bounce in range(1, limit + 1):
         # The first bounce walks the octree and records what each pixel sees; the
@@ -106,9 +109,11 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
         # took 27.6 ms for 20.2 on an H200: every band walks most of the octree again;
         # docs/RESULTS.md, 2026-12-24, third session.)
         if elements is None:
+            # (The walk's cut reads the direct light's spread; the pixels keep what
+            # they saw for the later bounces' light.)
             first = gather(cloud, position, normal, settings, radiance=light, sh_power=power,
                            record=True, rotation=rotation, mirror_tint=mirror_tint,
-                           glass_ior=glass_ior)
+                           glass_ior=glass_ior, light_spread=direct_spread)
             gathered, elements = first.radiance, first.elements
             tints, arrivals = first.tints, first.arrivals
             dr.eval(gathered, elements, tints, arrivals)
@@ -159,6 +164,8 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
     else:
         if bounces < 0:
             _warn_no_convergence(cloud, limit, ratio)
+    # The camera gathers' cut reads the final light's spread (summed once).
+    solution.light_spread = harmonics.light_spread(solution.radiance)
     return solution
 
 

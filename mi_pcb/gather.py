@@ -11,7 +11,10 @@ indices and rasterizes what it meets into a per-lane raster (``dr.alloc_local``;
 * a node the lane lies outside of, whose area subtends less than ``max_solid_angle``,
   is accepted as one disc: a cap of directions of its projected area towards the lane
   (from its area harmonics) about its surfels' area-weighted mean position, shaped as
-  the ellipse of their spread seen from the lane;
+  the ellipse of their spread seen from the lane, if its light varies little enough:
+  its solid angle times the relative spread of its surfels' radiance
+  (:func:`~mi_pcb.node_harmonics.node_light_spread`) over 2, a bound of the light a
+  cluster shows in the wrong place, below ``max_spread_solid_angle``;
 * otherwise the node is opened; a leaf queues its surfels, each a disc tested exactly
   per pixel (ray-disc), which keeps corners and contact regions free of leaks.
 
@@ -48,7 +51,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from .node_harmonics import node_sums
+from .node_harmonics import node_light_spread, node_sums
 from .parameters import parameter
 from .point_cloud import SPREAD_TERMS
 from .raster import make_raster
@@ -89,6 +92,7 @@ class GatherSettings:
     max_solid_angle: float = parameter('pcb', 'max_solid_angle').default
     raster_res: int = parameter('pcb', 'raster_res').default
     radius_scale: float = parameter('pcb', 'radius_scale').default
+    max_spread_solid_angle: float = parameter('pcb', 'max_spread_solid_angle').default
 
     @property
     def disc_scale(self):
@@ -99,7 +103,7 @@ class GatherSettings:
         return max(self.radius_scale, COVER_SCALE)
 
     def __post_init__(self):
-        for name in ('max_solid_angle', 'raster_res', 'radius_scale'):
+        for name in ('max_solid_angle', 'raster_res', 'radius_scale', 'max_spread_solid_angle'):
             object.__setattr__(self, name, parameter('pcb', name).check(getattr(self, name)))
 
 
@@ -314,7 +318,7 @@ def cosine_lobe(direction, cos_weight):
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
            active=True, record=False, rotation=None, mirror_tint=None, environment=None,
-           mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None):
+           mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None, light_spread=None):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
@@ -331,6 +335,10 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     one that sees a glass surfel refracts through it; at most `mirror_bounces` of these
     (a path length that max_depth allows; at most MAX_MIRROR_BOUNCES); with `record`,
     the result keeps each pixel's tint and arrival direction too, for :func:`regather`.
+    `light_spread` (mi.Float per node, or None: summed here from `radiance`): the
+    relative spread of each node's light (:func:`~mi_pcb.node_harmonics.node_light_spread`
+    of `radiance`), which the cut reads (callers that gather often with one radiance
+    pass it, made once).
     `environment` (or None): (lanes, radiance, cover_scale): in `lanes` (mi.Bool), the
     pixels that see no element take ``radiance(d, active)``, the radiance (mi.Color3f)
     arriving from world directions d (0 where not active); with a `cover_scale` above
@@ -346,6 +354,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     follows = mirror_tint is not None or glass_ior is not None
     radiance = cloud.radiance if radiance is None else radiance
     sh_power = cloud.sh_power if sh_power is None else sh_power
+    if light_spread is None:
+        light_spread = node_light_spread(radiance, cloud.radii, cloud.start, cloud.count)
     raster = device_raster(settings.raster_res)
     res = raster.res
     p, n = mi.Point3f(p), mi.Vector3f(n)
@@ -355,6 +365,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     scale = settings.disc_scale
     node_count = opaque_constant(mi.UInt32, cloud.node_count)
     max_solid_angle = opaque_constant(mi.Float, settings.max_solid_angle)
+    # (solid x spread / 2 < max_spread_solid_angle, as solid x spread < twice it.)
+    max_spread_solid_angle = opaque_constant(mi.Float, 2.0 * settings.max_spread_solid_angle)
     # Nodes holding mirror or glass surfels are never one cluster: their pixels must
     # meet those surfels themselves to follow them.
     holds_mirror = _nodes_holding(cloud, _is_delta_surfel(mirror_tint, glass_ior)) \
@@ -450,6 +462,20 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # p wholly (their harmonics are then linear) doubled the gather's time for 0.2 %
         # of the image means.
         accept = take_n & ~cull & small
+        # A cluster shows its surfels' mean light L over its whole cap, but where part
+        # of it is hidden (behind a partition, round a corner) the part seen may be
+        # brighter or darker: if a fraction f of the node's area is seen, the light
+        # shown wrongly is solid x f |L_seen - L| <= solid x sqrt(f (1 - f)) sigma <=
+        # solid x sigma / 2 (Cauchy-Schwarz; sigma: the area-weighted standard
+        # deviation of its radiance). Relative to L that is solid x spread / 2, which
+        # must stay below max_spread_solid_angle: a node whose light varies is opened
+        # until its parts are small or even enough. Uniform nodes (spread 0) are cut as
+        # before. (Culling a node facing away keeps the plain test: it sends nothing.)
+        # The hidden-light room's clusters straddling the partition's line, half lit and
+        # half dark, showed the bright half's light on the dark side: +12 / +17 / +18 %
+        # of the image's channel means, now +2 / +3 / +3 % (docs/RESULTS.md).
+        spread = dr.gather(mi.Float, light_spread, node, accept)
+        accept &= solid * spread < max_spread_solid_angle
         if holds_mirror is not None:
             accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
         leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)

@@ -13,6 +13,13 @@ import mitsuba as mi
 
 from .sh import SH_COEFFS, clamped_cosine_sh
 
+#: A node's light variance is E[|L|^2] - |E[L]|^2 of float64 prefix sums over the whole
+#: cloud: its error is about 5e-13 times the cloud's sum of A |L|^2 over the node's area
+#: (as the spreads of positions, mi_pcb.point_cloud.SPREAD_PRECISION). A variance not
+#: above this times that ratio is not resolved and counts as none (the node's light as
+#: uniform: the cut before spreads were measured); such nodes are dark beside the cloud.
+LIGHT_PRECISION = 1e-9
+
 
 def node_sums(values, width, start, count):
     """Per-node sums (mi.Float64, node-major: node * width + j) of `width` values per
@@ -30,6 +37,34 @@ def node_sums(values, width, start, count):
         - dr.gather(mi.Float64, prefix, first)
 
 
+def node_light_spread(radiance, radii, start, count):
+    """Per node (mi.Float), the relative spread of its surfels' light: the area-weighted
+    standard deviation of their radiance (RGB as a vector) over the norm of its
+    area-weighted mean, sqrt(sum_c Var_c / sum_c mean_c^2), from one float64 prefix sum
+    over each node's surfel range [start, start + count) (as :func:`node_sums`). 0 for a
+    node that sends nothing or whose variance the sums do not resolve
+    (LIGHT_PRECISION): never NaN or infinite. `radiance` (mi.Color3f) and `radii`
+    (mi.Float) per surfel in octree order."""
+    area = mi.Float64(radii) * mi.Float64(radii)     # pi cancels in every ratio
+    light = [mi.Float64(c) for c in (radiance.x, radiance.y, radiance.z)]
+    square = light[0] * light[0] + light[1] * light[1] + light[2] * light[2]
+    width = 5
+    sums = node_sums(dr.concat([area] + [area * c for c in light] + [area * square]),
+                     width, start, count)
+    node = dr.arange(mi.UInt32, dr.width(start))
+    total = dr.gather(mi.Float64, sums, node * width)
+    safe = dr.maximum(total, 1e-300)
+    mean = [dr.gather(mi.Float64, sums, node * width + 1 + c) / safe for c in range(3)]
+    mean2 = mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]
+    variance = dr.gather(mi.Float64, sums, node * width + 4) / safe - mean2
+    whole = dr.sum(area * square)
+    resolved = (total > 0) & (mean2 > 0) & (variance > LIGHT_PRECISION * whole / safe)
+    spread = mi.Float(dr.select(resolved, dr.sqrt(dr.maximum(variance, 0.0) /
+                                                  dr.maximum(mean2, 1e-300)), 0.0))
+    dr.eval(spread)
+    return spread
+
+
 class NodeHarmonics:
     """Node sums of the surfels' area (9 per node) and power (27) harmonics.
 
@@ -40,6 +75,7 @@ class NodeHarmonics:
 
     def __init__(self, normals, radii, ranges):
         self.surfel_count = dr.width(radii)
+        self.radii = radii
         # Each node's surfel range [start, start + count) in octree order.
         self.start, self.count = ranges
         # The area-weighted lobe of each surfel, coefficient-major (k * N + i).
@@ -74,3 +110,8 @@ class NodeHarmonics:
                                   dr.select(channel == 1, light.y, light.z))
         return self._sum(dr.gather(mi.Float, self.lobe, coefficient * n + surfel)
                          * light_channel, 3 * SH_COEFFS)
+
+    def light_spread(self, radiance):
+        """Per node, the relative spread of its surfels' radiance `radiance`
+        (:func:`node_light_spread`; mi.Float)."""
+        return node_light_spread(radiance, self.radii, self.start, self.count)

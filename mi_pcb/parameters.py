@@ -188,6 +188,13 @@ PARAMETERS = (
     _p('max_solid_angle', 'float', 0.03, 'An octree node whose area over squared distance '
        'is below this (sr) is gathered as one cluster; smaller is slower and more '
        'accurate.', ('pcb',), low=0.0, high=round(4 * math.pi, 4)),
+    _p('max_spread_solid_angle', 'float', 0.0005, 'A cluster whose surfels\' light varies '
+       '(spread s: the area-weighted standard deviation of their radiance over its mean) '
+       'is accepted only where its solid angle times s / 2, a bound of the light it shows '
+       'in the wrong place where part of it is hidden (in units of its mean radiance), is '
+       'below this (sr); nodes of uniform light are cut by ``max_solid_angle`` alone. '
+       'Smaller is slower and more accurate near shadow and light edges.',
+       ('pcb',), low=0.0, high=round(4 * math.pi, 4)),
     _p('raster_res', 'int', 12, 'Pixels per axis of the gather raster (a Nusselt-analog grid '
        'over the hemisphere, about 0.785 res^2 pixels used; 12 bytes of local memory per '
        'pixel and lane).', ('pcb',), low=2, high=MAX_RASTER_RES),

@@ -94,7 +94,9 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self.bake_settings = BakeSettings(**{n: values[n] for n in BakeSettings.names()})
         self.gather_settings = GatherSettings(max_solid_angle=values['max_solid_angle'],
                                               raster_res=values['raster_res'],
-                                              radius_scale=values['radius_scale'])
+                                              radius_scale=values['radius_scale'],
+                                              max_spread_solid_angle=values[
+                                                  'max_spread_solid_angle'])
         self.max_depth = values['max_depth']
         self.gather_samples = values['gather_samples']
         self.emitter_samples = values['emitter_samples']
@@ -508,7 +510,8 @@ class PcbIntegrator(mi.SamplingIntegrator):
         # The raster turned by an angle hashed from the shading point (the compacted lanes
         # here have no sampler of their own): its error is noise, not stripes.
         return gather(device, si.p, normal, self.gather_settings, radiance=solution.radiance,
-                      sh_power=solution.sh_power, lobe=lobe, active=active,
+                      sh_power=solution.sh_power, light_spread=solution.light_spread,
+                      lobe=lobe, active=active,
                       rotation=point_rotation(si.p), mirror_tint=self._mirror_tint,
                       environment=sky, mirror_bounces=self.camera_mirror_bounces(),
                       glass_ior=self._glass_ior)
