@@ -608,3 +608,82 @@ def test17_overlapping_discs_of_a_plane_go_to_the_nearest_centre(variants_ad_rgb
     inner = (np.asarray(w.numpy()) > 0) & down & np.all(np.abs(target[:, :2]) < 0.9, axis=1)
     assert inner.sum() > 2000 and np.all(seen[inner] != NO_ELEMENT)
     assert np.mean(seen[inner] == nearest_centres(host, target[inner])) > 0.99
+
+
+def partitioned_room(surfels):
+    """A room 4 x 2 x 4 (x, y, z) split at x = -0.3 by a partition from the floor to 0.25
+    below the ceiling, baked to `surfels`; its surfels' light 1 on the left (x < -0.3,
+    with the partition's face towards it) and 0 on the right: (host cloud, radiance
+    (N,) numpy, octree order)."""
+    T = mi.ScalarTransform4f
+
+    def rect(*tf):
+        m = T()
+        for t in tf:
+            m = m @ t
+        return {'type': 'rectangle', 'to_world': m}
+    quarter, x_axis, y_axis = 90, [1, 0, 0], [0, 1, 0]
+    scene = mi.load_dict({
+        'type': 'scene',
+        'floor': rect(T().translate([0, -1, 0]), T().rotate(x_axis, -quarter), T().scale([2, 2, 1])),
+        'ceiling': rect(T().translate([0, 1, 0]), T().rotate(x_axis, quarter), T().scale([2, 2, 1])),
+        'back': rect(T().translate([0, 0, -2]), T().scale([2, 1, 1])),
+        'front': rect(T().translate([0, 0, 2]), T().rotate(y_axis, 2 * quarter), T().scale([2, 1, 1])),
+        'left': rect(T().translate([-2, 0, 0]), T().rotate(y_axis, quarter), T().scale([2, 1, 1])),
+        'right': rect(T().translate([2, 0, 0]), T().rotate(y_axis, -quarter), T().scale([2, 1, 1])),
+        'partition': rect(T().translate([-0.3, -0.125, 0]), T().rotate(y_axis, quarter),
+                          T().scale([2, 0.875, 1])),
+        'light': {'type': 'point', 'position': [-1.3, 0.9, 0]}})
+    host = mi_pcb.bake(scene, surfels=surfels, light_samples=1)
+    x, normal = host.positions, host.normals
+    on_partition = np.abs(x[:, 0] + 0.3) < 1e-4
+    lit = (x[:, 0] < -0.3) & ~on_partition | on_partition & (normal[:, 0] < 0)
+    return host, lit.astype(np.float32)
+
+
+def test18_clusters_straddling_a_partition_keep_its_dark_side_dark(variants_ad_rgb):
+    # The hidden-light room (docs/RESULTS.md, "A light behind a partition"): a room whose
+    # left part alone is lit, seen from 64 points of the right part's floor, which see
+    # the light only over the partition. Octree nodes of the ceiling, walls and floor
+    # that straddle the partition's line, half lit and half dark, showed their mean on
+    # the dark side: the default cut of max_solid_angle alone read +53 % against
+    # reference_gather (same light, every pixel cast against every disc), +41 % with
+    # caps disputed by rims in front of their boxes. The cut now opens a node until
+    # solid x spread / 2 < max_spread_solid_angle (gather.py, at `accept`), which bounds
+    # each accepted cluster's misplaced light by max_spread_solid_angle x its mean
+    # radiance (cosine weights <= 1). Tolerance: that bound summed over the varying
+    # clusters the pixels saw (from the record; none here: they are all opened), plus
+    # 5 % of the light, test01's bound for the mean light of clusters at any cut.
+    # Measured: +1.4 %.
+    from mi_pcb.node_harmonics import node_light_spread
+    host, light = partitioned_room(5000)
+    cloud = host.device()
+    radiance = mi.Color3f(np.repeat(light[None], 3, axis=0))
+    power = host.node_harmonics().power(radiance)
+    count = 64
+    rng = np.random.default_rng(1)
+    points = np.stack([rng.uniform(0.0, 1.9, count), np.full(count, -0.999),
+                       rng.uniform(-1.9, 1.9, count)], 1)
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 1, 0)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+    settings = GatherSettings()
+    ref = reference_gather(cloud, p, n, settings, radiance=radiance,
+                           rotation=rotation).radiance.numpy()[0]
+    g = gather(cloud, p, n, settings, radiance=radiance, sh_power=power, rotation=rotation,
+               record=True)
+    # The bound: max_spread_solid_angle x the mean light of each varying node seen.
+    spread = node_light_spread(radiance, cloud.radii, cloud.start, cloud.count).numpy()
+    start, size = host.octree.start, host.octree.count
+    area = np.pi * host.radii ** 2
+    sums = [np.concatenate([[0.0], np.cumsum(a, dtype=np.float64)]) for a in (area * light, area)]
+    mean = (sums[0][start + size] - sums[0][start]) / (sums[1][start + size] - sums[1][start])
+    elements = g.elements.numpy().reshape(count, -1)
+    nodes = elements[(elements >= 0x80000000) & (elements < 0xFFFFFFFE)] & 0x7FFFFFFF
+    seen = [np.unique(row[(row >= 0x80000000) & (row < 0xFFFFFFFE)] & 0x7FFFFFFF)
+            for row in elements]
+    bound = settings.max_spread_solid_angle * np.mean(
+        [mean[s[spread[s] > 0]].sum() for s in seen])
+    assert len(nodes) > 0    # clusters are seen: the cut is on
+    error = abs(g.radiance.numpy()[0].mean() - ref.mean())
+    assert error <= bound + 0.05 * ref.mean()
