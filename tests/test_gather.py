@@ -260,7 +260,10 @@ def test08_a_recorded_gather_keeps_its_mirror_reflections(variants_ad_rgb):
     # test07's floor and wall and its mirror, tinted (reflectance 0.5): a gather recorded
     # through the mirror and re-integrated (the surfel bounces' regather) for new light
     # sees what a fresh gather of that light sees, pixel for pixel: the same sums up to
-    # float32 round-off (1e-5).
+    # float32 round-off (1e-5). The fresh gather's cut reads the first light's spread, as
+    # the recorded walk's did (the cut opens nodes whose light varies: the new light's
+    # noise would open others).
+    from mi_pcb.node_harmonics import node_light_spread
     T = mi.ScalarTransform4f
     host, radiance, power, points, _ = wall_lit_floor(64, 30000, mirror={
         'type': 'rectangle',
@@ -281,8 +284,9 @@ def test08_a_recorded_gather_keeps_its_mirror_reflections(variants_ad_rgb):
     new = mi.Color3f(np.asarray(radiance.numpy()) + rng.random((3, len(host.radii)),
                                                                  dtype=np.float32))
     new_power = host.node_harmonics().power(new)
+    spread = node_light_spread(radiance, cloud.radii, cloud.start, cloud.count)
     fresh = gather(cloud, p, n, GatherSettings(), radiance=new, sh_power=new_power,
-                   rotation=rotation, mirror_tint=tint).radiance.numpy()
+                   rotation=rotation, mirror_tint=tint, light_spread=spread).radiance.numpy()
     again = regather(cloud, n, GatherSettings(), first.elements, new, new_power,
                      rotation=rotation, tints=first.tints, arrivals=first.arrivals).numpy()
     assert np.allclose(again, fresh, rtol=1e-5, atol=1e-6)
