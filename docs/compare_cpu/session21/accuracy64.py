@@ -1,0 +1,31 @@
+"""acc.py ROOT SCENE...: pcb at 64x64 (16 spp, seeds 0 and 1) against a 64x64 path reference
+(reference_renders/<scene>_full_64.exr, else path 4096 spp cached in /tmp/hl/refs)."""
+import os, sys, time
+root = sys.argv[1]; sys.path.insert(0, root); sys.path.insert(0, os.path.join(root, 'tests'))
+import mitsuba as mi, numpy as np
+mi.set_variant('llvm_ad_rgb')
+import mi_pcb
+from mi_pcb.images import read_exr
+from test_scenes import bias_and_noise, mean_bias_and_noise
+for name in sys.argv[2:]:
+    stored = os.path.join(root, 'reference_renders', f'{name}_full_64.exr')
+    xml = os.path.join(root, 'scenes', f'{name}.xml')
+    if os.path.exists(stored):
+        ref = np.asarray(read_exr(stored), np.float64); how = 'stored'
+    else:
+        cache = f'/tmp/hl/refs/{name}_64_4096.npy'
+        if not os.path.exists(cache):
+            s = mi.load_file(xml, res=64)
+            np.save(cache, np.asarray(mi.render(s, integrator=mi.load_dict({'type': 'path', 'max_depth': -1}), spp=4096), np.float64))
+        ref = np.load(cache); how = 'path 4096'
+    scene = mi.load_file(xml, res=64)
+    if os.environ.get('GS'):
+        import dataclasses
+        integ = scene.integrator()
+        integ.gather_settings = dataclasses.replace(integ.gather_settings, **{k: float(v) for k, v in (a.split('=') for a in os.environ['GS'].split(','))})
+        print(integ.gather_settings)
+    t = time.time()
+    a, b = (np.asarray(mi.render(scene, spp=16, seed=s), np.float64) for s in (0, 1))
+    bias, noise = bias_and_noise(a, b, ref)
+    ch, chn = mean_bias_and_noise(a, b, ref)
+    print(f'{name} ({how}): squared bias {bias:.3e} +- {noise:.1e}; channel means {np.round(100*ch, 2)} % +- {np.round(100*chn, 2)}; {time.time()-t:.0f} s', flush=True)
