@@ -114,8 +114,11 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
             full, full_timings = seconds, dict(integrator.timings)
     _, render_only = _timed_render(scene, integrator, spp, repeats)
     error = relmse(image, ref)
+    spread = props.get('max_spread_solid_angle')
     name = (f'gather_spacing {integrator.gather_spacing}, emitter_samples '
-            f'{integrator.emitter_samples}, {spp} spp')
+            f'{integrator.emitter_samples}'
+            + ('' if spread is None else f', max_spread_solid_angle {spread:g}')
+            + f', {spp} spp')
     print(f'  {name}:')
     print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
     print(f'  warm full (bake+bounces+render) {full * 1e3:9.1f} ms  (best of {repeats})')
@@ -161,7 +164,7 @@ def at_time(curve, seconds):
 
 
 def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spacings=(None,),
-              emitter_samples=(None,)):
+              emitter_samples=(None,), spread_solid_angles=(None,)):
     from .denoise import INSTALL_HINT, Denoiser, available
     # Box filter: every method and the reference under the one filter OIDN needs.
     scene = cornell_box(resolution, 'box')
@@ -176,9 +179,11 @@ def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spa
     # No cloud cache: a fresh integrator bakes, so the warm full render holds the bake.
     props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels, 'cache': ''}
     runs = [_bench_pcb_run(scene, ref, dict(props, **{k: v for k, v in (
-                ('gather_spacing', spacing), ('emitter_samples', samples)) if v is not None}),
+                ('gather_spacing', spacing), ('emitter_samples', samples),
+                ('max_spread_solid_angle', spread)) if v is not None}),
                 spp, repeats, denoiser)
-            for spacing in gather_spacings for samples in emitter_samples for spp in spps]
+            for spacing in gather_spacings for samples in emitter_samples
+            for spread in spread_solid_angles for spp in spps]
     best = min(runs, key=lambda run: run['error'])
     longest = max(run.get('oidn_full', 0.0) for run in runs)
     # Path at growing spp (and path + OIDN): time and error, until path reaches pcb's
@@ -350,6 +355,9 @@ def main(argv=None):
     pcb.add_argument('--emitter-samples', default='',
                      help='comma-separated emitter_samples values, one pcb run each '
                           '(default: the parameter default)')
+    pcb.add_argument('--max-spread-solid-angle', default='',
+                     help='comma-separated max_spread_solid_angle values, one pcb run each '
+                          '(default: the parameter default)')
     accuracy = sub.add_parser('accuracy')
     accuracy.add_argument('scenes', nargs='*')
     accuracy.add_argument('--res', type=int, default=256)
@@ -377,8 +385,9 @@ def main(argv=None):
     else:
         spacings = [int(v) for v in args.gather_spacing.split(',') if v] or [None]
         samples = [int(v) for v in args.emitter_samples.split(',') if v] or [None]
+        spreads = [float(v) for v in args.max_spread_solid_angle.split(',') if v] or [None]
         bench_pcb(args.res, args.surfels, [int(v) for v in args.spp.split(',') if v],
-                  args.max_depth, args.ref_spp, args.repeats, spacings, samples)
+                  args.max_depth, args.ref_spp, args.repeats, spacings, samples, spreads)
 
 
 if __name__ == '__main__':
