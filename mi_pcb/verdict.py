@@ -122,11 +122,11 @@ def verdict(rows, budget_rows=(), budget=VERDICT_BUDGET):
     same = [r for r in rows if r['method'] == 'pcb+oidn' and r['run'] == best['run']]
     raw = [r for r in rows if r['method'] == 'pcb' and r['run'] == best['run']]
     if same and raw and same[0]['relmse'] < raw[0]['relmse']:
-        lines.append(f"* Error: denoising takes that run from {raw[0]['relmse']:.2e} to "
+        lines.append(f"* Error: denoising takes the lowest-error run from {raw[0]['relmse']:.2e} to "
                      f"{same[0]['relmse']:.2e} (the rest: pcb's bias, OIDN's own error, "
                      "the reference's noise and any noise OIDN leaves).")
     elif same and raw:
-        lines.append(f"* Error: denoising does not lower that run's error "
+        lines.append(f"* Error: denoising does not lower the lowest-error run's error "
                      f"({raw[0]['relmse']:.2e} -> {same[0]['relmse']:.2e}).")
     lead = budget_lead(budget_rows, rows[0]['scene'])
     if lead:

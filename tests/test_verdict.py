@@ -65,7 +65,7 @@ def test03_verdict_below_and_without_runs():
     # Denoising that raises pcb's error is said as such, not called its bias.
     worse = [run('path', 20, 1e-2), run('pcb', 40, 2e-2, number=1),
              run('pcb+oidn', 45, 3e-2, number=1)]
-    assert verdict(worse)[-1] == "* Error: denoising does not lower that run's error " \
+    assert verdict(worse)[-1] == "* Error: denoising does not lower the lowest-error run's error " \
         '(2.00e-02 -> 3.00e-02).'
     late = [run('path', 200, 1e-3), run('pcb', 300, 1e-3)]
     assert verdict(late) == ['**Up to 100 ms:** no path run finished within it: nothing to '
