@@ -1,5 +1,11 @@
-"""acc.py ROOT SCENE...: pcb at 64x64 (16 spp, seeds 0 and 1) against a 64x64 path reference
-(reference_renders/<scene>_full_64.exr, else path 4096 spp cached in /tmp/hl/refs)."""
+"""pcb's bias on suite scenes at 64x64 (16 spp at seeds 0 and 1, the scene's own settings)
+against a 64x64 path reference: reference_renders/<scene>_full_64.exr where stored, else
+path at 4096 spp, rendered once and kept in $MI_PCB_REFS (default /tmp/hl/refs). With
+GS=name=value,... the scene's gather settings are replaced (max_solid_angle,
+max_spread_solid_angle, ...). ROOT is the tree to import mi_pcb and tests/ from.
+
+    python docs/compare_cpu/session21/accuracy64.py ROOT SCENE...
+"""
 import os, sys, time
 root = sys.argv[1]; sys.path.insert(0, root); sys.path.insert(0, os.path.join(root, 'tests'))
 import mitsuba as mi, numpy as np
@@ -13,7 +19,9 @@ for name in sys.argv[2:]:
     if os.path.exists(stored):
         ref = np.asarray(read_exr(stored), np.float64); how = 'stored'
     else:
-        cache = f'/tmp/hl/refs/{name}_64_4096.npy'
+        folder = os.environ.get('MI_PCB_REFS', '/tmp/hl/refs')
+        os.makedirs(folder, exist_ok=True)
+        cache = os.path.join(folder, f'{name}_64_4096.npy')
         if not os.path.exists(cache):
             s = mi.load_file(xml, res=64)
             np.save(cache, np.asarray(mi.render(s, integrator=mi.load_dict({'type': 'path', 'max_depth': -1}), spp=4096), np.float64))

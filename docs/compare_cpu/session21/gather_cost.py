@@ -1,4 +1,10 @@
-# usage: python docs/compare_cpu/session21/gather_cost.py 0.03,0.0005 ... (max_solid_angle[,max_spread_solid_angle]; run from the repository root)
+"""The gather's cost at cut settings: 4 096 gathers at camera hits of the Cornell box's
+20 000-surfel cloud (2-core CPU: llvm_ad_rgb), best of the last two of three warm runs,
+and the mean loop steps a gather takes. Each argument is one setting,
+max_solid_angle[,max_spread_solid_angle]. From the repository root:
+
+    python docs/compare_cpu/session21/gather_cost.py 0.03,0.0005 0.03,12 0.003
+"""
 import sys, time, os; sys.path.insert(0, 'tests')
 import numpy as np, mitsuba as mi, drjit as dr
 mi.set_variant('llvm_ad_rgb')
