@@ -22,14 +22,15 @@ Every element has a solid core (its true cap or disc; per pixel, the nearest cor
 wins); a disc also has a rim out to ``radius_scale`` (at least ``COVER_SCALE``) times its
 radius. Then each pixel is resolved:
 one that no core covers, or whose nearest rim lies clearly in front of its core (a gap
-between discs, or a silhouette), is ray cast exactly through the octree. A node's
-radiance towards the lane is its power over its projected area (both from spherical
-harmonics), a surfel's is its outgoing radiance; a pixel that sees nothing contributes
-nothing (emitters are direct lighting), or, given an ``environment``, the environment's
-radiance in its direction (:mod:`mi_pcb.env_light`: the environment occluded by the
-cloud), where a second cast with larger discs finds it open too if one is asked for
-(closing the gaps of camera-mode clouds). The sum over pixels of weight x radiance is
-returned, weights from a lobe (default: each pixel's exact cosine-weighted solid angle).
+between discs, or a silhouette; any rim in front of a disc seen from behind), is ray cast
+exactly through the octree. A node's radiance towards the lane is its power over its
+projected area (both from spherical harmonics), a surfel's is its outgoing radiance; a
+pixel that sees nothing contributes nothing (emitters are direct lighting), or, given an
+``environment``, the environment's radiance in its direction (:mod:`mi_pcb.env_light`:
+the environment occluded by the cloud), where a second cast with larger discs finds it
+open too if one is asked for (closing the gaps of camera-mode clouds). The sum over
+pixels of weight x radiance is returned, weights from a lobe (default: each pixel's exact
+cosine-weighted solid angle).
 
 The raster is turned about the normal by a per-lane angle (``rotation``, a number in
 [0, 1) per gather): a fixed raster gives neighbouring shading points of a surface the
@@ -768,8 +769,9 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, dept
              mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None):
     """Sums lobe x radiance over the raster's pixels. A pixel is disputed when no core
     covers it, or when a rim lies clearly in front of its core (a gap between discs, or a
-    silhouette): its ray is then cast exactly through the octree; one the cast finds
-    open takes the `environment`'s radiance."""
+    silhouette; any rim in front of a core seen from behind): its ray is then cast
+    exactly through the octree; one the cast finds open takes the `environment`'s
+    radiance."""
     width = dr.width(cost)
     count = raster.count
     # Cores on one surface overlap each other's rims at similar depths; only a rim this
@@ -789,10 +791,20 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, dept
         element = ids.read(k, active)
         local, w = pixel_sample(raster, k, jitter, active)
         d = frame.to_world(local)
-        rim_k = rim.read(k, active)
+        rim_k, depth_k = rim.read(k, active), depth.read(k, active)
         # (A jittered rim pixel whose sample lies outside the unit disc has no weight.)
+        # A core seen from behind is disputed by any rim in front of it, margin or not:
+        # it sends nothing, so the margin's premise (a rim and a core of one surface at
+        # similar depths show the same light) does not hold, and the exact cast finds
+        # the rim's disc, in front. Behind the gaps between a thin wall's true-size
+        # front cores its back face's cores took the pixels, black, where the front's
+        # rims lay less than the margin nearer (a 2 cm wall seen from 0.6 m: depth ratio
+        # 0.97): thin_blind's room and slats gathered 0.6-0.8 % and 2.8 % too little
+        # against reference_gather, which the caps' own excess hid until the box rule
+        # below took it away (docs/RESULTS.md, "thin_blind's back faces").
         disputed = active & (w > 0) & ((element == NO_ELEMENT)
-                                       | (rim_k < margin * depth.read(k, active)))
+                                       | (rim_k < margin * depth_k)
+                                       | ((element == BACK_FACE) & (rim_k < depth_k)))
         # A cap's core is disputed too where a rim lies in front of its node's whole box:
         # what the rim stands for is nearer than anything the cap stands for. The margin
         # alone let a cap 12 % behind a partition's discs take the pixels between their
@@ -813,7 +825,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, dept
         occluded = dr.select(disputed, hit != NO_HIT, element != NO_ELEMENT)
         element = dr.select(disputed, dr.select((hit != NO_HIT) & facing, hit, NO_ELEMENT),
                             dr.select(element == BACK_FACE, NO_ELEMENT, element))
-        distance = dr.select(disputed, t_cast, depth.read(k, active))
+        distance = dr.select(disputed, t_cast, depth_k)
         arrival, tint, escaped = None, 1.0, None
         if follows:
             element, last, tint, mirror_visits, escaped = follow_mirrors(
