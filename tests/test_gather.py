@@ -691,3 +691,40 @@ def test18_clusters_straddling_a_partition_keep_its_dark_side_dark(variants_ad_r
     assert len(nodes) > 0    # clusters are seen: the cut is on
     error = abs(g.radiance.numpy()[0].mean() - ref.mean())
     assert error <= bound + 0.05 * ref.mean()
+
+
+@pytest.mark.parametrize('height', [0.1, 0.3])
+def test19_a_thin_slab_seen_from_near_shows_no_back_face(variants_ad_rgb, height):
+    # A slab 1 cm thick (a thin wall, as thin_blind's walls and slats), every disc
+    # sending 1 (0 from behind), gathered at the default cut by 64 points `height` above
+    # its front face. Between the front face's true-size cores its back face's cores lie
+    # 1 cm behind, which the front's rims cover at a depth ratio of 0.91 (or 0.97): a rim
+    # less than the margin nearer (1 - sqrt(max_solid_angle), 0.83) left the back core
+    # the pixel, black, where the exact cast sees the front disc. Measured -5.6 % (0.1)
+    # and -2.0 % (0.3) of reference_gather, 1 and 7 of the 64 lanes exact; now every core
+    # seen from behind is disputed by any rim in front: +0.01 / +0.02 %, 63 lanes exact
+    # (the other differs by 0.028, under one pixel's weight, 0.0625).
+    # Allowance: test16's 1 % for the discs, and most lanes exact as without clusters
+    # (test02).
+    T = mi.ScalarTransform4f
+    scene = mi.load_dict({'type': 'scene',
+                          'slab': {'type': 'cube', 'to_world': T().scale([1, 1, 0.005])},
+                          'light': {'type': 'point', 'position': [0, 0, 2]}})
+    host = mi_pcb.bake(scene, surfels=5000, light_samples=1)
+    cloud = host.device()
+    ones = dr.full(mi.Color3f, 1.0, len(host))
+    power = host.node_harmonics().power(ones)
+    count = 64
+    rng = np.random.default_rng(1)
+    points = np.stack([rng.uniform(-0.5, 0.5, count), rng.uniform(-0.5, 0.5, count),
+                       np.full(count, 0.005 + height)], 1)
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 0, -1)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+    settings = GatherSettings()
+    ref = reference_gather(cloud, p, n, settings, radiance=ones,
+                           rotation=rotation).radiance.numpy()[0]
+    g = gather(cloud, p, n, settings, radiance=ones, sh_power=power,
+               rotation=rotation).radiance.numpy()[0]
+    assert g.mean() == pytest.approx(ref.mean(), rel=0.01)
+    assert np.mean(np.abs(g - ref) <= 1e-5) >= 0.9
