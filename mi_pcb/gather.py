@@ -475,8 +475,9 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # The hidden-light room's clusters straddling the partition's line, half lit and
         # half dark, showed the bright half's light on the dark side: +12 / +17 / +18 %
         # of the image's channel means, now +2 / +3 / +3 % (docs/RESULTS.md).
+        # (Uniform ones whatever the threshold: at 0 too, as the parameter says.)
         spread = dr.gather(mi.Float, light_spread, node, accept)
-        accept &= solid * spread < max_spread_solid_angle
+        accept &= (spread == 0) | (solid * spread < max_spread_solid_angle)
         if holds_mirror is not None:
             accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
         leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)

@@ -13,11 +13,14 @@ import mitsuba as mi
 
 from .sh import SH_COEFFS, clamped_cosine_sh
 
-#: A node's light variance is E[|L|^2] - |E[L]|^2 of float64 prefix sums over the whole
-#: cloud: its error is about 5e-13 times the cloud's sum of A |L|^2 over the node's area
-#: (as the spreads of positions, mi_pcb.point_cloud.SPREAD_PRECISION). A variance not
-#: above this times that ratio is not resolved and counts as none (the node's light as
-#: uniform: the cut before spreads were measured); such nodes are dark beside the cloud.
+#: A node's light variance is E[|L|^2] - |E[L]|^2 of one float64 prefix sum over the
+#: whole cloud's five columns (area, area x RGB, area x |L|^2) end to end, the light in
+#: units of its area-weighted RMS over the cloud: the rounding of a node's sums is then
+#: about 1e-16 times five times the cloud's area, whatever the light's scale, and a
+#: variance not above this times the cloud's area over the node's is not resolved and
+#: counts as none (the node's light as uniform: the cut before spreads were measured).
+#: (In the light's own units the columns' rounding swamped the variance of light below
+#: about 1e-3: uniform nodes got spreads and dim scenes lost the cut.)
 LIGHT_PRECISION = 1e-9
 
 
@@ -48,6 +51,13 @@ def node_light_spread(radiance, radii, start, count):
     area = mi.Float64(radii) * mi.Float64(radii)     # pi cancels in every ratio
     light = [mi.Float64(c) for c in (radiance.x, radiance.y, radiance.z)]
     square = light[0] * light[0] + light[1] * light[1] + light[2] * light[2]
+    # The light in units of its area-weighted RMS over the cloud (a ratio is unchanged
+    # by it; see LIGHT_PRECISION): the cloud's sum of area x |L|^2 is then its area.
+    whole = dr.sum(area)
+    mean_square = dr.sum(area * square) / dr.maximum(whole, 1e-300)
+    unit = dr.select(mean_square > 0, dr.rsqrt(dr.maximum(mean_square, 1e-300)), 0.0)
+    light = [c * unit for c in light]
+    square = square * dr.square(unit)
     width = 5
     sums = node_sums(dr.concat([area] + [area * c for c in light] + [area * square]),
                      width, start, count)
@@ -57,7 +67,6 @@ def node_light_spread(radiance, radii, start, count):
     mean = [dr.gather(mi.Float64, sums, node * width + 1 + c) / safe for c in range(3)]
     mean2 = mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]
     variance = dr.gather(mi.Float64, sums, node * width + 4) / safe - mean2
-    whole = dr.sum(area * square)
     resolved = (total > 0) & (mean2 > 0) & (variance > LIGHT_PRECISION * whole / safe)
     spread = mi.Float(dr.select(resolved, dr.sqrt(dr.maximum(variance, 0.0) /
                                                   dr.maximum(mean2, 1e-300)), 0.0))

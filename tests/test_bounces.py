@@ -49,24 +49,27 @@ def test01_converged_bounces_wait_for_the_shaded_street(variants_ad_rgb):
 def test02_a_new_decay_ratio_compiles_no_kernel(variants_ad_rgb):
     # A furnace of albedo 0.9, then one of 0.8: each converged solve ends with the
     # closed-form tail, at its own decay ratio. The ratio reaches the tail's kernels as
-    # an input, never as a literal, so the second solve finds every kernel of the first in
-    # Dr.Jit's cache: 0 compiled. (As literals the tail compiled three power kernels on
-    # every solve on a GPU, whose float64 atomics make each ratio differ in its last bits:
-    # 28 ms of a 64-ms solve on an H100; here the new albedo changes the ratio.)
+    # an input, never as a literal, so the second solve runs only kernels the first ran:
+    # no kernel hash of the second is new. (As literals the tail compiled three power
+    # kernels on every solve on a GPU, whose float64 atomics make each ratio differ in its
+    # last bits: 28 ms of a 64-ms solve on an H100; here the new albedo changes the ratio.
+    # Hashes, not cache misses: Dr.Jit's disk cache would hit a kernel of an earlier run.)
     import drjit as dr
     import enclosure
     clouds = [mi_pcb.bake(enclosure.furnace({'type': 'diffuse', 'reflectance': rho}),
                           surfels=2000, light_samples=1) for rho in (0.9, 0.8)]
-    first = solve_bounces(clouds[0], GatherSettings(), -1)
+    hashes, solutions = [], []
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     try:
-        dr.kernel_history()
-        second = solve_bounces(clouds[1], GatherSettings(), -1)
-        dr.sync_thread()
-        history = dr.kernel_history()
+        for cloud in clouds:
+            dr.kernel_history()
+            solutions.append(solve_bounces(cloud, GatherSettings(), -1))
+            dr.sync_thread()
+            hashes.append({k['hash'] for k in dr.kernel_history()
+                           if k['type'] == dr.KernelType.JIT})
     finally:
         dr.set_flag(dr.JitFlag.KernelHistory, False)
+    first, second = solutions
     assert first.tail and second.tail
     assert abs(first.ratio[0] - second.ratio[0]) > 0.01
-    compiled = [k for k in history if k['type'] == dr.KernelType.JIT and not k['cache_hit']]
-    assert len(compiled) == 0
+    assert len(hashes[1]) > 0 and hashes[1] <= hashes[0]

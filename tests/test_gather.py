@@ -728,3 +728,31 @@ def test19_a_thin_slab_seen_from_near_shows_no_back_face(variants_ad_rgb, height
                rotation=rotation).radiance.numpy()[0]
     assert g.mean() == pytest.approx(ref.mean(), rel=0.01)
     assert np.mean(np.abs(g - ref) <= 1e-5) >= 0.9
+
+
+def test20_uniform_light_is_cut_by_solid_angle_alone(variants_ad_rgb):
+    # Nodes of uniform light have no spread (node_light_spread: 0), and the spread test
+    # leaves them to max_solid_angle alone, whatever max_spread_solid_angle: at its
+    # range's low end, 0, too. So the partitioned room under uniform light gathers the
+    # same with the spread threshold at 0 as at its default, in the same loop steps, with
+    # clusters seen. (The test `solid x spread < 0` opened every node at 0: 26 211 loop
+    # steps instead of 6 587 and no cluster, where the parameter's doc says uniform nodes
+    # are cut by max_solid_angle alone.)
+    host, light = partitioned_room(5000)
+    cloud = host.device()
+    ones = mi.Color3f(np.ones((3, len(light)), np.float32))
+    power = host.node_harmonics().power(ones)
+    count = 64
+    rng = np.random.default_rng(2)
+    points = np.stack([rng.uniform(-1.9, 1.9, count), np.full(count, -0.999),
+                       rng.uniform(-1.9, 1.9, count)], 1)
+    p = mi.Point3f(points.T.astype(np.float32))
+    n = dr.zeros(mi.Vector3f, count) + mi.Vector3f(0, 1, 0)
+    rotation = index_rotation(dr.arange(mi.UInt32, count))
+    results = [gather(cloud, p, n, GatherSettings(max_spread_solid_angle=threshold),
+                      radiance=ones, sh_power=power, rotation=rotation, record=True)
+               for threshold in (GatherSettings().max_spread_solid_angle, 0.0)]
+    elements = results[0].elements.numpy()
+    assert np.any((elements >= 0x80000000) & (elements < 0xFFFFFFFE))   # clusters seen
+    assert np.array_equal(results[1].cost.numpy(), results[0].cost.numpy())
+    assert np.array_equal(results[1].radiance.numpy(), results[0].radiance.numpy())

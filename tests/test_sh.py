@@ -91,3 +91,48 @@ def test04_node_sh_matches_brute_force_integration(variants_ad_rgb):
     assert sh_area[node] == pytest.approx(project(power(None), quad), abs=1e-3 * scale)
     for c in range(3):
         assert sh_power[node, c] == pytest.approx(project(power(c), quad), abs=1e-3 * scale)
+
+
+@pytest.mark.parametrize('scale', [1e-9, 1e-3, 1.0, 1e6])
+def test05_node_light_spread_against_numpy_at_any_scale(variants_ad_rgb, scale):
+    # Each node's relative spread of its surfels' light (area-weighted standard deviation
+    # of RGB over the norm of its mean) against numpy in float64 over the node's own
+    # surfels, for light of any scale: a ratio, the same at 1e-9 as at 1e6. Resolved
+    # where the node's variance, in units of the cloud's mean square light, is above
+    # LIGHT_PRECISION times the cloud's area over the node's (a margin of 100 over the
+    # prefix sums' worst rounding); equal there to the float32 of the result (1e-4
+    # relative allowed), 0 where the variance is below half of that; and uniform light
+    # has no spread anywhere. (In the light's own units the prefix sums' rounding gave
+    # uniform light spreads below 1e-3 of it and lost the real ones below 1e-6.)
+    from mi_pcb.node_harmonics import LIGHT_PRECISION, node_light_spread
+    rng = np.random.default_rng(5)
+    n = 2000
+    p, nrm = rng.random((n, 3)), np.tile([0.0, 0.0, 1.0], (n, 1))
+    radii = rng.uniform(0.01, 0.05, n)
+    t = build_octree(p, nrm, radii, leaf_size=4)
+    o = t.order
+    start, count = node_ranges(t)
+    # Light lit on one side of a line (spreads up to several) with a little texture.
+    radiance = (np.where(p[:, :1] < 0.37, 1.0, 0.05) * rng.uniform(0.8, 1.0, (n, 3))) * scale
+    spread = node_light_spread(mi.Color3f(radiance[o].T.astype(np.float32)),
+                               mi.Float(radii[o].astype(np.float32)), start, count).numpy()
+    light = radiance[o].astype(np.float32).astype(np.float64)
+    area = radii[o].astype(np.float32).astype(np.float64) ** 2
+    mean_square = (area * (light ** 2).sum(1)).sum() / area.sum()
+    resolved = 0
+    for node in range(t.node_count):
+        a = area[t.start[node]:t.start[node] + t.count[node]]
+        L = light[t.start[node]:t.start[node] + t.count[node]]
+        mean = (a[:, None] * L).sum(0) / a.sum()
+        variance = (a * ((L - mean) ** 2).sum(1)).sum() / a.sum()
+        threshold = LIGHT_PRECISION * area.sum() / a.sum()
+        if variance / mean_square > 2 * threshold:
+            resolved += 1
+            assert spread[node] == pytest.approx(np.sqrt(variance / (mean ** 2).sum()),
+                                                 rel=1e-4)
+        elif variance / mean_square < 0.5 * threshold:
+            assert spread[node] == 0
+    assert resolved > t.node_count // 3
+    uniform = node_light_spread(mi.Color3f(np.full((3, n), 0.5 * scale, np.float32)),
+                                mi.Float(radii[o].astype(np.float32)), start, count).numpy()
+    assert np.all(uniform == 0)
