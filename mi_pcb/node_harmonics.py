@@ -28,16 +28,20 @@ def node_sums(values, width, start, count):
     """Per-node sums (mi.Float64, node-major: node * width + j) of `width` values per
     surfel, given coefficient-major (j * N + i), over each node's surfel range
     [start, start + count) (mi.UInt32 per node, as :func:`mi_pcb.point_cloud.node_ranges`)."""
-    # One exclusive float64 prefix sum over every coefficient's run of surfels (one
-    # trailing slot so that the last range has an end); float32 would lose the small
-    # nodes' sums in the large partial sums.
-    prefix = dr.prefix_sum(dr.concat([mi.Float64(values), mi.Float64(0.0)]))
+    # One inclusive float64 prefix sum over every coefficient's run of surfels: a range's
+    # sum is its last entry less the one before its first (none before the very first);
+    # float32 would lose the small nodes' sums in the large partial sums. (An exclusive
+    # sum needed a trailing slot, whose concatenation compiled the surfel count in as a
+    # literal: a kernel for every new cloud size, two launches for every sum.)
+    total = dr.cumsum(mi.Float64(values))
     lane = dr.arange(mi.UInt32, dr.width(start) * width)
     node, coefficient = lane // width, lane % width
     base = coefficient * dr.opaque(mi.UInt32, dr.width(values) // width)
     first = base + dr.gather(mi.UInt32, start, node)
-    return dr.gather(mi.Float64, prefix, first + dr.gather(mi.UInt32, count, node)) \
-        - dr.gather(mi.Float64, prefix, first)
+    size = dr.gather(mi.UInt32, count, node)
+    last = dr.gather(mi.Float64, total, first + size - 1, size > 0)
+    before = dr.gather(mi.Float64, total, first - 1, (first > 0) & (size > 0))
+    return last - before
 
 
 def node_light_spread(radiance, radii, start, count):
@@ -48,19 +52,29 @@ def node_light_spread(radiance, radii, start, count):
     node that sends nothing or whose variance the sums do not resolve
     (LIGHT_PRECISION): never NaN or infinite. `radiance` (mi.Color3f) and `radii`
     (mi.Float) per surfel in octree order."""
-    area = mi.Float64(radii) * mi.Float64(radii)     # pi cancels in every ratio
-    light = [mi.Float64(c) for c in (radiance.x, radiance.y, radiance.z)]
-    square = light[0] * light[0] + light[1] * light[1] + light[2] * light[2]
+    def columns(surfel):
+        """Area and light of the surfels `surfel` (mi.UInt32), in float64."""
+        r = mi.Float64(dr.gather(mi.Float, radii, surfel))
+        light = [mi.Float64(c) for c in dr.gather(mi.Color3f, radiance, surfel)]
+        return r * r, light, light[0] * light[0] + light[1] * light[1] + light[2] * light[2]
+
     # The light in units of its area-weighted RMS over the cloud (a ratio is unchanged
     # by it; see LIGHT_PRECISION): the cloud's sum of area x |L|^2 is then its area.
+    area, _, square = columns(dr.arange(mi.UInt32, dr.width(radii)))   # pi cancels
     whole = dr.sum(area)
     mean_square = dr.sum(area * square) / dr.maximum(whole, 1e-300)
     unit = dr.select(mean_square > 0, dr.rsqrt(dr.maximum(mean_square, 1e-300)), 0.0)
-    light = [c * unit for c in light]
-    square = square * dr.square(unit)
+    # The five columns (area, area x RGB, area x |L|^2) end to end, column-major
+    # (j * N + i), the surfel count opaque (one kernel for every cloud size).
     width = 5
-    sums = node_sums(dr.concat([area] + [area * c for c in light] + [area * square]),
-                     width, start, count)
+    n = dr.opaque(mi.UInt32, dr.width(radii))
+    lane = dr.arange(mi.UInt32, dr.width(radii) * width)
+    column, surfel = lane // n, lane % n
+    a, light, square = columns(surfel)
+    value = dr.select(column == 0, a, a * square * dr.square(unit))
+    for c in range(3):
+        value = dr.select(column == 1 + c, a * light[c] * unit, value)
+    sums = node_sums(value, width, start, count)
     node = dr.arange(mi.UInt32, dr.width(start))
     total = dr.gather(mi.Float64, sums, node * width)
     safe = dr.maximum(total, 1e-300)

@@ -50,12 +50,14 @@ def test02_a_new_decay_ratio_compiles_no_kernel(variants_ad_rgb):
     # A furnace of albedo 0.9, then one of 0.8: each converged solve ends with the
     # closed-form tail, at its own decay ratio. The ratio reaches the tail's kernels as
     # an input, never as a literal, so the second solve runs only kernels the first ran:
-    # no kernel hash of the second is new. (As literals the tail compiled three power
+    # no kernel code of the second is new. (As literals the tail compiled three power
     # kernels on every solve on a GPU, whose float64 atomics make each ratio differ in its
     # last bits: 28 ms of a 64-ms solve on an H100; here the new albedo changes the ratio.
-    # Hashes, not cache misses: Dr.Jit's disk cache would hit a kernel of an earlier run.)
+    # Their code, not cache misses: Dr.Jit's disk cache would hit a kernel of an earlier
+    # run.)
     import drjit as dr
     import enclosure
+    from kernels import kernel_code
     clouds = [mi_pcb.bake(enclosure.furnace({'type': 'diffuse', 'reflectance': rho}),
                           surfels=2000, light_samples=1) for rho in (0.9, 0.8)]
     hashes, solutions = [], []
@@ -65,7 +67,7 @@ def test02_a_new_decay_ratio_compiles_no_kernel(variants_ad_rgb):
             dr.kernel_history()
             solutions.append(solve_bounces(cloud, GatherSettings(), -1))
             dr.sync_thread()
-            hashes.append({k['hash'] for k in dr.kernel_history()
+            hashes.append({kernel_code(k) for k in dr.kernel_history()
                            if k['type'] == dr.KernelType.JIT})
     finally:
         dr.set_flag(dr.JitFlag.KernelHistory, False)

@@ -136,3 +136,35 @@ def test05_node_light_spread_against_numpy_at_any_scale(variants_ad_rgb, scale):
     uniform = node_light_spread(mi.Color3f(np.full((3, n), 0.5 * scale, np.float32)),
                                 mi.Float(radii[o].astype(np.float32)), start, count).numpy()
     assert np.all(uniform == 0)
+
+
+def test06_node_sums_compile_once_for_any_cloud_size(variants_ad_rgb):
+    # The power harmonics and the light's spread of a cloud of 3 100 surfels run only
+    # kernels that those of a cloud of 2 000 ran: the surfel count reaches them as an
+    # input, never as a literal (the sums' trailing slot and the spread's five columns,
+    # each a dr.concat, compiled it in: 3 kernels for every new cloud size).
+    import drjit as dr
+    from kernels import kernel_code
+    from mi_pcb.node_harmonics import node_light_spread
+    rng = np.random.default_rng(6)
+    hashes = []
+    for n in (2000, 3100):
+        p, nrm = rng.random((n, 3)), np.tile([0.0, 0.0, 1.0], (n, 1))
+        radii = rng.uniform(0.01, 0.05, n)
+        t = build_octree(p, nrm, radii, leaf_size=4)
+        ranges = node_ranges(t)
+        r = mi.Float(radii[t.order].astype(np.float32))
+        harmonics = NodeHarmonics(mi.Vector3f(nrm[t.order].T.astype(np.float32)), r, ranges)
+        light = mi.Color3f(rng.random((3, n)).astype(np.float32))
+        dr.eval(light)
+        dr.set_flag(dr.JitFlag.KernelHistory, True)
+        try:
+            dr.kernel_history()
+            dr.eval(harmonics.power(light), node_light_spread(light, r, *ranges))
+            dr.sync_thread()
+            hashes.append({kernel_code(k) for k in dr.kernel_history()
+                           if k['type'] == dr.KernelType.JIT})
+        finally:
+            dr.set_flag(dr.JitFlag.KernelHistory, False)
+    assert len(hashes[1]) > 0 and hashes[1] <= hashes[0]
+
