@@ -57,7 +57,8 @@ from .parameters import parameter
 from .point_cloud import SPREAD_TERMS
 from .raster import make_raster
 from .edge_clips import CLIP_ARRAYS
-from .raycast import (BACKFACE_BIAS, CENTRE_BIAS, NO_HIT, PLANE_TOLERANCE, opaque_constant,
+from .raycast import (BACKFACE_BIAS, CENTRE_BIAS, NO_HIT, PLANE_TOLERANCE, box_span,
+                      opaque_constant,
                       raycast_brute_force, raycast_octree, within_edges)
 from .sh import SH_COEFFS, sh_basis
 
@@ -66,6 +67,12 @@ NODE_FLAG = 0x80000000
 NO_ELEMENT = 0xFFFFFFFF
 #: A raster pixel whose nearest core is a disc seen from behind: occluded, sends nothing.
 BACK_FACE = 0xFFFFFFFE
+
+
+def is_cap(element):
+    """Whether raster elements (Dr.Jit or numpy arrays of ids) are a node's cap: a node
+    id, not NO_ELEMENT nor BACK_FACE (the two ids above every node's)."""
+    return (element >= NODE_FLAG) & (element < BACK_FACE)
 
 
 #: Discs are splatted (rim) and ray cast at no less than this multiple of their radius.
@@ -572,10 +579,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         # surfel light with clusters was +1.0..1.4 % in red and -2 % in blue against
         # discs alone, where the covered surfels (mi_pcb.solids) no longer hid it; now
         # within 0.6 %. Disputed pixels go to the exact cast as a disc's rim sends them.
-        to_lo = (s['e_boxc'] - s['e_half'] - p) * dr.rcp(d_k)
-        to_hi = (s['e_boxc'] + s['e_half'] - p) * dr.rcp(d_k)
-        box_near = dr.max(dr.minimum(to_lo, to_hi))
-        box_far = dr.min(dr.maximum(to_lo, to_hi))
+        box_near, box_far = box_span(s['e_boxc'] - s['e_half'], s['e_boxc'] + s['e_half'], p,
+                                     dr.rcp(d_k))
         in_box = box_far >= dr.maximum(box_near, 0.0)
         core = valid & dr.select(is_node, _in_ellipse(d_k, cos_k, s['e_dir'], s['e_dist'],
                                                       s['e_ell']) & in_box, core_s)
@@ -758,10 +763,9 @@ def follow_mirrors(cloud, mirror_tint, o, d, t, element, settings, tmin, active,
 
 def _box_entry(cloud, node, p, d, active):
     """Where the ray p + t d enters `node`'s box (t >= 0; inf where it misses it)."""
-    to_lo = (dr.gather(mi.Point3f, cloud.bbox_min, node, active) - p) * dr.rcp(d)
-    to_hi = (dr.gather(mi.Point3f, cloud.bbox_max, node, active) - p) * dr.rcp(d)
-    near = dr.maximum(dr.max(dr.minimum(to_lo, to_hi)), 0.0)
-    far = dr.min(dr.maximum(to_lo, to_hi))
+    near, far = box_span(dr.gather(mi.Point3f, cloud.bbox_min, node, active),
+                         dr.gather(mi.Point3f, cloud.bbox_max, node, active), p, dr.rcp(d))
+    near = dr.maximum(near, 0.0)
     return dr.select(far >= near, near, dr.inf)
 
 
@@ -813,8 +817,7 @@ def _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, dept
         # light of the partition's surfel there; the hidden-light room's gathers against
         # reference_gather went from up to +33 % to up to +13 %; docs/RESULTS.md, "A light
         # behind a partition, fixed").
-        cap = active & (w > 0) & (element >= NODE_FLAG) & (element != NO_ELEMENT) & \
-            (element != BACK_FACE)
+        cap = active & (w > 0) & is_cap(element)
         disputed |= cap & (rim_k < _box_entry(cloud, element & (NODE_FLAG - 1), p, d, cap))
         t_cast, hit, visits = raycast_octree(cloud, p, d, tmin, dr.inf, settings.disc_scale,
                                              disputed, plane=frame.n)

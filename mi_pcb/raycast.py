@@ -102,8 +102,9 @@ def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
     return key, hit
 
 
-def _box_entry(bmin, bmax, o, inv_d):
-    """Entry and exit distances of a ray through an axis-aligned box."""
+def box_span(bmin, bmax, o, inv_d):
+    """Entry and exit distances of a ray (origin o, inverse direction inv_d) through an
+    axis-aligned box; it meets the box where exit >= max(entry, 0)."""
     t0 = (bmin - o) * inv_d
     t1 = (bmax - o) * inv_d
     t_near = dr.max(dr.minimum(t0, t1))
@@ -146,7 +147,7 @@ def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True, plane
         grow = dr.gather(mi.Float, cloud.radius_max, node, at_node) * (radius_scale - 1.0)
         bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, at_node) - grow
         bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, at_node) + grow
-        t_near, t_far = _box_entry(bmin, bmax, o, inv_d)
+        t_near, t_far = box_span(bmin, bmax, o, inv_d)
         enter = at_node & (t_far >= dr.maximum(t_near, tmin)) & (t_near < best_t)
         leaf = dr.gather(mi.Bool, cloud.is_leaf, node, at_node)
         skip = dr.gather(mi.UInt32, cloud.skip, node, at_node)

@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 import mi_pcb
-from mi_pcb.gather import GatherSettings, gather, index_rotation, reference_gather, regather
+from mi_pcb.gather import (NODE_FLAG, GatherSettings, gather, index_rotation, is_cap,
+                           reference_gather, regather)
 from mi_pcb.raster import make_raster
 from mi_pcb.scenes import cornell_box
 
+from camera_hits import camera_hits
 from harmonics_reference import node_harmonics
 from meshes import triangle_mesh
 from paths import SCENES
@@ -22,13 +24,7 @@ def cornell_cloud(variants_ad_rgb):
     scene = cornell_box(16)
     cloud = mi_pcb.bake(scene, surfels=20000, light_samples=4)
     # Gather points: where random camera rays first hit the scene.
-    rng = np.random.default_rng(0)
-    u = mi.Point2f(*rng.random((2, 512)).astype(np.float32))
-    ray, _ = scene.sensors()[0].sample_ray(0.0, 0.5, u, mi.Point2f(0.5))
-    si = scene.ray_intersect(ray)
-    hits = np.flatnonzero(si.is_valid().numpy()).astype(np.uint32)
-    si = dr.gather(mi.SurfaceInteraction3f, si, mi.UInt32(hits))
-    dr.eval(si.p, si.sh_frame.n)
+    si = camera_hits(scene, 512)
     return cloud, si.p, si.sh_frame.n
 
 
@@ -683,8 +679,8 @@ def test18_clusters_straddling_a_partition_keep_its_dark_side_dark(variants_ad_r
     sums = [np.concatenate([[0.0], np.cumsum(a, dtype=np.float64)]) for a in (area * light, area)]
     mean = (sums[0][start + size] - sums[0][start]) / (sums[1][start + size] - sums[1][start])
     elements = g.elements.numpy().reshape(count, -1)
-    nodes = elements[(elements >= 0x80000000) & (elements < 0xFFFFFFFE)] & 0x7FFFFFFF
-    seen = [np.unique(row[(row >= 0x80000000) & (row < 0xFFFFFFFE)] & 0x7FFFFFFF)
+    nodes = elements[is_cap(elements)] & (NODE_FLAG - 1)
+    seen = [np.unique(row[is_cap(row)] & (NODE_FLAG - 1))
             for row in elements]
     bound = settings.max_spread_solid_angle * np.mean(
         [mean[s[spread[s] > 0]].sum() for s in seen])
@@ -753,6 +749,6 @@ def test20_uniform_light_is_cut_by_solid_angle_alone(variants_ad_rgb):
                       radiance=ones, sh_power=power, rotation=rotation, record=True)
                for threshold in (GatherSettings().max_spread_solid_angle, 0.0)]
     elements = results[0].elements.numpy()
-    assert np.any((elements >= 0x80000000) & (elements < 0xFFFFFFFE))   # clusters seen
+    assert np.any(is_cap(elements))   # clusters seen
     assert np.array_equal(results[1].cost.numpy(), results[0].cost.numpy())
     assert np.array_equal(results[1].radiance.numpy(), results[0].radiance.numpy())

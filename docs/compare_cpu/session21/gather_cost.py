@@ -13,13 +13,8 @@ from mi_pcb.gather import GatherSettings, gather, point_rotation
 from mi_pcb.scenes import cornell_box
 scene = cornell_box(16)
 cloud = mi_pcb.bake(scene, surfels=20000, light_samples=4)
-rng = np.random.default_rng(0)
-u = mi.Point2f(*rng.random((2, 4096)).astype(np.float32))
-ray, _ = scene.sensors()[0].sample_ray(0.0, 0.5, u, mi.Point2f(0.5))
-si = scene.ray_intersect(ray)
-hits = np.flatnonzero(si.is_valid().numpy()).astype(np.uint32)
-si = dr.gather(mi.SurfaceInteraction3f, si, mi.UInt32(hits))
-dr.eval(si.p, si.sh_frame.n)
+from camera_hits import camera_hits  # noqa: E402  (tests/)
+si = camera_hits(scene, 4096)
 c = cloud.device()
 new = 'light_spread' in inspect.signature(gather).parameters
 spread = None

@@ -10,7 +10,7 @@ import os, sys
 import numpy as np, mitsuba as mi, drjit as dr
 mi.set_variant('llvm_ad_rgb')
 import mi_pcb  # noqa: F401
-from mi_pcb.gather import (NODE_FLAG, NO_ELEMENT, device_raster, element_radiance, gather,
+from mi_pcb.gather import (NO_ELEMENT, device_raster, element_radiance, gather, is_cap,
                            pixel_sample, point_rotation, raster_frame, raster_jitter,
                            reference_gather)
 from mi_pcb.raycast import NO_HIT, raycast_octree
@@ -56,7 +56,7 @@ z, x, y = P[2], P[0], P[1]
 region = np.where((z > -0.999) & (z < -0.9) & (np.abs(x) < 0.51) & (np.abs(y) < 0.65), 'slats',
                   np.where(z < -0.99, 'window wall', np.where(y < -0.99, 'floor',
                            np.where(y > 0.99, 'ceiling', 'walls'))))
-cap = (seen >= NODE_FLAG) & (seen < 0xFFFFFFFE)
+cap = is_cap(seen)
 differs = ~cap & (seen != exact_el)
 kinds = [('caps', cap), ('back cores', differs & (seen == NO_ELEMENT)),
          ('other surfels', differs & (seen != NO_ELEMENT))]
