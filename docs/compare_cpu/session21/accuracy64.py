@@ -24,7 +24,10 @@ for name in sys.argv[2:]:
         cache = os.path.join(folder, f'{name}_64_4096.npy')
         if not os.path.exists(cache):
             s = mi.load_file(xml, res=64)
-            np.save(cache, np.asarray(mi.render(s, integrator=mi.load_dict({'type': 'path', 'max_depth': -1}), spp=4096), np.float64))
+            image = np.asarray(mi.render(s, integrator=mi.load_dict({'type': 'path', 'max_depth': -1}), spp=4096), np.float64)
+            # Written whole or not at all: a half-written reference would be read next time.
+            np.save(cache + '.part.npy', image)
+            os.replace(cache + '.part.npy', cache)
         ref = np.load(cache); how = 'path 4096'
     scene = mi.load_file(xml, res=64)
     if os.environ.get('GS'):
