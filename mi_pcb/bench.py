@@ -118,6 +118,7 @@ def _bench_pcb_run(scene, ref, props, spp, repeats, denoiser):
     name = (f'gather_spacing {integrator.gather_spacing}, emitter_samples '
             f'{integrator.emitter_samples}'
             + ('' if spread is None else f', max_spread_solid_angle {spread:g}')
+            + (', gather_lattice' if integrator.gather_lattice else '')
             + f', {spp} spp')
     print(f'  {name}:')
     print(f'  first render (JIT + all)        {first * 1e3:9.1f} ms')
@@ -164,7 +165,7 @@ def at_time(curve, seconds):
 
 
 def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spacings=(None,),
-              emitter_samples=(None,), spread_solid_angles=(None,)):
+              emitter_samples=(None,), spread_solid_angles=(None,), lattices=(None,)):
     from .denoise import INSTALL_HINT, Denoiser, available
     # Box filter: every method and the reference under the one filter OIDN needs.
     scene = cornell_box(resolution, 'box')
@@ -180,10 +181,11 @@ def bench_pcb(resolution, surfels, spps, max_depth, ref_spp, repeats, gather_spa
     props = {'type': 'pcb', 'max_depth': max_depth, 'surfels': surfels, 'cache': ''}
     runs = [_bench_pcb_run(scene, ref, dict(props, **{k: v for k, v in (
                 ('gather_spacing', spacing), ('emitter_samples', samples),
-                ('max_spread_solid_angle', spread)) if v is not None}),
+                ('max_spread_solid_angle', spread), ('gather_lattice', lattice))
+                if v is not None}),
                 spp, repeats, denoiser)
             for spacing in gather_spacings for samples in emitter_samples
-            for spread in spread_solid_angles for spp in spps]
+            for spread in spread_solid_angles for lattice in lattices for spp in spps]
     best = min(runs, key=lambda run: run['error'])
     longest = max(run.get('oidn_full', 0.0) for run in runs)
     # Path at growing spp (and path + OIDN): time and error, until path reaches pcb's
@@ -358,6 +360,9 @@ def main(argv=None):
     pcb.add_argument('--max-spread-solid-angle', default='',
                      help='comma-separated max_spread_solid_angle values, one pcb run each '
                           '(default: the parameter default)')
+    pcb.add_argument('--gather-lattice', default='',
+                     help='comma-separated gather_lattice values (0 or 1), one pcb run each '
+                          '(default: the parameter default)')
     accuracy = sub.add_parser('accuracy')
     accuracy.add_argument('scenes', nargs='*')
     accuracy.add_argument('--res', type=int, default=256)
@@ -386,8 +391,10 @@ def main(argv=None):
         spacings = [int(v) for v in args.gather_spacing.split(',') if v] or [None]
         samples = [int(v) for v in args.emitter_samples.split(',') if v] or [None]
         spreads = [float(v) for v in args.max_spread_solid_angle.split(',') if v] or [None]
+        lattices = [bool(int(v)) for v in args.gather_lattice.split(',') if v] or [None]
         bench_pcb(args.res, args.surfels, [int(v) for v in args.spp.split(',') if v],
-                  args.max_depth, args.ref_spp, args.repeats, spacings, samples, spreads)
+                  args.max_depth, args.ref_spp, args.repeats, spacings, samples, spreads,
+                  lattices)
 
 
 if __name__ == '__main__':

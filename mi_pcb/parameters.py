@@ -219,6 +219,13 @@ PARAMETERS = (
        'weights and gather themselves where the geometry or the gathered light changes '
        '(silhouettes, creases, contact shadows) and on glossy surfaces. 1: every pixel '
        'gathers.', ('pcb',), low=1),
+    _p('gather_lattice', 'bool', False, 'With ``gather_spacing`` above 2: a diffuse '
+       'sample that the grid cannot serve interpolates a lattice of every 2nd pixel where '
+       'the four lattice points around it lie on its own surface, instead of gathering '
+       'itself (the lattice points gather where asked); silhouettes and creases still '
+       'gather themselves. About half the own gathers (Cornell box 1000x1000, '
+       'gather_spacing 8); the interpolation error against every pixel gathering grows '
+       'by 1 % there, by 13-60 % at 192x192.', ('pcb',)),
     _p('bounce_tolerance', 'float', 1e-3, '``max_depth=-1``: update at which the surfel '
        'bounces stop (every surfel\'s update within this fraction of its own light), '
        'or the geometric tail is added once the decay ratio of the updates is '

@@ -12,7 +12,11 @@ interpolation cannot be trusted: a glossy BSDF (its gather depends on the view),
 points around it that cannot stand in for it (a silhouette, a crease, another surface)
 where the others lie too far to lend their light from one side, or grid points whose
 light differs too much (contact shadows, light boundaries) where it can: where they lie
-near what they saw. Such samples of one pixel share gathers within their group (their
+near what they saw. With ``gather_lattice``, a diffuse one of them whose cell of a finer
+lattice (every REFINE_SPACING-th pixel) lies on its surface interpolates that lattice
+instead, whose points gather where asked, in the launch of the samples that gather
+themselves (an irradiance cache refined where it failed). The others share gathers
+within their pixel's group (their
 kind, and diffuse or not): the gather of the group's first one where it stands in for
 them (the same surface), else that of the first one left, in up to ALONE_ROUNDS rounds
 (the samples left after the last take its gather, which may lie on another surface).
@@ -60,6 +64,13 @@ EXTRAPOLATION = MAX_CONTRAST
 ALONE_ROUNDS = 3
 #: No lane (a gatherer not chosen yet).
 NO_LANE = 0xFFFFFFFF
+#: Pixels between the points of the finer lattice (``gather_lattice``) that diffuse samples
+#: the grid cannot serve interpolate from, where all four points of their lattice cell
+#: stand in for them (the cell lies on their surface): those points gather where such a
+#: sample asks for them, in the launch of the samples that gather themselves. Cornell
+#: box 1000x1000, gather_spacing 8, 1 spp: 61 637 own gathers before, 31 037 gathers
+#: with the lattice.
+REFINE_SPACING = 2
 
 
 def grid_size(width, height, spacing):
@@ -80,6 +91,24 @@ def stands_in(q, m, p, n):
         (dr.abs(dr.dot(p - q, m)) <= PLANE_TOLERANCE * dr.norm(p - q) + 1e-7)
 
 
+def cell_corners(film, spacing, lane_pixel):
+    """The four corners of the cell of a grid of `spacing` (:func:`grid_size`) around
+    pixels `lane_pixel` of a `film` = (width, height): (column, row, pixel x, pixel y,
+    bilinear weight) each."""
+    width, height = film
+    columns, rows = grid_size(width, height, spacing)
+    x, y = lane_pixel % width, lane_pixel // width
+    c0 = dr.minimum(x // spacing, max(columns - 2, 0))
+    r0 = dr.minimum(y // spacing, max(rows - 2, 0))
+    c1, r1 = dr.minimum(c0 + 1, columns - 1), dr.minimum(r0 + 1, rows - 1)
+    x0, x1 = _grid_coordinate(c0, spacing, width), _grid_coordinate(c1, spacing, width)
+    y0, y1 = _grid_coordinate(r0, spacing, height), _grid_coordinate(r1, spacing, height)
+    tx = dr.select(x1 > x0, mi.Float(x - x0) / mi.Float(dr.maximum(x1 - x0, 1)), 0.0)
+    ty = dr.select(y1 > y0, mi.Float(y - y0) / mi.Float(dr.maximum(y1 - y0, 1)), 0.0)
+    return ((c0, r0, x0, y0, (1 - tx) * (1 - ty)), (c1, r0, x1, y0, tx * (1 - ty)),
+            (c0, r1, x0, y1, (1 - tx) * ty), (c1, r1, x1, y1, tx * ty))
+
+
 def _arrival_normal(si):
     """The shading normal on the side the ray arrived from (where pcb gathers)."""
     return mi.Vector3f(si.sh_frame.n * dr.sign(si.wi.z))
@@ -89,25 +118,13 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     """(irradiance, ao, cost, ok) of shading points (p, n) in pixels `lane_pixel` from
     the grid (a dict of evaluated per-grid-point arrays: p, n, light, ao, cost, valid,
     nearness (GatherResult's), and kind where the lanes have a light `kind`, mi.Bool)."""
-    width, height = film
-    columns, rows = grid_size(width, height, spacing)
-    x, y = lane_pixel % width, lane_pixel // width
-    # The grid cell around the pixel and its bilinear coordinates.
-    c0 = dr.minimum(x // spacing, max(columns - 2, 0))
-    r0 = dr.minimum(y // spacing, max(rows - 2, 0))
-    c1, r1 = dr.minimum(c0 + 1, columns - 1), dr.minimum(r0 + 1, rows - 1)
-    x0, x1 = _grid_coordinate(c0, spacing, width), _grid_coordinate(c1, spacing, width)
-    y0, y1 = _grid_coordinate(r0, spacing, height), _grid_coordinate(r1, spacing, height)
-    tx = dr.select(x1 > x0, mi.Float(x - x0) / mi.Float(dr.maximum(x1 - x0, 1)), 0.0)
-    ty = dr.select(y1 > y0, mi.Float(y - y0) / mi.Float(dr.maximum(y1 - y0, 1)), 0.0)
-
+    columns, _ = grid_size(*film, spacing)
     total = dr.zeros(mi.Color3f, dr.width(p))
     ao, cost, weight = (dr.zeros(mi.Float, dr.width(p)) for _ in range(3))
     lo = dr.full(mi.Float, dr.inf, dr.width(p))
     hi = dr.zeros(mi.Float, dr.width(p))
     every, near = mi.Bool(active), mi.Bool(active)
-    for column, row, w in ((c0, r0, (1 - tx) * (1 - ty)), (c1, r0, tx * (1 - ty)),
-                           (c0, r1, (1 - tx) * ty), (c1, r1, tx * ty)):
+    for column, row, _, _, w in cell_corners(film, spacing, lane_pixel):
         k = row * columns + column
         valid = active & dr.gather(mi.Bool, grid['valid'], k, active)
         q = dr.gather(mi.Point3f, grid['p'], k, valid)
@@ -205,7 +222,7 @@ def gatherers_reference(alone, group, p, n, spp):
 
 
 def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=None,
-                    samples=1):
+                    samples=1, lattice=False):
     """Indirect light, ambient occlusion and gather cost of every lane (an evaluated
     wavefront of `spp` consecutive samples per pixel of a `film` = (width, height)).
 
@@ -219,7 +236,9 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     environment's light or without; False where not `active`); a grid point lends its
     light to lanes of its own kind only. A grid point gathers at the first `samples`
     samples of its pixel (at most `spp`) and keeps the mean of those that its first
-    valid one stands in for (:func:`_pooled`)."""
+    valid one stands in for (:func:`_pooled`). With `lattice`, diffuse lanes that the
+    grid cannot serve interpolate a lattice of every REFINE_SPACING-th pixel where their
+    cell of it lies on their surface, rather than gathering themselves."""
     width, height = film
     columns, rows = grid_size(width, height, spacing)
     lanes = dr.width(si.p)
@@ -248,9 +267,11 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     if samples > 1:
         grid = _pooled(grid, samples)
 
-    # 2. Every lane interpolates; where its samples cannot, a pixel gathers at the first of
-    #    them (of each kind: a sample takes a gather of its own kind only), and again at
-    #    the first of those that gather does not stand in for (another surface).
+    # 2. Every lane interpolates; where its samples cannot, a diffuse one asks the
+    #    finer lattice's points that stand in for it, and the others gather at the first
+    #    of their pixel's samples (of each kind: a sample takes a gather of its own kind
+    #    only), and again at the first of those that gather does not stand in for
+    #    (another surface); the asked points gather in the same launch.
     lane = dr.arange(mi.UInt32, lanes)
     n = _arrival_normal(si)
     irradiance, ao, cost, ok = interpolate(grid, film, spacing, lane // spp, si.p, n,
@@ -259,9 +280,24 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     # A sample shares gathers within its group: its kind, and diffuse or not (irradiance,
     # or light weighted by a BSDF).
     group = mi.UInt32(diffuse) if kind is None else mi.UInt32(diffuse) * 2 + mi.UInt32(kind)
-    dr.eval(alone, group, n)
-    own_light, own_ao, own_cost = alone_gathers(si, n, alone, spp, diffuse, group, kind,
-                                                gather_at)
+    refine = lattice and spacing > REFINE_SPACING
+    refined = _refined(si, n, alone & diffuse, active, diffuse, kind, film, spp) if refine \
+        else mi.Bool(False)
+    alone &= ~refined
+    dr.eval(alone, refined, group, n)
+    source, gathers = own_gathers(si, n, alone, spp, diffuse, group, kind, gather_at,
+                                  (refined, active & diffuse, film) if refine else None)
+    zero = dr.zeros(mi.Float, lanes)
+    own_light, own_ao, own_cost = (mi.Color3f(zero), zero, zero) if gathers is None else \
+        gathers.at(source, alone)
+    if refine and gathers is not None:
+        # Refined samples interpolate the lattice's points that stand in for them.
+        fine_light, fine_ao, fine_cost = _lattice_light(si, n, refined, active, diffuse, kind,
+                                                        film, spp, gathers)
+        own_light = dr.select(refined, fine_light, own_light)
+        own_ao = dr.select(refined, fine_ao, own_ao)
+        own_cost = dr.select(refined, fine_cost, own_cost)
+        alone |= refined
 
     # 3. Irradiance (interpolated, or the pixel's own) times the lane's own albedo; a
     #    glossy lane's own gather is weighted by its BSDF already.
@@ -272,6 +308,119 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     cost = dr.select(alone, own_cost, cost / (spacing * spacing))
     return (dr.select(active, indirect, 0.0), dr.select(active, ao, 0.0),
             dr.select(active, cost, 0.0))
+
+
+def _lattice_lenders(si, n, asking, active, diffuse, kind, film, spp):
+    """(corner lane, bilinear weight, lends) for the four corners of the REFINE_SPACING
+    lattice cell around each lane `asking` (the corner lane: the first sample of the
+    corner's pixel); it lends where that sample is active, diffuse, of the lane's `kind`
+    and stands in for the lane's point and arrival normal `n`."""
+    lenders = []
+    for _, _, x, y, w in cell_corners(film, REFINE_SPACING, dr.arange(mi.UInt32, dr.width(n))
+                                      // spp):
+        corner = (y * film[0] + x) * spp
+        valid = asking & (w > 0) & dr.gather(mi.Bool, active, corner, asking)
+        valid &= dr.gather(mi.Bool, diffuse, corner, valid)
+        if kind is not None:
+            valid &= dr.gather(mi.Bool, kind, corner, valid) == kind
+        q = dr.gather(mi.Point3f, si.p, corner, valid)
+        m = mi.Vector3f(dr.gather(type(si.sh_frame.n), si.sh_frame.n, corner, valid)) * \
+            dr.sign(dr.gather(mi.Float, si.wi.z, corner, valid))
+        lenders.append((corner, w, valid & stands_in(q, m, si.p, n)))
+    return lenders
+
+
+def _refined(si, n, asking, active, diffuse, kind, film, spp):
+    """The lanes `asking` for which every corner of their lattice cell with a weight
+    lends (:func:`_lattice_lenders`; mi.Bool)."""
+    refined = mi.Bool(asking)
+    for _, w, lends in _lattice_lenders(si, n, asking, active, diffuse, kind, film, spp):
+        refined &= lends | (w == 0)
+    return refined
+
+
+def _asked(refined, lattice_able, film, spp):
+    """Per lane: whether it is a point of the REFINE_SPACING lattice (the first sample of
+    a lattice pixel, `lattice_able`: active and diffuse) that a lane `refined`
+    (evaluated) may take light from: a corner with a weight of its lattice cell. Such
+    lanes lie in the pixels within REFINE_SPACING - 1 of it on each axis, which it asks.
+    (A lattice point asks, rather than being told by a scatter: four scatters into one
+    array take a kernel each.)"""
+    width, height = film
+    lane = dr.arange(mi.UInt32, dr.width(refined))
+    x, y = (lane // spp) % width, (lane // spp) // width
+    step, reach = REFINE_SPACING, 2 * REFINE_SPACING - 1
+
+    def on_lattice(c, size):
+        return (c % step == 0) | (c == size - 1)
+    point = (lane % spp == 0) & on_lattice(x, width) & on_lattice(y, height) & lattice_able
+
+    def body(j, found):
+        # Sample j % spp of the j // spp-th pixel of the (reach x reach) block around it.
+        block = mi.Int32(j // spp)
+        nx = mi.Int32(x) + block % reach - (step - 1)
+        ny = mi.Int32(y) + block // reach - (step - 1)
+        inside = (nx >= 0) & (nx < width) & (ny >= 0) & (ny < height)
+        pixel = mi.UInt32(dr.select(inside, ny * width + nx, 0))
+        corner = mi.Bool(False)
+        for _, _, cx, cy, w in cell_corners(film, step, pixel):
+            corner |= (cx == x) & (cy == y) & (w > 0)
+        ask = inside & corner
+        return j + 1, found | dr.gather(mi.Bool, refined, pixel * spp + j % spp, ask)
+
+    _, found = dr.while_loop(
+        state=(mi.UInt32(0), mi.Bool(False)),
+        cond=lambda j, found: point & ~found & (j < reach * reach * spp), body=body,
+        labels=('j', 'found'), label='mi_pcb.lattice_asked')
+    return point & found
+
+
+def asked_reference(refined, lattice_able, film, spp):
+    """:func:`_asked` with numpy, told rather than asking (the slow twin): every corner
+    of each refined lane's lattice cell with a weight is asked, where it is a lattice
+    point `lattice_able`."""
+    import numpy as np
+    width, height = film
+    refined, able = np.array(refined), np.array(lattice_able)
+    columns, rows = grid_size(width, height, REFINE_SPACING)
+
+    def coordinate(c, size):
+        return min(c * REFINE_SPACING, size - 1)
+    asked = np.zeros(len(refined), bool)
+    for lane in np.flatnonzero(refined):
+        x, y = (lane // spp) % width, (lane // spp) // width
+        c0, r0 = min(x // REFINE_SPACING, max(columns - 2, 0)), \
+            min(y // REFINE_SPACING, max(rows - 2, 0))
+        c1, r1 = min(c0 + 1, columns - 1), min(r0 + 1, rows - 1)
+        x0, x1 = coordinate(c0, width), coordinate(c1, width)
+        y0, y1 = coordinate(r0, height), coordinate(r1, height)
+        tx = (x - x0) / max(x1 - x0, 1) if x1 > x0 else 0.0
+        ty = (y - y0) / max(y1 - y0, 1) if y1 > y0 else 0.0
+        for cx, cy, w in ((x0, y0, (1 - tx) * (1 - ty)), (x1, y0, tx * (1 - ty)),
+                          (x0, y1, (1 - tx) * ty), (x1, y1, tx * ty)):
+            corner = (cy * width + cx) * spp
+            if w > 0 and able[corner]:
+                asked[corner] = True
+    return asked
+
+
+def _lattice_light(si, n, refined, active, diffuse, kind, film, spp, gathers):
+    """(irradiance, ao, cost) of the lanes `refined`: the mean of their lattice lenders'
+    gathers (:class:`OwnGathers`, which holds those of every lattice point asked) by
+    their weights, the cost shared over the pixels of a lattice cell."""
+    total = dr.zeros(mi.Color3f, dr.width(n))
+    ao, cost, weight = (dr.zeros(mi.Float, dr.width(n)) for _ in range(3))
+    for corner, w, lends in _lattice_lenders(si, n, refined, active, diffuse, kind, film,
+                                             spp):
+        lends &= w > 0
+        w = dr.select(lends, w, 0.0)
+        light_k, ao_k, cost_k = gathers.at(corner, lends)
+        total += w * light_k
+        ao += w * ao_k
+        cost += w * cost_k
+        weight += w
+    inv = dr.select(weight > 0, dr.rcp(weight), 0.0)
+    return total * inv, ao * inv, cost * inv / (REFINE_SPACING * REFINE_SPACING)
 
 
 def _pooled(grid, samples):
@@ -305,12 +454,30 @@ def _pooled(grid, samples):
     return pooled
 
 
-def alone_gathers(si, n, alone, spp, diffuse, group, kind, gather_at):
-    """(light, ao, cost) per lane of the lanes `alone` (zero elsewhere), with arrival
-    normals `n`: the gather of the lane :func:`_gatherers` names (one of its pixel and
-    `group`, evaluated mi.UInt32 per lane: kind and diffuse or not; with one lane a pixel,
-    its own), every gather of the render's alone lanes in one launch. Diffuse lanes get
-    irradiance (the cosine lobe of albedo 1), the others their gatherer's BSDF-weighted
+class OwnGathers:
+    """The gathers of a render's lanes that gather for themselves (or for lanes of their
+    pixel) and of the lattice lanes asked, run in one launch: `index` (per lane: its
+    gather's entry, set at gathering lanes only) into `light`, `ao` and `cost` (per
+    gather)."""
+
+    def __init__(self, index, light, ao, cost):
+        self.index, self.light, self.ao, self.cost = index, light, ao, cost
+
+    def at(self, lane, active):
+        """(light, ao, cost) of the gathers at lanes `lane` (gathering lanes) in `active`."""
+        j = dr.gather(mi.UInt32, self.index, lane, active)
+        return (dr.gather(mi.Color3f, self.light, j, active),
+                dr.gather(mi.Float, self.ao, j, active), dr.gather(mi.Float, self.cost, j, active))
+
+
+def own_gathers(si, n, alone, spp, diffuse, group, kind, gather_at, lattice=None):
+    """(source, gathers) for the lanes `alone`, with arrival normals `n`: the lane whose
+    gather each takes (:func:`_gatherers`: one of its pixel and `group`, evaluated
+    mi.UInt32 per lane: kind and diffuse or not; with one lane a pixel, its own), and
+    the :class:`OwnGathers` of those lanes and, with `lattice` = (refined, lattice_able,
+    film), of the lattice points the lanes `refined` ask (:func:`_asked`), every gather in
+    one launch (None where there is none). Diffuse
+    lanes get irradiance (the cosine lobe of albedo 1), the others their BSDF-weighted
     gather. `alone`, `n` and `group` are evaluated."""
     lanes = dr.width(alone)
     lane = dr.arange(mi.UInt32, lanes)
@@ -320,20 +487,30 @@ def alone_gathers(si, n, alone, spp, diffuse, group, kind, gather_at):
     else:
         source = _gatherers(alone, group, si.p, n, spp)
         gathers = alone & (source == lane)
+    if lattice is not None:
+        gathers |= _asked(*lattice, spp)
+    if spp > 1 or lattice is not None:
         dr.eval(source, gathers)
     own_lane = dr.compress(gathers)
     if dr.width(own_lane) == 0:
-        return dr.zeros(mi.Color3f, lanes), dr.zeros(mi.Float, lanes), dr.zeros(mi.Float, lanes)
+        return source, None
     own_kind = None if kind is None else dr.gather(mi.Bool, kind, own_lane)
     r = gather_at(dr.gather(mi.SurfaceInteraction3f, si, own_lane), True,
                   dr.gather(mi.Bool, diffuse, own_lane), own_kind)
-    # Each gatherer lane keeps the index of its gather (left unset elsewhere: only the
-    # alone lanes read it, at their gatherers).
+    # Each gathering lane keeps the index of its gather (left unset elsewhere: only the
+    # lanes that take a gather read it, at their gatherers).
     index = dr.empty(mi.UInt32, lanes)
     dr.scatter(index, dr.arange(mi.UInt32, dr.width(own_lane)), own_lane)
-    own_light, own_ao, own_cost = r.radiance, 1.0 - r.occlusion, mi.Float(r.cost)
-    dr.eval(index, own_light, own_ao, own_cost)
-    # The alone lanes take their gatherer's (this joins the caller's kernel).
-    j = dr.gather(mi.UInt32, index, source, alone)
-    return (dr.gather(mi.Color3f, own_light, j, alone), dr.gather(mi.Float, own_ao, j, alone),
-            dr.gather(mi.Float, own_cost, j, alone))
+    own = OwnGathers(index, r.radiance, 1.0 - r.occlusion, mi.Float(r.cost))
+    dr.eval(own.index, own.light, own.ao, own.cost)
+    return source, own
+
+
+def alone_gathers(si, n, alone, spp, diffuse, group, kind, gather_at):
+    """(light, ao, cost) per lane of the lanes `alone` (zero elsewhere): the gather that
+    :func:`own_gathers` gives each (this joins the caller's kernel)."""
+    source, gathers = own_gathers(si, n, alone, spp, diffuse, group, kind, gather_at)
+    if gathers is None:
+        zero = dr.zeros(mi.Float, dr.width(alone))
+        return mi.Color3f(zero), zero, zero
+    return gathers.at(source, alone)

@@ -101,6 +101,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         self.gather_samples = values['gather_samples']
         self.emitter_samples = values['emitter_samples']
         self.gather_spacing = values['gather_spacing']
+        self.gather_lattice = values['gather_lattice']
         self.bounce_tolerance = values['bounce_tolerance']
         self.max_bounces = values['max_bounces']
         self.hide_emitters = values['hide_emitters']
@@ -468,7 +469,7 @@ class PcbIntegrator(mi.SamplingIntegrator):
         return sparse_indirect(
             si, active, self._film_size, spp, self.gather_spacing,
             lambda s, a, unit, kind: self.gather_at(s, ctx, device, solution, a, unit, kind),
-            diffuse, gathered_env, per_pixel)
+            diffuse, gathered_env, per_pixel, self.gather_lattice)
 
     def gather_at(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
         """The point-based gather at `si`, on the side the ray arrived from, weighted by

@@ -187,13 +187,14 @@ def test09_delta_lobe_of_a_mixed_bsdf_carries_the_clouds_light(variants_ad_rgb, 
     assert image.mean() == pytest.approx(path.mean(), rel=0.03)
 
 
-@pytest.mark.parametrize('scene_name, spp, gather_samples, gather_spacing, extra_kernels, '
-                         'extra_launches',
-                         [('cornell', 4, 4, 1, 0, 0), ('cornell', 4, 1, 1, 5, 8),
-                          ('cornell', 4, 1, 4, 5, 8), ('cornell', 1, 1, 4, 4, 7),
-                          ('env_map', 4, 1, 1, 5, 8), ('env_map', 4, 1, 4, 5, 8)])
+@pytest.mark.parametrize('scene_name, spp, gather_samples, gather_spacing, lattice, '
+                         'extra_kernels, extra_launches',
+                         [('cornell', 4, 4, 1, False, 0, 0), ('cornell', 4, 1, 1, False, 5, 8),
+                          ('cornell', 4, 1, 4, False, 5, 8), ('cornell', 1, 1, 4, False, 4, 7),
+                          ('cornell', 4, 1, 4, True, 5, 8), ('cornell', 1, 1, 4, True, 5, 8),
+                          ('env_map', 4, 1, 1, False, 5, 8), ('env_map', 4, 1, 4, False, 5, 8)])
 def test10_kernel_launches(variants_ad_rgb, scene_name, spp, gather_samples, gather_spacing,
-                           extra_kernels, extra_launches):
+                           lattice, extra_kernels, extra_launches):
     # With its cloud in hand, a render compiles what path's does (one kernel for the
     # samples, one to develop the film) and, when not every sample gathers, a grid of
     # gathers (every pixel with gather_spacing 1): the per-lane state, the grid's
@@ -214,12 +215,16 @@ def test10_kernel_launches(variants_ad_rgb, scene_name, spp, gather_samples, gat
     # and 11 more kernels and 16, 16, 7, 18 and 18 more launches than path's 12 (a round
     # of gathers each of ALONE_ROUNDS, with a kernel to pick each round's gatherers and
     # one to hand their gathers out); at commit c066293, 3, 6, 17, 17, 25 and 20 more.
+    # With gather_lattice the lattice points that lanes ask for are found with the choice
+    # of gatherers (with one sample a pixel, in one kernel more) and gather with the own
+    # gathers.
     if scene_name == 'cornell':
         scene = cornell_box(32)
     else:
         scene = mi.load_file(os.path.join(SCENES, 'env_map.xml'), res=16)
     pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'gather_samples': gather_samples,
-                        'gather_spacing': gather_spacing, 'max_depth': 3})
+                        'gather_spacing': gather_spacing, 'gather_lattice': lattice,
+                        'max_depth': 3})
     kernels, launches = {}, {}
     for name, integrator in (('path', mi.load_dict({'type': 'path', 'max_depth': 3})),
                              ('pcb', pcb)):
@@ -539,3 +544,55 @@ def test17_gatherers_match_their_slow_twin(variants_ad_rgb, spp):
     assert all(gatherers[(j // spp, group[j])].index(source[j]) == ALONE_ROUNDS - 1
                for j in across)
     assert across or spp < 16
+
+
+@pytest.mark.parametrize('width, height, spp', [(9, 7, 1), (10, 6, 3), (1, 5, 2)])
+def test18_lattice_points_asked_match_their_slow_twin(variants_ad_rgb, width, height, spp):
+    # The lattice points a refined lane may take light from (sparse_gather._asked: each
+    # lattice point asks the samples of the pixels around it) against the slow twin, where
+    # each refined lane tells the corners of its cell: random refined lanes and lattice
+    # points on films of odd and even sizes (a last row or column one pixel from the one
+    # before it) and a film one pixel wide.
+    from mi_pcb import sparse_gather
+    rng = np.random.default_rng(width * height * spp)
+    lanes = width * height * spp
+    refined, able = mi.Bool(rng.random(lanes) < 0.3), mi.Bool(rng.random(lanes) < 0.9)
+    dr.eval(refined, able)
+    asked = np.array(sparse_gather._asked(refined, able, (width, height), spp))
+    reference = sparse_gather.asked_reference(refined, able, (width, height), spp)
+    assert reference.any()
+    assert np.array_equal(asked, reference)
+
+
+@pytest.mark.parametrize('nearness', [None, 1e3])
+def test19_lattice_interpolates_exactly_on_planes_with_fewer_gathers(variants_ad_rgb,
+                                                                    monkeypatch, nearness):
+    # test12's linear light, gather_spacing 8, with gather_lattice: the samples the grid
+    # cannot serve (cells at the box's edges, whose gathers saw something near or say
+    # nothing) interpolate the 2-pixel lattice where their lattice cell lies on their
+    # plane, which is exact for light linear on a plane; those at the edges still gather
+    # themselves. The image equals every pixel gathering to float rounding (1e-4, as
+    # test12), with fewer own and lattice gathers than own gathers without the lattice.
+    own = []       # gathers not at the grid: own gathers (and the lattice's)
+
+    def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
+        if unit_albedo is not True:     # True: the grid's gathers
+            own.append(dr.width(si.p))
+        albedo = dr.select(unit_albedo, 1.0, si.bsdf().eval_diffuse_reflectance(si, active))
+        light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
+        return stand_in_result(albedo * light, active, nearness)
+
+    scene = floor_and_box_seen_from_above()
+    images, gathers = {}, {}
+    for spacing, lattice in ((1, False), (8, False), (8, True)):
+        pcb = mi.load_dict({'type': 'pcb', 'surfels': 2000, 'max_depth': 3,
+                            'gather_spacing': spacing, 'gather_lattice': lattice,
+                            'aovs': 'indirect'})
+        monkeypatch.setattr(type(pcb), 'gather_at', linear_light)
+        own.clear()
+        images[spacing, lattice] = np.array(mi.render(scene, integrator=pcb, spp=1))[..., 3:6]
+        gathers[spacing, lattice] = sum(own)
+    dense = images[1, False]
+    for key in ((8, False), (8, True)):
+        assert np.abs(images[key] - dense).max() / dense.min() < 1e-4
+    assert 0 < gathers[8, True] < 0.8 * gathers[8, False]
