@@ -225,7 +225,7 @@ PARAMETERS = (
        'itself (the lattice points gather where asked); silhouettes and creases still '
        'gather themselves. About half the own gathers (Cornell box 1000x1000, '
        'gather_spacing 8); the interpolation error against every pixel gathering grows '
-       'by 1 % there, by 13-60 % at 192x192.', ('pcb',)),
+       'by 1.4 % there, by 6-59 % at 192x192 (gather_spacing 4 and 8).', ('pcb',)),
     _p('bounce_tolerance', 'float', 1e-3, '``max_depth=-1``: update at which the surfel '
        'bounces stop (every surfel\'s update within this fraction of its own light), '
        'or the geometric tail is added once the decay ratio of the updates is '

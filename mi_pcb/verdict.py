@@ -84,7 +84,9 @@ def verdict(rows, budget_rows=(), budget=VERDICT_BUDGET):
     if not any(family(r['method']) == 'pcb' for r in rows):
         return [f'{head} no pcb run with a finite error.']
     if not any(r['seconds'] <= budget and family(r['method']) == 'path' for r in rows):
-        return [f'{head} no path run finished within it: nothing to compare.']
+        first = min(r['seconds'] for r in rows if family(r['method']) == 'path')
+        return [f'{head} no path run finished within it (the fastest took {_ms(first)}): '
+                'nothing to compare.'] + _why(rows, budget_rows, denoised)
     late = behind(rows, budget)
     if not late:
         start = min(r['seconds'] for r in rows if family(r['method']) == 'pcb')
@@ -102,6 +104,12 @@ def verdict(rows, budget_rows=(), budget=VERDICT_BUDGET):
         lines.append(f"* At {_ms(t)}: {pcb['method']} {pcb['relmse']:.2e} against "
                      f"{path['method']} {path['relmse']:.2e} "
                      f"({pcb['relmse'] / max(path['relmse'], 1e-30):.1f}x higher).")
+    return lines + _why(rows, budget_rows, denoised)
+
+
+def _why(rows, budget_rows, denoised):
+    """Markdown lines: pcb's lowest error and path's time to it, pcb's time floor, what
+    denoising leaves of its error and, with diagnose rows, the sources that lead it."""
     best = _lowest(rows, 'pcb', float('inf'))
     rival = _first_reaching(rows, 'path', best['relmse'])
     if rival is None:
@@ -112,8 +120,8 @@ def verdict(rows, budget_rows=(), budget=VERDICT_BUDGET):
     else:
         reach = (f"path reaches with {rival['method']} only in {_ms(rival['seconds'])}, "
                  f"{rival['seconds'] / best['seconds']:.1f}x later.")
-    lines.append(f"* pcb's lowest error, {best['relmse']:.2e} ({best['method']}, "
-                 f"{_ms(best['seconds'])}): {reach}")
+    lines = [f"* pcb's lowest error, {best['relmse']:.2e} ({best['method']}, "
+             f"{_ms(best['seconds'])}): {reach}"]
     # Why: pcb's time floor, and what denoising leaves of its error.
     fastest = min((r for r in rows if family(r['method']) == 'pcb'),
                   key=lambda r: r['seconds'])

@@ -60,16 +60,23 @@ def test03_verdict_below_and_without_runs():
     # A pcb run whose error is not finite is no image, and cannot count as below.
     broken = [run('path', 20, 1e-2), run('pcb', 5, float('nan'))]
     assert verdict(broken) == ['**Up to 100 ms:** no pcb run with a finite error.']
-    assert verdict([run('path', 200, 1e-2), run('pcb', 5, 1e-3)]) == [
-        '**Up to 100 ms:** no path run finished within it: nothing to compare.']
+    # Where no path run finished within the budget, the verdict still says pcb's time
+    # and error (its fastest run, its lowest error and path's time to it).
+    assert verdict([run('path', 200, 1e-2), run('pcb', 5, 1e-3, bake_ms=3)]) == [
+        '**Up to 100 ms:** no path run finished within it (the fastest took 200 ms): '
+        'nothing to compare.',
+        "* pcb's lowest error, 1.00e-03 (pcb, 5 ms): no path run reaches.",
+        "* Time: pcb's fastest run takes 5 ms, of which its bake and bounce solve 3 ms."]
     # Denoising that raises pcb's error is said as such, not called its bias.
     worse = [run('path', 20, 1e-2), run('pcb', 40, 2e-2, number=1),
              run('pcb+oidn', 45, 3e-2, number=1)]
     assert verdict(worse)[-1] == "* Error: denoising does not lower the lowest-error run's error " \
         '(2.00e-02 -> 3.00e-02).'
-    late = [run('path', 200, 1e-3), run('pcb', 300, 1e-3)]
-    assert verdict(late) == ['**Up to 100 ms:** no path run finished within it: nothing to '
-                             'compare.']
+    late = [run('path', 200, 1e-3), run('pcb', 300, 1e-3, bake_ms=250)]
+    assert verdict(late)[0] == ('**Up to 100 ms:** no path run finished within it (the '
+                                'fastest took 200 ms): nothing to compare.')
+    assert verdict(late)[1] == ("* pcb's lowest error, 1.00e-03 (pcb, 300 ms): path "
+                                'reaches with path in 200 ms, 1.5x sooner.')
     # pcb has no image within the budget at all, and no path run reaches its error.
     slow = [run('path', 20, 1e-2), run('pcb', 150, 1e-4, bake_ms=120)]
     lines = verdict(slow)
