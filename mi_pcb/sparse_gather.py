@@ -65,11 +65,11 @@ ALONE_ROUNDS = 3
 #: No lane (a gatherer not chosen yet).
 NO_LANE = 0xFFFFFFFF
 #: Pixels between the points of the finer lattice (``gather_lattice``) that diffuse samples
-#: the grid cannot serve interpolate from, where all four points of their lattice cell
-#: stand in for them (the cell lies on their surface): those points gather where such a
-#: sample asks for them, in the launch of the samples that gather themselves. Cornell
-#: box 1000x1000, gather_spacing 8, 1 spp: 61 637 own gathers before, 31 037 gathers
-#: with the lattice.
+#: the grid cannot serve interpolate from, where every corner of their lattice cell with a
+#: weight stands in for them (the cell lies on their surface; a geometric test only, not
+#: the grid's contrast and nearness tests): those points gather where such a sample asks
+#: for them, in the launch of the samples that gather themselves. Cornell box 1000x1000,
+#: gather_spacing 8, 1 spp: 61 637 own gathers before, 31 037 gathers with the lattice.
 REFINE_SPACING = 2
 
 
@@ -236,9 +236,10 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     environment's light or without; False where not `active`); a grid point lends its
     light to lanes of its own kind only. A grid point gathers at the first `samples`
     samples of its pixel (at most `spp`) and keeps the mean of those that its first
-    valid one stands in for (:func:`_pooled`). With `lattice`, diffuse lanes that the
-    grid cannot serve interpolate a lattice of every REFINE_SPACING-th pixel where their
-    cell of it lies on their surface, rather than gathering themselves."""
+    valid one stands in for (:func:`_pooled`). With `lattice` and `spacing` above
+    REFINE_SPACING, diffuse lanes that the grid cannot serve interpolate a lattice of
+    every REFINE_SPACING-th pixel where their cell of it lies on their surface, rather
+    than gathering themselves."""
     width, height = film
     columns, rows = grid_size(width, height, spacing)
     lanes = dr.width(si.p)

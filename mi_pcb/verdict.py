@@ -84,9 +84,11 @@ def verdict(rows, budget_rows=(), budget=VERDICT_BUDGET):
     if not any(family(r['method']) == 'pcb' for r in rows):
         return [f'{head} no pcb run with a finite error.']
     if not any(r['seconds'] <= budget and family(r['method']) == 'path' for r in rows):
-        first = min(r['seconds'] for r in rows if family(r['method']) == 'path')
-        return [f'{head} no path run finished within it (the fastest took {_ms(first)}): '
-                'nothing to compare.'] + _why(rows, budget_rows, denoised)
+        first = min((r['seconds'] for r in rows if family(r['method']) == 'path'),
+                    default=None)
+        took = 'no path run with a finite error' if first is None else \
+            f'no path run finished within it (the fastest took {_ms(first)})'
+        return [f'{head} {took}: nothing to compare.'] + _why(rows, budget_rows, denoised)
     late = behind(rows, budget)
     if not late:
         start = min(r['seconds'] for r in rows if family(r['method']) == 'pcb')

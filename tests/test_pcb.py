@@ -596,3 +596,43 @@ def test19_lattice_interpolates_exactly_on_planes_with_fewer_gathers(variants_ad
     for key in ((8, False), (8, True)):
         assert np.abs(images[key] - dense).max() / dense.min() < 1e-4
     assert 0 < gathers[8, True] < 0.8 * gathers[8, False]
+
+
+@pytest.mark.parametrize('scene_name, spp, gather_spacing', [('cornell', 1, 8), ('cornell', 3, 3),
+                                                             ('env_map', 2, 4)])
+def test20_lattice_reads_only_gathers_that_ran(variants_ad_rgb, monkeypatch, scene_name, spp,
+                                               gather_spacing):
+    # The own gathers' index (sparse_gather.OwnGathers.index) is set only at the lanes
+    # that gathered; the refined lanes read it at their lattice corners. Filled with a
+    # sentinel instead of left unset, no read of a corner finds the sentinel: every corner
+    # the final kernel interpolates was asked for (and gathered), with one and several
+    # samples a pixel, a spacing of 3 (a grid cell of one lattice cell and a half) and the
+    # environment's two kinds of gathers (env_map). The images are finite.
+    from mi_pcb import sparse_gather
+    sentinel = 0xFFFFFFF0
+
+    class Filled:     # drjit, with empty arrays filled with the sentinel
+        def __getattr__(self, name):
+            return getattr(dr, name)
+
+        @staticmethod
+        def empty(dtype, size):
+            return dr.full(dtype, sentinel, size)
+    monkeypatch.setattr(sparse_gather, 'dr', Filled())
+    reads, unset = [], []
+    at = sparse_gather.OwnGathers.at
+
+    def checked(self, lane, active):
+        j = dr.gather(mi.UInt32, self.index, lane, active)
+        reads.append(dr.count(active)[0])
+        unset.append(dr.count(active & (j == sentinel))[0])
+        return at(self, lane, active)
+    monkeypatch.setattr(sparse_gather.OwnGathers, 'at', checked)
+    scene = cornell_box(17) if scene_name == 'cornell' else \
+        mi.load_file(os.path.join(SCENES, 'env_map.xml'), res=18)
+    pcb = mi.load_dict({'type': 'pcb', 'surfels': 1500, 'max_depth': 3,
+                        'gather_spacing': gather_spacing, 'gather_lattice': True})
+    image = np.array(mi.render(scene, integrator=pcb, spp=spp))
+    assert np.isfinite(image).all()
+    assert len(reads) == 5 and sum(reads[1:]) > 0     # own gathers, then the 4 corners
+    assert sum(unset) == 0

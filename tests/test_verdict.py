@@ -72,6 +72,11 @@ def test03_verdict_below_and_without_runs():
              run('pcb+oidn', 45, 3e-2, number=1)]
     assert verdict(worse)[-1] == "* Error: denoising does not lower the lowest-error run's error " \
         '(2.00e-02 -> 3.00e-02).'
+    # No path run with a finite error (all failed): pcb's lines alone.
+    for rows in ([run('pcb', 5, 1e-3)], [run('path', 20, float('nan')), run('pcb', 5, 1e-3)]):
+        assert verdict(rows)[:2] == [
+            '**Up to 100 ms:** no path run with a finite error: nothing to compare.',
+            "* pcb's lowest error, 1.00e-03 (pcb, 5 ms): no path run reaches."]
     late = [run('path', 200, 1e-3), run('pcb', 300, 1e-3, bake_ms=250)]
     assert verdict(late)[0] == ('**Up to 100 ms:** no path run finished within it (the '
                                 'fastest took 200 ms): nothing to compare.')
