@@ -220,16 +220,15 @@ PARAMETERS = (
        '(silhouettes, creases, contact shadows; see ``gather_lattice``) and on glossy '
        'surfaces. 1: every pixel gathers.', ('pcb',), low=1),
     _p('gather_lattice', 'bool', False, 'With ``gather_spacing`` above 2: a diffuse '
-       'sample that the grid cannot serve interpolates a lattice of every 2nd pixel, '
-       'instead of gathering itself, where each corner of its lattice cell that carries a '
-       'weight (1, 2 or 4 of them) lies on its own surface and, by an irradiance cache\'s '
-       'bound, within a tenth of the harmonic mean distance that the grid\'s gathers around '
-       'it saw (the lattice points, the first sample of their pixel, gather where asked). '
-       'Silhouettes, creases and the samples next to what the gathers saw still gather '
-       'themselves. A third fewer own gathers (Cornell box 1000x1000, gather_spacing 8); the '
-       'indirect light\'s relMSE against every pixel gathering is unchanged there and grows '
-       'by 3-5 % at 192x192 at gather_spacing 4 and by 10-23 % at 8 (six suite scenes, 4 spp).',
-       ('pcb',)),
+       'sample that the grid cannot serve interpolates a lattice of every 2nd pixel where '
+       'each corner of its lattice cell that carries a weight (1, 2 or 4 of them) lies on '
+       'its own surface, instead of gathering itself (the lattice points, the first sample '
+       'of their pixel, gather where asked). Silhouettes and creases still gather '
+       'themselves; light changes that the grid found (contact shadows) are interpolated '
+       'from the lattice, whose test is geometric only. About half the own gathers '
+       '(Cornell box 1000x1000, gather_spacing 8); the indirect light\'s relMSE against '
+       'every pixel gathering grows by 1.4 % there and by 6-59 % at 192x192 (suite scenes, '
+       'gather_spacing 4 and 8, 4 spp), more at smaller images.', ('pcb',)),
     _p('bounce_tolerance', 'float', 1e-3, '``max_depth=-1``: update at which the surfel '
        'bounces stop (every surfel\'s update within this fraction of its own light), '
        'or the geometric tail is added once the decay ratio of the updates is '

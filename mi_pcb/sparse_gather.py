@@ -66,12 +66,10 @@ ALONE_ROUNDS = 3
 NO_LANE = 0xFFFFFFFF
 #: Pixels between the points of the finer lattice (``gather_lattice``) that diffuse samples
 #: the grid cannot serve interpolate from, where every corner of their lattice cell with a
-#: weight stands in for them (the cell lies on their surface) and lies within
-#: EXTRAPOLATION of the harmonic mean distance the grid points that stand in for the
-#: sample saw (Ward's bound; the lattice's own gathers are not known yet): those points
-#: gather where such a sample asks for them, in the launch of the samples that gather
-#: themselves. Cornell box 1000x1000, gather_spacing 8, 1 spp: 61 637 own gathers
-#: without the lattice, 41 787 gathers with it (31 037 without the distance test).
+#: weight stands in for them (the cell lies on their surface; a geometric test only, not
+#: the grid's contrast and nearness tests): those points gather where such a sample asks
+#: for them, in the launch of the samples that gather themselves. Cornell box 1000x1000,
+#: gather_spacing 8, 1 spp: 61 637 own gathers before, 31 037 gathers with the lattice.
 REFINE_SPACING = 2
 
 
@@ -117,18 +115,15 @@ def _arrival_normal(si):
 
 
 def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
-    """(irradiance, ao, cost, ok, nearness) of shading points (p, n) in pixels
-    `lane_pixel` from the grid (a dict of evaluated per-grid-point arrays: p, n, light,
-    ao, cost, valid, nearness (GatherResult's), and kind where the lanes have a light
-    `kind`, mi.Bool); `nearness`: the largest of the grid points of the pixel's cell that
-    stand in for it (infinite where none does)."""
+    """(irradiance, ao, cost, ok) of shading points (p, n) in pixels `lane_pixel` from
+    the grid (a dict of evaluated per-grid-point arrays: p, n, light, ao, cost, valid,
+    nearness (GatherResult's), and kind where the lanes have a light `kind`, mi.Bool)."""
     columns, _ = grid_size(*film, spacing)
     total = dr.zeros(mi.Color3f, dr.width(p))
     ao, cost, weight = (dr.zeros(mi.Float, dr.width(p)) for _ in range(3))
     lo = dr.full(mi.Float, dr.inf, dr.width(p))
     hi = dr.zeros(mi.Float, dr.width(p))
     every, near = mi.Bool(active), mi.Bool(active)
-    nearness, stood_in = dr.full(mi.Float, dr.inf, dr.width(p)), mi.Bool(False)
     for column, row, _, _, w in cell_corners(film, spacing, lane_pixel):
         k = row * columns + column
         valid = active & dr.gather(mi.Bool, grid['valid'], k, active)
@@ -142,10 +137,6 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
         lends = accept & (w > 0)
         near &= ~lends | (dr.norm(offset) * dr.gather(mi.Float, grid['nearness'], k, lends)
                           <= EXTRAPOLATION)
-        nearness_k = dr.gather(mi.Float, grid['nearness'], k, accept)
-        nearness = dr.select(accept, dr.select(stood_in, dr.maximum(nearness, nearness_k),
-                                               nearness_k), nearness)
-        stood_in |= accept
         w = dr.select(accept, w, 0.0)
         light = dr.gather(mi.Color3f, grid['light'], k, accept)
         total += w * light
@@ -160,7 +151,7 @@ def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
     contrast = dr.select(hi > 0, (hi - lo) / (hi + lo), 0.0)
     ok = (every | (near & (weight >= MIN_WEIGHT))) & ((contrast <= MAX_CONTRAST) | near)
     inv = dr.select(weight > 0, dr.rcp(weight), 0.0)
-    return total * inv, ao * inv, cost * inv, ok, nearness
+    return total * inv, ao * inv, cost * inv, ok
 
 
 def _gatherers(alone, group, p, n, spp):
@@ -284,15 +275,15 @@ def sparse_indirect(si, active, film, spp, spacing, gather_at, diffuse, kind=Non
     #    (another surface); the asked points gather in the same launch.
     lane = dr.arange(mi.UInt32, lanes)
     n = _arrival_normal(si)
-    irradiance, ao, cost, ok, nearness = interpolate(grid, film, spacing, lane // spp, si.p,
-                                                     n, active & diffuse, kind)
+    irradiance, ao, cost, ok = interpolate(grid, film, spacing, lane // spp, si.p, n,
+                                           active & diffuse, kind)
     alone = active & ~ok
     # A sample shares gathers within its group: its kind, and diffuse or not (irradiance,
     # or light weighted by a BSDF).
     group = mi.UInt32(diffuse) if kind is None else mi.UInt32(diffuse) * 2 + mi.UInt32(kind)
     refine = lattice and spacing > REFINE_SPACING
-    refined = _refined(si, n, alone & diffuse, active, diffuse, kind, film, spp,
-                       nearness) if refine else mi.Bool(False)
+    refined = _refined(si, n, alone & diffuse, active, diffuse, kind, film, spp) if refine \
+        else mi.Bool(False)
     alone &= ~refined
     dr.eval(alone, refined, group, n)
     source, gathers = own_gathers(si, n, alone, spp, diffuse, group, kind, gather_at,
@@ -340,18 +331,12 @@ def _lattice_lenders(si, n, asking, active, diffuse, kind, film, spp):
     return lenders
 
 
-def _refined(si, n, asking, active, diffuse, kind, film, spp, nearness):
+def _refined(si, n, asking, active, diffuse, kind, film, spp):
     """The lanes `asking` for which every corner of their lattice cell with a weight
-    lends (:func:`_lattice_lenders`) and lies within EXTRAPOLATION of the gathers'
-    harmonic mean distance (1 / `nearness`, the grid's estimate for the lane: the
-    largest nearness of the grid points that stand in for it) by Ward's bound, as the
-    grid's own extrapolation (mi.Bool). Without an estimate (no grid point stands in, or
-    the gathers do not say) a lane gathers itself."""
+    lends (:func:`_lattice_lenders`; mi.Bool)."""
     refined = mi.Bool(asking)
-    for corner, w, lends in _lattice_lenders(si, n, asking, active, diffuse, kind, film, spp):
-        distance = dr.norm(si.p - dr.gather(mi.Point3f, si.p, corner, lends & (w > 0)))
-        refined &= (w == 0) | (lends & dr.isfinite(nearness)
-                               & (distance * nearness <= EXTRAPOLATION))
+    for _, w, lends in _lattice_lenders(si, n, asking, active, diffuse, kind, film, spp):
+        refined &= lends | (w == 0)
     return refined
 
 

@@ -564,18 +564,15 @@ def test18_lattice_points_asked_match_their_slow_twin(variants_ad_rgb, width, he
     assert np.array_equal(asked, reference)
 
 
-@pytest.mark.parametrize('nearness', [None, 1e3, 0.5])
+@pytest.mark.parametrize('nearness', [None, 1e3])
 def test19_lattice_interpolates_exactly_on_planes_with_fewer_gathers(variants_ad_rgb,
                                                                     monkeypatch, nearness):
     # test12's linear light, gather_spacing 8, with gather_lattice: the samples the grid
-    # cannot serve (cells at the box's edges) interpolate the 2-pixel lattice where their
-    # lattice cell lies on their plane and, by Ward's bound, within a tenth of the
-    # harmonic mean distance the grid's gathers saw (pixels of 0.108 m: a lattice cell's
-    # corners lie within 0.15 m). Where that distance is 2 m (nearness 0.5) the grid lends
-    # from one side only within 0.2 m and the lattice serves most of the edges' other
-    # samples, with fewer own and lattice gathers than own gathers without it. Where it
-    # is 1 mm (nearness 1e3), or not said (None), no sample takes the lattice: the same
-    # gathers as without it, and the image of every pixel gathering (1e-4, as test12).
+    # cannot serve (cells at the box's edges, whose gathers saw something near or say
+    # nothing) interpolate the 2-pixel lattice where their lattice cell lies on their
+    # plane, which is exact for light linear on a plane; those at the edges still gather
+    # themselves. The image equals every pixel gathering to float rounding (1e-4, as
+    # test12), with fewer own and lattice gathers than own gathers without the lattice.
     own = []       # gathers not at the grid: own gathers (and the lattice's)
 
     def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
@@ -595,17 +592,10 @@ def test19_lattice_interpolates_exactly_on_planes_with_fewer_gathers(variants_ad
         own.clear()
         images[spacing, lattice] = np.array(mi.render(scene, integrator=pcb, spp=1))[..., 3:6]
         gathers[spacing, lattice] = sum(own)
-    dense, sparse, lattice = images[1, False], images[8, False], images[8, True]
-    # A sample the lattice serves takes the value its own gather had (exact), the others
-    # are unchanged: the images agree to float rounding. (At nearness 0.5 the grid's
-    # extrapolation from one side errs as in test12's far case, with or without the
-    # lattice.)
-    assert np.abs(lattice - sparse).max() / dense.min() < 1e-4
-    if nearness == 0.5:
-        assert 0 < gathers[8, True] < 0.8 * gathers[8, False]
-    else:
-        assert np.abs(sparse - dense).max() / dense.min() < 1e-4
-        assert gathers[8, True] == gathers[8, False] > 0
+    dense = images[1, False]
+    for key in ((8, False), (8, True)):
+        assert np.abs(images[key] - dense).max() / dense.min() < 1e-4
+    assert 0 < gathers[8, True] < 0.8 * gathers[8, False]
 
 
 @pytest.mark.parametrize('scene_name, spp, gather_spacing', [('cornell', 1, 8), ('cornell', 3, 3),
