@@ -331,6 +331,26 @@ def bench_accuracy(scene_files, resolution, spp):
                   f'{100 * worst:>+10.2f}% {seconds:>8.2f}', flush=True)
 
 
+def _flag(text):
+    """0 or 1 as a bool (ValueError otherwise)."""
+    if text not in ('0', '1'):
+        raise ValueError(text)
+    return text == '1'
+
+
+def _listed(kind, what):
+    """An argparse type: a comma-separated list of `kind` values, [None] (the parameter's
+    default) where empty; a bad entry is a one-line error naming the argument."""
+    def parse(text):
+        try:
+            values = [kind(v) for v in text.split(',') if v]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{text!r} is not a comma-separated list of '
+                                             f'{what}') from None
+        return values or [None]
+    return parse
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog='python -m mi_pcb.bench',
                                      description=__doc__.split('\n\n')[0])
@@ -346,21 +366,22 @@ def main(argv=None):
     pcb = sub.add_parser('pcb')
     pcb.add_argument('--res', type=int, default=512)
     pcb.add_argument('--surfels', type=int, default=200_000)
-    pcb.add_argument('--spp', default='16', help='comma-separated spp values, one pcb run '
-                                                 'each (per gather_spacing and emitter_samples)')
+    pcb.add_argument('--spp', default='16', type=_listed(int, 'integers'),
+                     help='comma-separated spp values, one pcb run each (per gather_spacing '
+                          'and emitter_samples)')
     pcb.add_argument('--max-depth', type=int, default=3)
     pcb.add_argument('--ref-spp', type=int, default=8192)
     pcb.add_argument('--repeats', type=int, default=3)
-    pcb.add_argument('--gather-spacing', default='',
+    pcb.add_argument('--gather-spacing', default='', type=_listed(int, 'integers'),
                      help='comma-separated gather_spacing values, one pcb run each '
                           '(default: the parameter default)')
-    pcb.add_argument('--emitter-samples', default='',
+    pcb.add_argument('--emitter-samples', default='', type=_listed(int, 'integers'),
                      help='comma-separated emitter_samples values, one pcb run each '
                           '(default: the parameter default)')
-    pcb.add_argument('--max-spread-solid-angle', default='',
+    pcb.add_argument('--max-spread-solid-angle', default='', type=_listed(float, 'numbers'),
                      help='comma-separated max_spread_solid_angle values, one pcb run each '
                           '(default: the parameter default)')
-    pcb.add_argument('--gather-lattice', default='',
+    pcb.add_argument('--gather-lattice', default='', type=_listed(_flag, '0 or 1'),
                      help='comma-separated gather_lattice values (0 or 1), one pcb run each '
                           '(default: the parameter default)')
     accuracy = sub.add_parser('accuracy')
@@ -388,13 +409,9 @@ def main(argv=None):
     elif args.command == 'flicker':
         bench_flicker(args.scene, args.res, args.frames, args.spp, args.max_depth, args.ref_spp)
     else:
-        spacings = [int(v) for v in args.gather_spacing.split(',') if v] or [None]
-        samples = [int(v) for v in args.emitter_samples.split(',') if v] or [None]
-        spreads = [float(v) for v in args.max_spread_solid_angle.split(',') if v] or [None]
-        lattices = [bool(int(v)) for v in args.gather_lattice.split(',') if v] or [None]
-        bench_pcb(args.res, args.surfels, [int(v) for v in args.spp.split(',') if v],
-                  args.max_depth, args.ref_spp, args.repeats, spacings, samples, spreads,
-                  lattices)
+        bench_pcb(args.res, args.surfels, [spp for spp in args.spp if spp is not None],
+                  args.max_depth, args.ref_spp, args.repeats, args.gather_spacing,
+                  args.emitter_samples, args.max_spread_solid_angle, args.gather_lattice)
 
 
 if __name__ == '__main__':

@@ -224,3 +224,23 @@ def test11_bench_peer_error_at_a_time_is_its_lower_envelope():
     assert at_time(curve, 1.0) == pytest.approx(1e-2) and at_time(curve, 4.0) == pytest.approx(1e-3)
     assert at_time(curve, 5.0) == pytest.approx(1e-3)
     assert at_time(curve, 0.5) is None and at_time(curve, 7.0) is None
+
+
+def test12_bench_lists_are_checked_where_they_are_read(capsys):
+    # bench pcb's comma-separated lists: read into values (an empty list is the
+    # parameter's default, None), and a bad entry is argparse's one-line error naming the
+    # argument, before any rendering.
+    from mi_pcb import bench
+    assert bench._listed(int, 'integers')('4,8') == [4, 8]
+    assert bench._listed(int, 'integers')('') == [None]
+    assert bench._listed(bench._flag, '0 or 1')('0,1') == [False, True]
+    for argument, value in (('--gather-lattice', '2'), ('--gather-spacing', '4,y'),
+                            ('--max-spread-solid-angle', 'x'), ('--spp', '1.5')):
+        with pytest.raises(SystemExit):
+            bench.main(['pcb', argument, value])
+        error = capsys.readouterr().err.strip().splitlines()[-1]
+        assert error == (f'python -m mi_pcb.bench pcb: error: argument {argument}: '
+                         f"'{value}' is not a comma-separated list of "
+                         + ('0 or 1' if argument == '--gather-lattice' else
+                            'numbers' if argument == '--max-spread-solid-angle' else
+                            'integers'))
