@@ -372,18 +372,15 @@ def main(argv=None):
     pcb.add_argument('--max-depth', type=int, default=3)
     pcb.add_argument('--ref-spp', type=int, default=8192)
     pcb.add_argument('--repeats', type=int, default=3)
-    pcb.add_argument('--gather-spacing', default='', type=_listed(int, 'integers'),
-                     help='comma-separated gather_spacing values, one pcb run each '
-                          '(default: the parameter default)')
-    pcb.add_argument('--emitter-samples', default='', type=_listed(int, 'integers'),
-                     help='comma-separated emitter_samples values, one pcb run each '
-                          '(default: the parameter default)')
-    pcb.add_argument('--max-spread-solid-angle', default='', type=_listed(float, 'numbers'),
-                     help='comma-separated max_spread_solid_angle values, one pcb run each '
-                          '(default: the parameter default)')
-    pcb.add_argument('--gather-lattice', default='', type=_listed(_flag, '0 or 1'),
-                     help='comma-separated gather_lattice values (0 or 1), one pcb run each '
-                          '(default: the parameter default)')
+    # One pcb run per value of each list (all combinations); empty: the parameter default.
+    for flag, name, kind, what in (('--gather-spacing', 'gather_spacing', int, 'integers'),
+                                   ('--emitter-samples', 'emitter_samples', int, 'integers'),
+                                   ('--max-spread-solid-angle', 'max_spread_solid_angle',
+                                    float, 'numbers'),
+                                   ('--gather-lattice', 'gather_lattice', _flag, '0 or 1')):
+        pcb.add_argument(flag, default='', type=_listed(kind, what),
+                         help=f'comma-separated {name} values ({what}), one pcb run each '
+                              '(default: the parameter default)')
     accuracy = sub.add_parser('accuracy')
     accuracy.add_argument('scenes', nargs='*')
     accuracy.add_argument('--res', type=int, default=256)

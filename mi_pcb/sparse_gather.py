@@ -109,9 +109,13 @@ def cell_corners(film, spacing, lane_pixel):
             (c0, r1, x0, y1, (1 - tx) * ty), (c1, r1, x1, y1, tx * ty))
 
 
-def _arrival_normal(si):
-    """The shading normal on the side the ray arrived from (where pcb gathers)."""
-    return mi.Vector3f(si.sh_frame.n * dr.sign(si.wi.z))
+def _arrival_normal(si, lane=None, active=True):
+    """The shading normal on the side the ray arrived from (where pcb gathers), of the
+    interactions `si`, or gathered from their evaluated fields at lanes `lane`."""
+    n, wi_z = si.sh_frame.n, si.wi.z
+    if lane is not None:
+        n, wi_z = dr.gather(type(n), n, lane, active), dr.gather(mi.Float, wi_z, lane, active)
+    return mi.Vector3f(n * dr.sign(wi_z))
 
 
 def interpolate(grid, film, spacing, lane_pixel, p, n, active, kind=None):
@@ -324,9 +328,7 @@ def _lattice_lenders(si, n, asking, active, diffuse, kind, film, spp):
         valid &= dr.gather(mi.Bool, diffuse, corner, valid)
         if kind is not None:
             valid &= dr.gather(mi.Bool, kind, corner, valid) == kind
-        q = dr.gather(mi.Point3f, si.p, corner, valid)
-        m = mi.Vector3f(dr.gather(type(si.sh_frame.n), si.sh_frame.n, corner, valid)) * \
-            dr.sign(dr.gather(mi.Float, si.wi.z, corner, valid))
+        q, m = dr.gather(mi.Point3f, si.p, corner, valid), _arrival_normal(si, corner, valid)
         lenders.append((corner, w, valid & stands_in(q, m, si.p, n)))
     return lenders
 
@@ -413,8 +415,7 @@ def _lattice_light(si, n, refined, active, diffuse, kind, film, spp, gathers):
     ao, cost, weight = (dr.zeros(mi.Float, dr.width(n)) for _ in range(3))
     for corner, w, lends in _lattice_lenders(si, n, refined, active, diffuse, kind, film,
                                              spp):
-        lends &= w > 0
-        w = dr.select(lends, w, 0.0)
+        w = dr.select(lends, w, 0.0)      # lends holds w > 0
         light_k, ao_k, cost_k = gathers.at(corner, lends)
         total += w * light_k
         ao += w * ao_k
@@ -477,9 +478,9 @@ def own_gathers(si, n, alone, spp, diffuse, group, kind, gather_at, lattice=None
     mi.UInt32 per lane: kind and diffuse or not; with one lane a pixel, its own), and
     the :class:`OwnGathers` of those lanes and, with `lattice` = (refined, lattice_able,
     film), of the lattice points the lanes `refined` ask (:func:`_asked`), every gather in
-    one launch (None where there is none). Diffuse
-    lanes get irradiance (the cosine lobe of albedo 1), the others their BSDF-weighted
-    gather. `alone`, `n` and `group` are evaluated."""
+    one launch (None where there is none). Diffuse lanes get irradiance (the cosine lobe
+    of albedo 1), the others their BSDF-weighted gather. `alone`, `n` and `group` are
+    evaluated."""
     lanes = dr.width(alone)
     lane = dr.arange(mi.UInt32, lanes)
     # With one lane a pixel each alone lane gathers for itself.

@@ -133,8 +133,9 @@ def _why(rows, budget_rows, denoised):
     raw = [r for r in rows if r['method'] == 'pcb' and r['run'] == best['run']]
     if same and raw and same[0]['relmse'] < raw[0]['relmse']:
         lines.append(f"* Error: denoising takes the lowest-error run from "
-                     f"{raw[0]['relmse']:.2e} to {same[0]['relmse']:.2e} (the rest: pcb's bias, OIDN's own error, "
-                     "the reference's noise and any noise OIDN leaves).")
+                     f"{raw[0]['relmse']:.2e} to {same[0]['relmse']:.2e} (the rest: pcb's "
+                     "bias, OIDN's own error, the reference's noise and any noise OIDN "
+                     "leaves).")
     elif same and raw:
         lines.append(f"* Error: denoising does not lower the lowest-error run's error "
                      f"({raw[0]['relmse']:.2e} -> {same[0]['relmse']:.2e}).")

@@ -326,6 +326,20 @@ def stand_in_result(radiance, active, nearness=None):
                                                                        width))
 
 
+def linear_light_gather(nearness, own):
+    """A stand-in for PcbIntegrator.gather_at whose light is linear in the position
+    (1 + 0.1 x, 1 + 0.05 z, 1 + 0.1 y, times the albedo unless unit), saying `nearness`;
+    it appends to `own` the width of every gather not at the grid (unit_albedo not
+    True: own gathers, and the lattice's)."""
+    def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
+        if unit_albedo is not True:     # True: the grid's gathers
+            own.append(dr.width(si.p))
+        albedo = dr.select(unit_albedo, 1.0, si.bsdf().eval_diffuse_reflectance(si, active))
+        light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
+        return stand_in_result(albedo * light, active, nearness)
+    return linear_light
+
+
 @pytest.mark.parametrize('nearness', [None, 1e3, 0.0])
 def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeypatch,
                                                          nearness):
@@ -342,13 +356,7 @@ def test12_sparse_gathers_interpolate_exactly_on_planes(variants_ad_rgb, monkeyp
     from mi_pcb.sparse_gather import MAX_CONTRAST
 
     alone = []     # lanes that gathered for themselves (not at grid points)
-
-    def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
-        if unit_albedo is not True:     # True: the grid's gathers
-            alone.append(dr.width(si.p))
-        albedo = dr.select(unit_albedo, 1.0, si.bsdf().eval_diffuse_reflectance(si, active))
-        light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
-        return stand_in_result(albedo * light, active, nearness)
+    linear_light = linear_light_gather(nearness, alone)
 
     scene = floor_and_box_seen_from_above()
     images = {}
@@ -574,13 +582,7 @@ def test19_lattice_interpolates_exactly_on_planes_with_fewer_gathers(variants_ad
     # themselves. The image equals every pixel gathering to float rounding (1e-4, as
     # test12), with fewer own and lattice gathers than own gathers without the lattice.
     own = []       # gathers not at the grid: own gathers (and the lattice's)
-
-    def linear_light(self, si, ctx, device, solution, active, unit_albedo=False, kind=None):
-        if unit_albedo is not True:     # True: the grid's gathers
-            own.append(dr.width(si.p))
-        albedo = dr.select(unit_albedo, 1.0, si.bsdf().eval_diffuse_reflectance(si, active))
-        light = mi.Color3f(1.0 + 0.1 * si.p.x, 1.0 + 0.05 * si.p.z, 1.0 + 0.1 * si.p.y)
-        return stand_in_result(albedo * light, active, nearness)
+    linear_light = linear_light_gather(nearness, own)
 
     scene = floor_and_box_seen_from_above()
     images, gathers = {}, {}
