@@ -1,10 +1,11 @@
-"""pcb's bias on suite scenes at 64x64 (16 spp at seeds 0 and 1, the scene's own settings)
-against a 64x64 path reference: reference_renders/<scene>_full_64.exr where stored, else
-path at 4096 spp, rendered once and kept in $MI_PCB_REFS (default /tmp/hl/refs). With
-GS=name=value,... the scene's gather settings are replaced (max_solid_angle,
-max_spread_solid_angle, ...). ROOT is the tree to import mi_pcb and tests/ from.
+"""pcb's bias on suite scenes at 64x64 (RES=n: n x n; 16 spp at seeds 0 and 1, the scene's
+own settings) against a path reference of that size: reference_renders/<scene>_full_<n>.exr
+where stored, else path at 4096 spp, rendered once and kept in $MI_PCB_REFS (default
+/tmp/hl/refs). With GS=name=value,... the scene's gather settings are replaced
+(max_solid_angle, max_spread_solid_angle, ...); with LATTICE=1 its integrator takes
+gather_lattice. ROOT is the tree to import mi_pcb and tests/ from.
 
-    python docs/compare_cpu/session21/accuracy64.py ROOT SCENE...
+    [RES=256] [LATTICE=1] python docs/compare_cpu/session21/accuracy64.py ROOT SCENE...
 """
 import os, sys, time
 root = sys.argv[1]; sys.path.insert(0, root); sys.path.insert(0, os.path.join(root, 'tests'))
@@ -13,23 +14,26 @@ mi.set_variant('llvm_ad_rgb')
 import mi_pcb
 from mi_pcb.images import read_exr
 from test_scenes import bias_and_noise, mean_bias_and_noise
+res = int(os.environ.get('RES', '64'))
 for name in sys.argv[2:]:
-    stored = os.path.join(root, 'reference_renders', f'{name}_full_64.exr')
+    stored = os.path.join(root, 'reference_renders', f'{name}_full_{res}.exr')
     xml = os.path.join(root, 'scenes', f'{name}.xml')
     if os.path.exists(stored):
         ref = np.asarray(read_exr(stored), np.float64); how = 'stored'
     else:
         folder = os.environ.get('MI_PCB_REFS', '/tmp/hl/refs')
         os.makedirs(folder, exist_ok=True)
-        cache = os.path.join(folder, f'{name}_64_4096.npy')
+        cache = os.path.join(folder, f'{name}_{res}_4096.npy')
         if not os.path.exists(cache):
-            s = mi.load_file(xml, res=64)
+            s = mi.load_file(xml, res=res)
             image = np.asarray(mi.render(s, integrator=mi.load_dict({'type': 'path', 'max_depth': -1}), spp=4096), np.float64)
             # Written whole or not at all: a half-written reference would be read next time.
             np.save(cache + '.part.npy', image)
             os.replace(cache + '.part.npy', cache)
         ref = np.load(cache); how = 'path 4096'
-    scene = mi.load_file(xml, res=64)
+    scene = mi.load_file(xml, res=res)
+    if os.environ.get('LATTICE'):
+        scene.integrator().gather_lattice = True
     if os.environ.get('GS'):
         import dataclasses
         integ = scene.integrator()
