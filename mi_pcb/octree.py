@@ -18,9 +18,9 @@ starts a leaf starts a chain of nodes, from the node its boundary opens down to 
 leaf, and the chains in key order are the nodes in depth-first pre-order. Each node
 keeps ``skip``, the index just past its subtree, so that a traversal only moves forward.
 
-Per-surfel work runs over blocks of the input arrays and accumulates into the leaves
-(``ufunc.at``); sums (area, area-weighted normal) and maxima (bounds, largest radius,
-normal cone) then go up the tree level by level. The nodes' spherical harmonics are
+Per-surfel work runs over the surfels in key order and accumulates into the leaves
+(``ufunc.at``: a leaf's surfels are neighbours there); sums (area, area-weighted normal)
+and maxima (bounds, largest radius, normal cone) then go up the tree level by level. The nodes' spherical harmonics are
 summed on the device (:mod:`mi_pcb.node_harmonics`).
 """
 
@@ -62,10 +62,18 @@ def normal_classes(normals):
     """Class 0-5 of unit normals (N, 3): twice the axis of the largest component, plus
     one where it is negative. A class spans at most 54.7 degrees about its axis, and the
     two faces of a wall (n and -n) always fall in different classes."""
-    normals = np.asarray(normals)
-    axis = np.argmax(np.abs(normals), axis=1)
-    negative = np.take_along_axis(normals, axis[:, None], axis=1)[:, 0] < 0
-    return (2 * axis + negative).astype(np.uint64)
+    # (Per column: numpy's argmax over rows of 3 is several times slower.) Ties go to
+    # the first axis, as argmax's do.
+    x, y, z = np.asarray(normals).T
+    ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
+    on_x = (ax >= ay) & (ax >= az)
+    on_y = ~on_x & (ay >= az)
+    largest = np.where(on_x, x, np.where(on_y, y, z))
+    classes = on_y.astype(np.uint64)
+    classes[~on_x & ~on_y] = 2
+    classes <<= np.uint64(1)
+    classes |= (largest < 0).astype(np.uint64)
+    return classes
 
 
 def sort_keys(codes, classes, layers=None):
@@ -151,9 +159,9 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, la
                 (n and (layers.min() < 0 or layers.max() > MAX_LAYER)):
             raise ValueError(f'mi_pcb: octree layers must be {n} integers in [0, {MAX_LAYER}] '
                              f'(got shape {layers.shape}, dtype {layers.dtype})')
-    finite = np.isfinite(positions).all(axis=1) & np.isfinite(normals).all(axis=1) & \
-        np.isfinite(radii)
-    if not finite.all():
+    if not _all_finite(positions, normals, radii):
+        finite = np.isfinite(positions).all(axis=1) & np.isfinite(normals).all(axis=1) & \
+            np.isfinite(radii)
         raise ValueError(f'mi_pcb: cannot build an octree of {n - int(finite.sum())} surfels '
                          'whose position, normal or radius is not finite (NaN or Inf)')
     watch = stopwatch if stopwatch is not None else Stopwatch()
@@ -163,15 +171,18 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, la
         order, codes = _morton_order(sort_keys(surfels.morton_codes(),
                                                normal_classes(surfels.normals), layers))
         tree = _Topology(_boundary_depths(codes, max_depth, leaf_size), leaf_size, max_depth)
-        leaf = np.empty(n, np.int32)                    # the leaf of each input surfel
-        leaf[order] = tree.leaf_of_sorted
+        # The surfels in key order, as columns: each leaf is one run of them.
+        position, normals_k, radius = surfels.columns(order)
         # Area and area-weighted normal per node, hence the mean normals.
-        area_sums = tree.reduce(surfels.leaf_sums(leaf, len(tree.leaves), _area_rows), np.add)
+        area_sums = tree.reduce(tree.leaf_values(_area_rows(normals_k, radius), np.add),
+                                np.add)
         normal, degenerate = _mean_normals(area_sums)
         # Bounds of the discs, largest radius and normal cone: one maximum per node; a
         # leaf's cone is its widest surfel normal, a parent's holds its children's cones
         # turned by the angles between their normals and its own.
-        leaf_maxima = surfels.leaf_maxima(leaf, normal[tree.leaves])
+        leaf_normal = normal.take(tree.leaves, axis=0).T.take(tree.leaf_of_sorted, axis=1)
+        leaf_maxima = tree.leaf_values(
+            _disc_maxima_rows(position, normals_k, radius, leaf_normal), np.maximum)
         leaf_maxima[7, :-1] = np.arccos(np.clip(-leaf_maxima[7, :-1], -1.0, 1.0))
         maxima = tree.reduce(leaf_maxima, np.maximum, _turn_angles(normal, tree.parent))
         # A node without a mean normal has a cone of every direction.
@@ -219,49 +230,47 @@ class _Surfels:
                         tail.max(axis=0, initial=-np.inf))
         return lo.astype(np.float64), hi.astype(np.float64)
 
-    def leaf_sums(self, leaf, leaf_total, rows_of):
-        """Sums (K, leaf_total + 1) float32 over each leaf (`leaf` of each surfel) of the
-        K value rows that rows_of gives for a block of surfels (the last column, 0, is
-        for _Topology.reduce)."""
-        sums = None
-        for block in _blocks(len(leaf)):
-            rows = rows_of(self, block)
-            if sums is None:
-                sums = np.zeros((len(rows), leaf_total + 1), np.float32)
-            for total, values in zip(sums, rows):
-                np.add.at(total, leaf[block], values)
-        return sums
-
-    def leaf_maxima(self, leaf, leaf_normal):
-        """Per-leaf maxima (8, leaves + 1) float32 of the discs' -lower corner (0-2) and
-        upper corner (3-5), the radius (6) and -cos of the normal to `leaf_normal` (7)
-        (the last column, -inf, is for _Topology.reduce)."""
-        maxima = np.full((8, len(leaf_normal) + 1), -np.inf, np.float32)
-        for block in _blocks(len(leaf)):
-            position, normal = self.positions[block], self.normals[block]
-            radius, index = self.radii[block], leaf[block]
-            # A disc of radius r and normal n reaches r sqrt(1 - n_a^2) along axis a.
-            reach = normal * normal
-            np.subtract(1.0, reach, out=reach)
-            np.maximum(reach, 0.0, out=reach)
-            np.sqrt(reach, out=reach)
-            reach *= radius[:, None]
-            lower = reach - position
-            upper = np.add(position, reach, out=reach)
-            cos = leaf_normal.take(index, axis=0)
-            cos *= normal
-            cos = cos[:, 0] + cos[:, 1] + cos[:, 2]
-            np.negative(cos, out=cos)
-            for best, values in zip(maxima, (*lower.T, *upper.T, radius, cos)):
-                np.maximum.at(best, index, values)
-        return maxima
+    def columns(self, order):
+        """Positions (3, N), normals (3, N) and radii (N,) of the surfels in `order`."""
+        return (self.positions.T.take(order, axis=1), self.normals.T.take(order, axis=1),
+                self.radii.take(order))
 
 
-def _area_rows(surfels, block):
-    """Values summed per node: area, and area x normal per axis."""
-    radius = surfels.radii[block]
-    area = np.float32(np.pi) * radius * radius
-    return (area, *(surfels.normals[block] * area[:, None]).T)
+def _all_finite(*arrays):
+    """Whether every value of the arrays is finite (flat reductions: numpy reduces
+    rows of 3 slowly)."""
+    return all(np.isfinite(np.asarray(a)).all() for a in arrays)
+
+
+def _area_rows(normals, radii):
+    """Values (4, N) summed per node: area, and area x normal per axis."""
+    rows = np.empty((4, len(radii)), np.float32)
+    np.multiply(radii, radii, out=rows[0])
+    rows[0] *= np.float32(np.pi)
+    np.multiply(normals, rows[0], out=rows[1:])
+    return rows
+
+
+def _disc_maxima_rows(positions, normals, radii, leaf_normal):
+    """Values (8, N) maximised per node: the discs' -lower corner (0-2) and upper corner
+    (3-5), the radius (6) and -cos of the normal to its leaf's `leaf_normal` (7)."""
+    rows = np.empty((8, len(radii)), np.float32)
+    # A disc of radius r and normal n reaches r sqrt(1 - n_a^2) along axis a.
+    reach = rows[:3]
+    np.multiply(normals, normals, out=reach)
+    np.subtract(1.0, reach, out=reach)
+    np.maximum(reach, 0.0, out=reach)
+    np.sqrt(reach, out=reach)
+    reach *= radii
+    np.add(positions, reach, out=rows[3:6])
+    reach -= positions
+    rows[6] = radii
+    cos = rows[7]
+    np.multiply(leaf_normal[0], normals[0], out=cos)
+    cos += leaf_normal[1] * normals[1]
+    cos += leaf_normal[2] * normals[2]
+    np.negative(cos, out=cos)
+    return rows
 
 
 def _morton_order(codes):
@@ -318,7 +327,7 @@ class _Topology:
             node_start = np.maximum.accumulate(np.where(opens <= max_depth, index, 0))
             chain += too_full & ((index - node_start) % leaf_size == 0)
         # The chains in Morton order are the nodes in depth-first pre-order.
-        leaf_start = np.flatnonzero(chain)
+        leaf_start = self.leaf_start = np.flatnonzero(chain)
         self.leaf_of_sorted = np.cumsum(chain != 0, dtype=np.int32)
         self.leaf_of_sorted -= 1
         length = chain[leaf_start].astype(np.int64)
@@ -364,6 +373,17 @@ class _Topology:
             self.skip[nodes] = skip
             self.levels.append((nodes, level_parents))
         self.levels.reverse()
+
+    def leaf_values(self, rows, ufunc):
+        """ufunc (np.add or np.maximum) over each leaf's run of `rows` (K, N) float32,
+        the values of the surfels in key order: (K, leaves + 1), the last column the
+        ufunc's identity (for reduce)."""
+        # (ufunc.at on sorted indices: numpy's reduceat over runs is slower.)
+        out = np.full((len(rows), len(self.leaf_start) + 1),
+                      0.0 if ufunc is np.add else -np.inf, np.float32)
+        for total, values in zip(out, rows):
+            ufunc.at(total, self.leaf_of_sorted, values)
+        return out
 
     def reduce(self, leaf_values, ufunc, turn=None):
         """Per-node values (K, M) float32: at a leaf its own (K, leaves + 1, the last
