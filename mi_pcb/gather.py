@@ -67,6 +67,13 @@ NODE_FLAG = 0x80000000
 NO_ELEMENT = 0xFFFFFFFF
 #: A raster pixel whose nearest core is a disc seen from behind: occluded, sends nothing.
 BACK_FACE = 0xFFFFFFFE
+#: A split walk (gather's `split`) runs for fewer gathers than this: a GPU holds about
+#: this many lanes at once (an H100: 132 x 2048), and gathers are long loops, latency-
+#: bound where lanes are few. (The Cornell box's 19 317 surfels walked 6 240 loop steps
+#: on average, at most 10 564; split into its 6 normal classes, at most 4 739 a lane.)
+SPLIT_BELOW_LANES = 1 << 17
+#: and where the split rasters fit this many pixels (12 bytes each: 1.5 GiB).
+MAX_SPLIT_PIXELS = 1 << 27
 
 
 def is_cap(element):
@@ -326,7 +333,8 @@ def cosine_lobe(direction, cos_weight):
 
 def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe,
            active=True, record=False, rotation=None, mirror_tint=None, environment=None,
-           mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None, light_spread=None):
+           mirror_bounces=MAX_MIRROR_BOUNCES, glass_ior=None, light_spread=None,
+           split=False):
     """Gathers incoming light at points p (mi.Point3f) with normals n (mi.Vector3f).
 
     `cloud` is a :class:`~mi_pcb.point_cloud.DeviceCloud`; `radiance` (surfel outgoing
@@ -353,6 +361,9 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     ``disc_scale`` (else None), only those that a second cast, with discs of that
     multiple of their radius, finds open too. Not with `record` (regather re-integrates
     the cloud's light alone).
+    With `split`, where the lanes are few enough (:func:`_split_walk`), each lane's walk
+    runs as one lane per subtree of the root, for a GPU that holds more lanes than there
+    are gathers (the same result, one launch more).
     """
     if record and environment is not None:
         raise ValueError('mi_pcb: gather records no environment light (record and '
@@ -368,7 +379,6 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     res = raster.res
     p, n = mi.Point3f(p), mi.Vector3f(n)
     frame, jitter = raster_frame(n, rotation), raster_jitter(rotation)
-    width = dr.width(p)
     active = mi.Bool(active)
     scale = settings.disc_scale
     node_count = opaque_constant(mi.UInt32, cloud.node_count)
@@ -380,242 +390,326 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     holds_mirror = _nodes_holding(cloud, _is_delta_surfel(mirror_tint, glass_ior)) \
         if follows else None
 
-    # Per pixel: nearest solid (core) depth and element, nearest rim depth.
-    depth = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
-    ids = dr.alloc_local(mi.UInt32, raster.size, dr.full(mi.UInt32, NO_ELEMENT, width))
-    rim = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
-    zero_u = dr.zeros(mi.UInt32, width)
-    zero_f = dr.zeros(mi.Float, width)
-    state = dict(node=mi.UInt32(zero_u), j=mi.UInt32(zero_u), j_end=mi.UInt32(zero_u),
-                 cursor=mi.UInt32(zero_u), box_size=mi.UInt32(zero_u),
-                 box_i=mi.UInt32(zero_u), box_j=mi.UInt32(zero_u), box_w=zero_u + 1,
-                 e_id=mi.UInt32(zero_u), e_is_node=dr.zeros(mi.Bool, width),
-                 e_pos=dr.zeros(mi.Point3f, width), e_nrm=dr.zeros(mi.Vector3f, width),
-                 e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
-                 e_ell=dr.zeros(mi.Vector3f, width),
-                 e_dist=mi.Float(zero_f), e_half=dr.zeros(mi.Vector3f, width),
-                 e_boxc=dr.zeros(mi.Point3f, width),
-                 **{'e_' + name: dr.zeros(mi.Vector3f, width) for name in CLIP_ARRAYS},
-                 cost=mi.UInt32(zero_u))
-    names = tuple(state)
+    def walk(p, n, frame, jitter, active, first_node, node_end):
+        """The walk of lanes (p, n) over nodes [first_node, node_end): their rasters
+        (depth, ids, rim) and loop iterations."""
+        width = dr.width(p)
+        # Per pixel: nearest solid (core) depth and element, nearest rim depth.
+        depth = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
+        ids = dr.alloc_local(mi.UInt32, raster.size, dr.full(mi.UInt32, NO_ELEMENT, width))
+        rim = dr.alloc_local(mi.Float, raster.size, dr.full(mi.Float, dr.inf, width))
+        zero_u = dr.zeros(mi.UInt32, width)
+        zero_f = dr.zeros(mi.Float, width)
+        state = dict(node=zero_u + first_node, j=mi.UInt32(zero_u), j_end=mi.UInt32(zero_u),
+                     cursor=mi.UInt32(zero_u), box_size=mi.UInt32(zero_u),
+                     box_i=mi.UInt32(zero_u), box_j=mi.UInt32(zero_u), box_w=zero_u + 1,
+                     e_id=mi.UInt32(zero_u), e_is_node=dr.zeros(mi.Bool, width),
+                     e_pos=dr.zeros(mi.Point3f, width), e_nrm=dr.zeros(mi.Vector3f, width),
+                     e_r=mi.Float(zero_f), e_dir=dr.zeros(mi.Vector3f, width),
+                     e_ell=dr.zeros(mi.Vector3f, width),
+                     e_dist=mi.Float(zero_f), e_half=dr.zeros(mi.Vector3f, width),
+                     e_boxc=dr.zeros(mi.Point3f, width),
+                     **{'e_' + name: dr.zeros(mi.Vector3f, width) for name in CLIP_ARRAYS},
+                     cost=mi.UInt32(zero_u))
+        names = tuple(state)
 
-    def cond(*values):
-        s = dict(zip(names, values[:-3]))
-        return active & ((s['cursor'] < s['box_size']) | (s['j'] < s['j_end'])
-                         | (s['node'] < node_count))
+        def cond(*values):
+            s = dict(zip(names, values[:-3]))
+            return active & ((s['cursor'] < s['box_size']) | (s['j'] < s['j_end'])
+                             | (s['node'] < node_end))
 
-    def body(*values):
-        s = dict(zip(names, values[:-3]))
+        def body(*values):
+            s = dict(zip(names, values[:-3]))
+            depth, ids, rim = values[-3:]
+
+            busy = active & (s['cursor'] < s['box_size'])
+
+            # 1. A lane with no pixels pending takes the next queued surfel of a leaf,
+            take_s = active & ~busy & (s['j'] < s['j_end'])
+            js = s['j']
+            sp = dr.gather(mi.Point3f, cloud.positions, js, take_s)
+            sm = dr.gather(mi.Vector3f, cloud.normals, js, take_s)
+            sr = dr.gather(mi.Float, cloud.radii, js, take_s) * scale
+            sv = sp - p
+            # A disc seen from behind is splatted too: it occludes, as in the exact ray cast
+            # (culling it let pixels see through gaps of a solid's near side onto the
+            # front-facing discs behind it: +2 % light against reference_gather).
+            ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr)
+            back_s = dr.dot(sm, sv) >= 0
+            # Glass is refracted through from either side: its back is kept by id.
+            back_s &= ~_is_glass(glass_ior, js, take_s)
+            s['j'] = dr.select(take_s, js + 1, js)
+
+            # 2. or tests a node: cull, accept as one disc, or open.
+            take_n = active & ~busy & ~take_s & (s['node'] < node_end)
+            node = s['node']
+            bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, take_n)
+            bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, take_n)
+            centre = 0.5 * (bmin + bmax)
+            half = 0.5 * (bmax - bmin)
+            nv = centre - p
+            dist_n = dr.norm(nv)
+            radius_n = dr.norm(half)
+            below = dr.dot(nv, n) + dr.dot(half, dr.abs(n)) <= 0
+            outside = dist_n > radius_n
+            # Facing away: the angle between the cone axis and the direction to p exceeds
+            # pi/2 + cone + spread (spread: the bounding sphere's angular radius), in cosines.
+            axis = dr.gather(mi.Vector3f, cloud.normal, node, take_n)
+            cone_sin = dr.gather(mi.Float, cloud.cone_sin, node, take_n)
+            cone_cos = dr.gather(mi.Float, cloud.cone_cos, node, take_n)
+            spread_sin = dr.minimum(radius_n / dr.maximum(dist_n, 1e-30), 1.0)
+            spread_cos = dr.safe_sqrt(1.0 - spread_sin * spread_sin)
+            sum_sin = cone_sin * spread_cos + cone_cos * spread_sin
+            sum_cos = cone_cos * spread_cos - cone_sin * spread_sin
+            view_cos = dr.dot(axis, -nv) / dr.maximum(dist_n, 1e-30)
+            facing_away = outside & (sum_cos > 0) & (view_cos <= -sum_sin)
+            # Or behind the plane of every disc: n_i . (p - x_i) <= 0 for each surfel i, bound
+            # by the axis a, the box and the cone (|n_i - a| <= its chord). Exact for flat
+            # nodes, where the cone test leaves a band of spread on either side of the plane:
+            # a wall's outer face, seen from inside the room near the wall's own plane.
+            chord = dr.safe_sqrt(2.0 * (1.0 - cone_cos))
+            facing_away |= outside & (dr.dot(axis, -nv) + dr.dot(half, dr.abs(axis))
+                                      + chord * (dist_n + radius_n) <= 0)
+            solid = dr.gather(mi.Float, cloud.area, node, take_n) / dr.maximum(dist_n * dist_n,
+                                                                               1e-30)
+            small = outside & (solid < max_solid_angle)
+            # A node facing away is culled only where it would be accepted as one disc (its
+            # back sends nothing, and clusters do not occlude by their back); a larger one is
+            # opened so that its discs occlude what lies behind them, as they do in the ray cast.
+            cull = take_n & (below | (facing_away & small))
+            # Clusters carry a bias against reference_gather, bounded by tests (test_gather):
+            # the node harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0
+            # at grazing per unit area), and a cap stands for its node's surfels as one
+            # elliptic patch (see the splat below). Accepting only nodes whose normal cone faces
+            # p wholly (their harmonics are then linear) doubled the gather's time for 0.2 %
+            # of the image means.
+            accept = take_n & ~cull & small
+            # A cluster shows its surfels' mean light L over its whole cap, but where part
+            # of it is hidden (behind a partition, round a corner) the part seen may be
+            # brighter or darker: if a fraction f of the node's area is seen, the light
+            # shown wrongly is solid x f |L_seen - L| <= solid x sqrt(f (1 - f)) sigma <=
+            # solid x sigma / 2 (Cauchy-Schwarz; sigma: the area-weighted standard
+            # deviation of its radiance). Relative to L that is solid x spread / 2, which
+            # must stay below max_spread_solid_angle: a node whose light varies is opened
+            # until its parts are small or even enough. Uniform nodes (spread 0) are cut as
+            # before. (Culling a node facing away keeps the plain test: it sends nothing.)
+            # The hidden-light room's clusters straddling the partition's line, half lit and
+            # half dark, showed the bright half's light on the dark side: +12 / +17 / +18 %
+            # of the image's channel means, now +2 / +3 / +3 % (docs/RESULTS.md).
+            # (Uniform ones whatever the threshold: at 0 too, as the parameter says.)
+            spread = dr.gather(mi.Float, light_spread, node, accept)
+            accept &= (spread == 0) | (solid * spread < max_spread_solid_angle)
+            if holds_mirror is not None:
+                accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
+            leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
+            open_leaf = take_n & ~cull & ~accept & leaf
+            first = dr.gather(mi.UInt32, cloud.start, node, open_leaf)
+            s['j'] = dr.select(open_leaf, first, s['j'])
+            s['j_end'] = dr.select(open_leaf, first + dr.gather(mi.UInt32, cloud.count, node,
+                                                                open_leaf), s['j_end'])
+            skip = dr.gather(mi.UInt32, cloud.skip, node, take_n)
+            s['node'] = dr.select(take_n, dr.select(take_n & ~cull & ~accept & ~leaf, node + 1,
+                                                    skip), node)
+            # An accepted node's cap: its projected area towards p (area harmonics), about
+            # the area-weighted mean of its surfels. About its box's centre, the cap of a
+            # node that a face not aligned with the axes fills in part spilled onto the
+            # empty rest of the box, in front of what lies behind, while the exact cast
+            # found the face's surfels where the cap left them open (a block turned 45
+            # degrees: +24 % of its top's light; now +5 %, test_gather test13).
+            cap_c = dr.gather(mi.Point3f, cloud.centroid, node, accept)
+            cv = cap_c - p
+            dist_c = dr.norm(cv)
+            toward_p = -cv / dr.maximum(dist_c, 1e-30)
+            area_p = _sh_at(cloud.sh_area, node, 0, SH_COEFFS,
+                            sh_basis(toward_p.x, toward_p.y, toward_p.z), accept)
+            ok_n = accept & (area_p > 0)
+            # The cap's shape: the ellipse of its surfels' spread as seen from p (their
+            # covariance projected on the plane across the view), scaled to the projected
+            # area. A round cap held by its node's box covered only a disc's width of a
+            # thin node's strip (a block's vertical side seen from above: -6.6 % of its
+            # light, the pixels left to the floor's caps behind it).
+            e_ell, cap_sin = _cap_ellipse(cloud, node, ok_n, -toward_p, dist_c, area_p)
+            # Its solid pixels lie in its box, within the box's diameter of the centroid:
+            # that bounds the pixel box too (a grazing flat node's ellipse is long).
+            cap_sin = dr.minimum(cap_sin, 2.0 * radius_n / dr.maximum(dist_c, 1e-30))
+
+            # New element (surfel or node): set it up and queue the pixel box of its cap (a
+            # node) or of its disc's rim (a surfel).
+            new = ok_s | ok_n
+            ev = dr.select(ok_n, cv, sv)
+            e_dist = dr.norm(ev)
+            e_dir = ev / dr.maximum(e_dist, 1e-30)
+            sin_s = dr.select(ok_n, cap_sin, dr.minimum(1.0, sr / dr.maximum(e_dist, 1e-30)))
+            box_cos = dr.safe_sqrt(1.0 - sin_s * sin_s)
+            i0, i1, j0, j1 = _cap_box(frame.to_local(e_dir), box_cos, res)
+            box_w = mi.UInt32(j1 - j0 + 1)
+            s['box_i'] = dr.select(new, mi.UInt32(i0), s['box_i'])
+            s['box_j'] = dr.select(new, mi.UInt32(j0), s['box_j'])
+            s['box_w'] = dr.select(new, box_w, s['box_w'])
+            s['box_size'] = dr.select(new, mi.UInt32(i1 - i0 + 1) * box_w, s['box_size'])
+            s['cursor'] = dr.select(new, 0, s['cursor'])
+            s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG,
+                                                 dr.select(back_s, BACK_FACE, js)), s['e_id'])
+            s['e_is_node'] = dr.select(new, ok_n, s['e_is_node'])
+            s['e_pos'] = dr.select(new, dr.select(ok_n, cap_c, sp), s['e_pos'])
+            s['e_boxc'] = dr.select(new, centre, s['e_boxc'])
+            s['e_nrm'] = dr.select(new, dr.select(ok_n, axis, sm), s['e_nrm'])
+            s['e_r'] = dr.select(new, sr, s['e_r'])
+            s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
+            s['e_ell'] = dr.select(ok_n, e_ell, s['e_ell'])
+            s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
+            s['e_half'] = dr.select(new, half, s['e_half'])
+            # A disc stops at its mesh's edges (a cap has none).
+            for name in CLIP_ARRAYS:
+                s['e_' + name] = dr.select(new, dr.gather(mi.Vector3f, getattr(cloud, name), js,
+                                                          ok_s), s['e_' + name])
+
+            # 3. Splat one pixel of the pending element's box (a new element starts at once):
+            #    its core (the true disc, or the cap within its node's box) is solid; a
+            #    disc's rim out to radius_scale, and a cap's node box, only mark the pixel as
+            #    disputed. (Rims out to radius_scale around caps, tried before the boxes, sent
+            #    the pixels a farther core held to the exact cast: bleeding_room's walls 2 %
+            #    short in red.)
+            splat = active & (s['cursor'] < s['box_size'])
+            k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
+                + s['cursor'] % s['box_w']
+            local_k, w_k = pixel_sample(raster, k, jitter, splat)
+            d_k = frame.to_world(local_k)
+            cos_m = dr.dot(d_k, s['e_nrm'])
+            t_s = dr.dot(s['e_pos'] - p, s['e_nrm']) / cos_m
+            q_k = p + t_s * d_k - s['e_pos']
+            q2 = dr.squared_norm(q_k)
+            on_plane = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
+            r2 = s['e_r'] * s['e_r']
+            front = on_plane & within_edges(q_k, [s['e_' + name] for name in CLIP_ARRAYS])
+            core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
+            cos_k = dr.dot(d_k, s['e_dir'])
+            is_node = s['e_is_node']
+            valid = splat & (w_k > 0)
+            # A cap (an elliptic stand-in of its node's projected area) is solid only where
+            # the pixel's ray passes through its node's box, and its whole box is its rim. Round
+            # caps spilled past a tall wall node's corner onto the ceiling beyond, and left
+            # the corners of a block's faces open to the caps behind it: bleeding_room's
+            # surfel light with clusters was +1.0..1.4 % in red and -2 % in blue against
+            # discs alone, where the covered surfels (mi_pcb.solids) no longer hid it; now
+            # within 0.6 %. Disputed pixels go to the exact cast as a disc's rim sends them.
+            box_near, box_far = box_span(s['e_boxc'] - s['e_half'], s['e_boxc'] + s['e_half'], p,
+                                         dr.rcp(d_k))
+            in_box = box_far >= dr.maximum(box_near, 0.0)
+            core = valid & dr.select(is_node, _in_ellipse(d_k, cos_k, s['e_dir'], s['e_dist'],
+                                                          s['e_ell']) & in_box, core_s)
+            in_rim = valid & ~core & dr.select(is_node, in_box, rim_s)
+            # A disc seen from behind is pushed back a little, as in the exact cast: the
+            # inward twin of a two-sided solid's surfel lies on it, and the first of the two
+            # splatted took the pixel (black where the twin came first: its order is the
+            # octree's, in which the twins are two normal classes apart).
+            # A cap lies on its node's mean plane through the centroid, within its box along
+            # the pixel's ray: at the centroid's distance for every pixel, a cap of the
+            # ceiling hidden 1 cm behind a light panel (another layer, mi_pcb.octree) took
+            # the pixels where its centroid lay nearer than the panel cap's.
+            t_cap = dr.clip(dr.select(on_plane, t_s, box_near), dr.maximum(box_near, 0.0), box_far)
+            # Of overlapping discs of one plane, the one centred nearest takes the pixel (as
+            # in the exact cast: CENTRE_BIAS).
+            t_hit = dr.select(is_node, t_cap,
+                              t_s + dr.select(s['e_id'] == BACK_FACE, BACKFACE_BIAS * s['e_r'], 0.0)
+                              + CENTRE_BIAS * q2 / s['e_r'])
+            win = core & (t_hit < depth.read(k, core))
+            depth.write(t_hit, k, win)
+            ids.write(s['e_id'], k, win)
+            t_rim = dr.select(is_node, dr.maximum(box_near, 0.0), t_hit)
+            rim.write(t_rim, k, in_rim & (t_rim < rim.read(k, in_rim)))
+            s['cursor'] = dr.select(splat, s['cursor'] + 1, s['cursor'])
+            s['cost'] = dr.select(active, s['cost'] + 1, s['cost'])
+            return tuple(s[name] for name in names) + (depth, ids, rim)
+
+        values = dr.while_loop(state=tuple(state.values()) + (depth, ids, rim), cond=cond,
+                               body=body, labels=names + ('depth', 'ids', 'rim'),
+                               label='mi_pcb.gather')
+        cost = values[names.index('cost')]
         depth, ids, rim = values[-3:]
+        return depth, ids, rim, cost
 
-        busy = active & (s['cursor'] < s['box_size'])
-
-        # 1. A lane with no pixels pending takes the next queued surfel of a leaf,
-        take_s = active & ~busy & (s['j'] < s['j_end'])
-        js = s['j']
-        sp = dr.gather(mi.Point3f, cloud.positions, js, take_s)
-        sm = dr.gather(mi.Vector3f, cloud.normals, js, take_s)
-        sr = dr.gather(mi.Float, cloud.radii, js, take_s) * scale
-        sv = sp - p
-        # A disc seen from behind is splatted too: it occludes, as in the exact ray cast
-        # (culling it let pixels see through gaps of a solid's near side onto the
-        # front-facing discs behind it: +2 % light against reference_gather).
-        ok_s = take_s & (dr.dot(sv, n) > PLANE_TOLERANCE * sr)
-        back_s = dr.dot(sm, sv) >= 0
-        # Glass is refracted through from either side: its back is kept by id.
-        back_s &= ~_is_glass(glass_ior, js, take_s)
-        s['j'] = dr.select(take_s, js + 1, js)
-
-        # 2. or tests a node: cull, accept as one disc, or open.
-        take_n = active & ~busy & ~take_s & (s['node'] < node_count)
-        node = s['node']
-        bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, take_n)
-        bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, take_n)
-        centre = 0.5 * (bmin + bmax)
-        half = 0.5 * (bmax - bmin)
-        nv = centre - p
-        dist_n = dr.norm(nv)
-        radius_n = dr.norm(half)
-        below = dr.dot(nv, n) + dr.dot(half, dr.abs(n)) <= 0
-        outside = dist_n > radius_n
-        # Facing away: the angle between the cone axis and the direction to p exceeds
-        # pi/2 + cone + spread (spread: the bounding sphere's angular radius), in cosines.
-        axis = dr.gather(mi.Vector3f, cloud.normal, node, take_n)
-        cone_sin = dr.gather(mi.Float, cloud.cone_sin, node, take_n)
-        cone_cos = dr.gather(mi.Float, cloud.cone_cos, node, take_n)
-        spread_sin = dr.minimum(radius_n / dr.maximum(dist_n, 1e-30), 1.0)
-        spread_cos = dr.safe_sqrt(1.0 - spread_sin * spread_sin)
-        sum_sin = cone_sin * spread_cos + cone_cos * spread_sin
-        sum_cos = cone_cos * spread_cos - cone_sin * spread_sin
-        view_cos = dr.dot(axis, -nv) / dr.maximum(dist_n, 1e-30)
-        facing_away = outside & (sum_cos > 0) & (view_cos <= -sum_sin)
-        # Or behind the plane of every disc: n_i . (p - x_i) <= 0 for each surfel i, bound
-        # by the axis a, the box and the cone (|n_i - a| <= its chord). Exact for flat
-        # nodes, where the cone test leaves a band of spread on either side of the plane:
-        # a wall's outer face, seen from inside the room near the wall's own plane.
-        chord = dr.safe_sqrt(2.0 * (1.0 - cone_cos))
-        facing_away |= outside & (dr.dot(axis, -nv) + dr.dot(half, dr.abs(axis))
-                                  + chord * (dist_n + radius_n) <= 0)
-        solid = dr.gather(mi.Float, cloud.area, node, take_n) / dr.maximum(dist_n * dist_n,
-                                                                           1e-30)
-        small = outside & (solid < max_solid_angle)
-        # A node facing away is culled only where it would be accepted as one disc (its
-        # back sends nothing, and clusters do not occlude by their back); a larger one is
-        # opened so that its discs occlude what lies behind them, as they do in the ray cast.
-        cull = take_n & (below | (facing_away & small))
-        # Clusters carry a bias against reference_gather, bounded by tests (test_gather):
-        # the node harmonics sum clamped cosines truncated to order 2 (0.094 instead of 0
-        # at grazing per unit area), and a cap stands for its node's surfels as one
-        # elliptic patch (see the splat below). Accepting only nodes whose normal cone faces
-        # p wholly (their harmonics are then linear) doubled the gather's time for 0.2 %
-        # of the image means.
-        accept = take_n & ~cull & small
-        # A cluster shows its surfels' mean light L over its whole cap, but where part
-        # of it is hidden (behind a partition, round a corner) the part seen may be
-        # brighter or darker: if a fraction f of the node's area is seen, the light
-        # shown wrongly is solid x f |L_seen - L| <= solid x sqrt(f (1 - f)) sigma <=
-        # solid x sigma / 2 (Cauchy-Schwarz; sigma: the area-weighted standard
-        # deviation of its radiance). Relative to L that is solid x spread / 2, which
-        # must stay below max_spread_solid_angle: a node whose light varies is opened
-        # until its parts are small or even enough. Uniform nodes (spread 0) are cut as
-        # before. (Culling a node facing away keeps the plain test: it sends nothing.)
-        # The hidden-light room's clusters straddling the partition's line, half lit and
-        # half dark, showed the bright half's light on the dark side: +12 / +17 / +18 %
-        # of the image's channel means, now +2 / +3 / +3 % (docs/RESULTS.md).
-        # (Uniform ones whatever the threshold: at 0 too, as the parameter says.)
-        spread = dr.gather(mi.Float, light_spread, node, accept)
-        accept &= (spread == 0) | (solid * spread < max_spread_solid_angle)
-        if holds_mirror is not None:
-            accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
-        leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
-        open_leaf = take_n & ~cull & ~accept & leaf
-        first = dr.gather(mi.UInt32, cloud.start, node, open_leaf)
-        s['j'] = dr.select(open_leaf, first, s['j'])
-        s['j_end'] = dr.select(open_leaf, first + dr.gather(mi.UInt32, cloud.count, node,
-                                                            open_leaf), s['j_end'])
-        skip = dr.gather(mi.UInt32, cloud.skip, node, take_n)
-        s['node'] = dr.select(take_n, dr.select(take_n & ~cull & ~accept & ~leaf, node + 1,
-                                                skip), node)
-        # An accepted node's cap: its projected area towards p (area harmonics), about
-        # the area-weighted mean of its surfels. About its box's centre, the cap of a
-        # node that a face not aligned with the axes fills in part spilled onto the
-        # empty rest of the box, in front of what lies behind, while the exact cast
-        # found the face's surfels where the cap left them open (a block turned 45
-        # degrees: +24 % of its top's light; now +5 %, test_gather test13).
-        cap_c = dr.gather(mi.Point3f, cloud.centroid, node, accept)
-        cv = cap_c - p
-        dist_c = dr.norm(cv)
-        toward_p = -cv / dr.maximum(dist_c, 1e-30)
-        area_p = _sh_at(cloud.sh_area, node, 0, SH_COEFFS,
-                        sh_basis(toward_p.x, toward_p.y, toward_p.z), accept)
-        ok_n = accept & (area_p > 0)
-        # The cap's shape: the ellipse of its surfels' spread as seen from p (their
-        # covariance projected on the plane across the view), scaled to the projected
-        # area. A round cap held by its node's box covered only a disc's width of a
-        # thin node's strip (a block's vertical side seen from above: -6.6 % of its
-        # light, the pixels left to the floor's caps behind it).
-        e_ell, cap_sin = _cap_ellipse(cloud, node, ok_n, -toward_p, dist_c, area_p)
-        # Its solid pixels lie in its box, within the box's diameter of the centroid:
-        # that bounds the pixel box too (a grazing flat node's ellipse is long).
-        cap_sin = dr.minimum(cap_sin, 2.0 * radius_n / dr.maximum(dist_c, 1e-30))
-
-        # New element (surfel or node): set it up and queue the pixel box of its cap (a
-        # node) or of its disc's rim (a surfel).
-        new = ok_s | ok_n
-        ev = dr.select(ok_n, cv, sv)
-        e_dist = dr.norm(ev)
-        e_dir = ev / dr.maximum(e_dist, 1e-30)
-        sin_s = dr.select(ok_n, cap_sin, dr.minimum(1.0, sr / dr.maximum(e_dist, 1e-30)))
-        box_cos = dr.safe_sqrt(1.0 - sin_s * sin_s)
-        i0, i1, j0, j1 = _cap_box(frame.to_local(e_dir), box_cos, res)
-        box_w = mi.UInt32(j1 - j0 + 1)
-        s['box_i'] = dr.select(new, mi.UInt32(i0), s['box_i'])
-        s['box_j'] = dr.select(new, mi.UInt32(j0), s['box_j'])
-        s['box_w'] = dr.select(new, box_w, s['box_w'])
-        s['box_size'] = dr.select(new, mi.UInt32(i1 - i0 + 1) * box_w, s['box_size'])
-        s['cursor'] = dr.select(new, 0, s['cursor'])
-        s['e_id'] = dr.select(new, dr.select(ok_n, node | NODE_FLAG,
-                                             dr.select(back_s, BACK_FACE, js)), s['e_id'])
-        s['e_is_node'] = dr.select(new, ok_n, s['e_is_node'])
-        s['e_pos'] = dr.select(new, dr.select(ok_n, cap_c, sp), s['e_pos'])
-        s['e_boxc'] = dr.select(new, centre, s['e_boxc'])
-        s['e_nrm'] = dr.select(new, dr.select(ok_n, axis, sm), s['e_nrm'])
-        s['e_r'] = dr.select(new, sr, s['e_r'])
-        s['e_dir'] = dr.select(new, e_dir, s['e_dir'])
-        s['e_ell'] = dr.select(ok_n, e_ell, s['e_ell'])
-        s['e_dist'] = dr.select(new, e_dist, s['e_dist'])
-        s['e_half'] = dr.select(new, half, s['e_half'])
-        # A disc stops at its mesh's edges (a cap has none).
-        for name in CLIP_ARRAYS:
-            s['e_' + name] = dr.select(new, dr.gather(mi.Vector3f, getattr(cloud, name), js,
-                                                      ok_s), s['e_' + name])
-
-        # 3. Splat one pixel of the pending element's box (a new element starts at once):
-        #    its core (the true disc, or the cap within its node's box) is solid; a
-        #    disc's rim out to radius_scale, and a cap's node box, only mark the pixel as
-        #    disputed. (Rims out to radius_scale around caps, tried before the boxes, sent
-        #    the pixels a farther core held to the exact cast: bleeding_room's walls 2 %
-        #    short in red.)
-        splat = active & (s['cursor'] < s['box_size'])
-        k = (s['box_i'] + s['cursor'] // s['box_w']) * res + s['box_j'] \
-            + s['cursor'] % s['box_w']
-        local_k, w_k = pixel_sample(raster, k, jitter, splat)
-        d_k = frame.to_world(local_k)
-        cos_m = dr.dot(d_k, s['e_nrm'])
-        t_s = dr.dot(s['e_pos'] - p, s['e_nrm']) / cos_m
-        q_k = p + t_s * d_k - s['e_pos']
-        q2 = dr.squared_norm(q_k)
-        on_plane = (dr.abs(cos_m) > 1e-12) & (t_s > 0)
-        r2 = s['e_r'] * s['e_r']
-        front = on_plane & within_edges(q_k, [s['e_' + name] for name in CLIP_ARRAYS])
-        core_s, rim_s = front & (q2 * (scale * scale) <= r2), front & (q2 <= r2)
-        cos_k = dr.dot(d_k, s['e_dir'])
-        is_node = s['e_is_node']
-        valid = splat & (w_k > 0)
-        # A cap (an elliptic stand-in of its node's projected area) is solid only where
-        # the pixel's ray passes through its node's box, and its whole box is its rim. Round
-        # caps spilled past a tall wall node's corner onto the ceiling beyond, and left
-        # the corners of a block's faces open to the caps behind it: bleeding_room's
-        # surfel light with clusters was +1.0..1.4 % in red and -2 % in blue against
-        # discs alone, where the covered surfels (mi_pcb.solids) no longer hid it; now
-        # within 0.6 %. Disputed pixels go to the exact cast as a disc's rim sends them.
-        box_near, box_far = box_span(s['e_boxc'] - s['e_half'], s['e_boxc'] + s['e_half'], p,
-                                     dr.rcp(d_k))
-        in_box = box_far >= dr.maximum(box_near, 0.0)
-        core = valid & dr.select(is_node, _in_ellipse(d_k, cos_k, s['e_dir'], s['e_dist'],
-                                                      s['e_ell']) & in_box, core_s)
-        in_rim = valid & ~core & dr.select(is_node, in_box, rim_s)
-        # A disc seen from behind is pushed back a little, as in the exact cast: the
-        # inward twin of a two-sided solid's surfel lies on it, and the first of the two
-        # splatted took the pixel (black where the twin came first: its order is the
-        # octree's, in which the twins are two normal classes apart).
-        # A cap lies on its node's mean plane through the centroid, within its box along
-        # the pixel's ray: at the centroid's distance for every pixel, a cap of the
-        # ceiling hidden 1 cm behind a light panel (another layer, mi_pcb.octree) took
-        # the pixels where its centroid lay nearer than the panel cap's.
-        t_cap = dr.clip(dr.select(on_plane, t_s, box_near), dr.maximum(box_near, 0.0), box_far)
-        # Of overlapping discs of one plane, the one centred nearest takes the pixel (as
-        # in the exact cast: CENTRE_BIAS).
-        t_hit = dr.select(is_node, t_cap,
-                          t_s + dr.select(s['e_id'] == BACK_FACE, BACKFACE_BIAS * s['e_r'], 0.0)
-                          + CENTRE_BIAS * q2 / s['e_r'])
-        win = core & (t_hit < depth.read(k, core))
-        depth.write(t_hit, k, win)
-        ids.write(s['e_id'], k, win)
-        t_rim = dr.select(is_node, dr.maximum(box_near, 0.0), t_hit)
-        rim.write(t_rim, k, in_rim & (t_rim < rim.read(k, in_rim)))
-        s['cursor'] = dr.select(splat, s['cursor'] + 1, s['cursor'])
-        s['cost'] = dr.select(active, s['cost'] + 1, s['cost'])
-        return tuple(s[name] for name in names) + (depth, ids, rim)
-
-    values = dr.while_loop(state=tuple(state.values()) + (depth, ids, rim), cond=cond,
-                           body=body, labels=names + ('depth', 'ids', 'rim'),
-                           label='mi_pcb.gather')
-    cost = values[names.index('cost')]
-    depth, ids, rim = values[-3:]
+    if split and _splits(cloud, dr.width(p), raster):
+        depth, ids, rim, cost = _split_walk(walk, cloud, p, n, rotation, active, raster)
+    else:
+        depth, ids, rim, cost = walk(p, n, frame, jitter, active, 0, node_count)
     return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, depth, ids,
                     rim, lobe, cost, active, record, mirror_tint, environment,
                     min(mirror_bounces, MAX_MIRROR_BOUNCES), glass_ior)
+
+
+def _splits(cloud, width, raster):
+    """Whether a gather of `width` lanes splits its walk (gather's `split`): the root has
+    subtrees, the gathers are fewer than SPLIT_BELOW_LANES and their split rasters fit
+    MAX_SPLIT_PIXELS."""
+    parts = len(cloud.subtrees)
+    return parts > 1 and width < SPLIT_BELOW_LANES and \
+        width * parts * raster.size <= MAX_SPLIT_PIXELS
+
+
+def _split_walk(walk, cloud, p, n, rotation, active, raster):
+    """`walk`'s rasters and costs of lanes (p, n), each walked as one lane per subtree of
+    the root (``cloud.subtrees``, the normal classes: no node is walked twice), merged:
+    per pixel the nearest core of the subtrees, in their depth-first order (a tie goes to
+    the first, as in one walk), and the nearest rim; the costs summed. The rasters of one
+    walk over every node, with as many times the lanes. The subtrees' rasters pass
+    through device memory (pixel-major, the lanes side by side), so the walk is a launch
+    of its own."""
+    width, parts, size = dr.width(p), len(cloud.subtrees), raster.size
+    # (Sizes as kernel inputs: one kernel serves every cloud.)
+    lanes, across = opaque_constant(mi.UInt32, width * parts), opaque_constant(mi.UInt32, width)
+    # The lanes of one subtree side by side: part-major (their walks are alike).
+    lane = dr.arange(mi.UInt32, width * parts)
+    of, part = lane % across, lane // across
+    first, end = (mi.UInt32([bounds[i] for bounds in cloud.subtrees]) for i in (0, 1))
+
+    def per_lane(kind, values):
+        return values if dr.width(values) == 1 else dr.gather(kind, values, of)
+
+    p_s, n_s = per_lane(mi.Point3f, p), per_lane(mi.Vector3f, n)
+    turn = None if rotation is None else per_lane(mi.Float, mi.Float(rotation))
+    depth, ids, rim, cost = walk(p_s, n_s, raster_frame(n_s, turn), raster_jitter(turn),
+                                 per_lane(mi.Bool, active), dr.gather(mi.UInt32, first, part),
+                                 dr.gather(mi.UInt32, end, part))
+    # Each lane's raster out to device memory.
+    spilled = tuple(dr.empty(kind, size * width * parts)
+                    for kind in (mi.Float, mi.UInt32, mi.Float))
+
+    def spill(q, *local):
+        for target, values in zip(spilled, local):
+            dr.scatter(target, values.read(q), q * lanes + lane)
+        return (q + 1, *local)
+
+    dr.while_loop(state=(dr.zeros(mi.UInt32, width * parts), depth, ids, rim),
+                  cond=lambda q, *local: q < size, body=spill, label='mi_pcb.gather_spill')
+    total = dr.zeros(mi.UInt32, width)
+    dr.scatter_reduce(dr.ReduceOp.Add, total, cost, of)
+    # Merged per gather lane, in subtree order.
+    mine = dr.arange(mi.UInt32, width)
+    merged = (dr.alloc_local(mi.Float, size, dr.full(mi.Float, dr.inf, width)),
+              dr.alloc_local(mi.UInt32, size, dr.full(mi.UInt32, NO_ELEMENT, width)),
+              dr.alloc_local(mi.Float, size, dr.full(mi.Float, dr.inf, width)))
+
+    def merge(q, depth, ids, rim):
+        near = dr.full(mi.Float, dr.inf, width)
+        element = dr.full(mi.UInt32, NO_ELEMENT, width)
+        near_rim = dr.full(mi.Float, dr.inf, width)
+        for k in range(parts):
+            slot = q * lanes + k * across + mine
+            d = dr.gather(mi.Float, spilled[0], slot)
+            nearer = d < near
+            near = dr.select(nearer, d, near)
+            element = dr.select(nearer, dr.gather(mi.UInt32, spilled[1], slot, nearer), element)
+            near_rim = dr.minimum(near_rim, dr.gather(mi.Float, spilled[2], slot))
+        depth.write(near, q)
+        ids.write(element, q)
+        rim.write(near_rim, q)
+        return q + 1, depth, ids, rim
+
+    _, depth, ids, rim = dr.while_loop(state=(dr.zeros(mi.UInt32, width), *merged),
+                                       cond=lambda q, *local: q < size, body=merge,
+                                       label='mi_pcb.gather_merge')
+    return depth, ids, rim, total
 
 
 def _pixel_light(cloud, radiance, sh_power, raster, frame, jitter, lobe_frame, q, element,

@@ -68,6 +68,7 @@ class DeviceCloud:
     cone_sin: object     # mi.Float: its sine
     sh_area: object      # mi.Float, 9 per node
     sh_power: object     # mi.Float, 27 per node (channel-major: c * 9 + k)
+    subtrees: tuple = ()  # (first node, node past it) of each child of the root, in order
 
     @property
     def ray_tmin(self):
@@ -199,7 +200,8 @@ def device_cloud(surfels, octree, sh_area, sh_power, ranges=None):
         radius_max=to_device(mi.Float, octree.radius_max, 'radius_max'),
         normal=to_device(mi.Vector3f, octree.normal, 'normal'),
         cone_cos=dr.cos(cone_angle), cone_sin=dr.sin(cone_angle),
-        sh_area=sh_area, sh_power=sh_power)
+        sh_area=sh_area, sh_power=sh_power,
+        subtrees=tuple((int(c), int(octree.skip[c])) for c in np.flatnonzero(octree.depth == 1)))
 
 
 class _HostCopy:

@@ -752,3 +752,26 @@ def test20_uniform_light_is_cut_by_solid_angle_alone(variants_ad_rgb):
     assert np.any(is_cap(elements))   # clusters seen
     assert np.array_equal(results[1].cost.numpy(), results[0].cost.numpy())
     assert np.array_equal(results[1].radiance.numpy(), results[0].radiance.numpy())
+
+
+def test21_a_walk_split_per_normal_class_is_the_same_walk(variants_ad_rgb, cornell_cloud):
+    # gather's `split` walks each subtree of the root (the normal classes) in a lane of
+    # its own and merges their rasters in subtree order: every pixel must see what one
+    # walk sees, the same element (a tie goes to the first subtree, as in one walk) and
+    # so the same light to the bit, at camera hits and at the surfels (recorded). Each
+    # lane tests every node but the root once: one loop step fewer than one walk.
+    host, p, n = cornell_cloud
+    cloud = host.device()
+    assert len(cloud.subtrees) == 6
+    assert cloud.subtrees[0][0] == 1 and cloud.subtrees[-1][1] == cloud.node_count
+    assert all(a[1] == b[0] for a, b in zip(cloud.subtrees, cloud.subtrees[1:]))
+    surfels = dr.arange(mi.UInt32, 0, cloud.surfel_count, 7)
+    for points, normals, rotation in (
+            (p, n, None),
+            (dr.gather(mi.Point3f, cloud.positions, surfels),
+             dr.gather(mi.Vector3f, cloud.normals, surfels), index_rotation(surfels))):
+        one, split = (gather(cloud, points, normals, GatherSettings(), rotation=rotation,
+                             record=True, split=s) for s in (False, True))
+        for name in ('radiance', 'occlusion', 'nearness', 'elements'):
+            assert np.array_equal(getattr(one, name).numpy(), getattr(split, name).numpy()), name
+        assert np.all(one.cost.numpy() - split.cost.numpy() == 1)
