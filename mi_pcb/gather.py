@@ -42,6 +42,11 @@ Each gather also samples every pixel at its own point, jittered over the pixel
 centroid left the band of directions near the horizon unseen, which turning does not
 change (it moves pixels only around the normal).
 
+Where the gathers are fewer than the lanes a GPU holds (the surfels' own, in the bounce
+solve), a gather's walk can run as one lane per subtree of the root, their rasters
+merged per pixel afterwards (:func:`_split_walk`): the same rasters, with the lanes'
+loops a few times shorter.
+
 :func:`reference_gather` is the slow obvious version: every pixel's ray cast against
 every surfel disc, no octree, no clusters.
 """
