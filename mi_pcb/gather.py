@@ -668,11 +668,15 @@ def _split_walk(walk, cloud, p, n, rotation, active, raster):
     of, part = lane % across, lane // across
     first, end = (mi.UInt32([bounds[i] for bounds in cloud.subtrees]) for i in (0, 1))
 
+    # The gathers' inputs, evaluated together (a gather from each would evaluate it alone).
+    rotation = None if rotation is None else mi.Float(rotation)
+    dr.eval(p, n, rotation, active)
+
     def per_lane(kind, values):
         return values if dr.width(values) == 1 else dr.gather(kind, values, of)
 
     p_s, n_s = per_lane(mi.Point3f, p), per_lane(mi.Vector3f, n)
-    turn = None if rotation is None else per_lane(mi.Float, mi.Float(rotation))
+    turn = None if rotation is None else per_lane(mi.Float, rotation)
     depth, ids, rim, cost = walk(p_s, n_s, raster_frame(n_s, turn), raster_jitter(turn),
                                  per_lane(mi.Bool, active), dr.gather(mi.UInt32, first, part),
                                  dr.gather(mi.UInt32, end, part))
@@ -687,10 +691,12 @@ def _split_walk(walk, cloud, p, n, rotation, active, raster):
 
     dr.while_loop(state=(dr.zeros(mi.UInt32, width * parts), depth, ids, rim),
                   cond=lambda q, *local: q < size, body=spill, label='mi_pcb.gather_spill')
-    total = dr.zeros(mi.UInt32, width)
-    dr.scatter_reduce(dr.ReduceOp.Add, total, cost, of)
-    # Merged per gather lane, in subtree order.
+    dr.eval(cost)        # in the walk's launch, with the scatters
+    # Merged per gather lane, in subtree order (the costs too: no atomics, no memset).
     mine = dr.arange(mi.UInt32, width)
+    total = mi.UInt32(0)
+    for k in range(parts):
+        total += dr.gather(mi.UInt32, cost, k * across + mine)
     merged = (dr.alloc_local(mi.Float, size, dr.full(mi.Float, dr.inf, width)),
               dr.alloc_local(mi.UInt32, size, dr.full(mi.UInt32, NO_ELEMENT, width)),
               dr.alloc_local(mi.Float, size, dr.full(mi.Float, dr.inf, width)))
