@@ -759,7 +759,9 @@ def test21_a_walk_split_per_normal_class_is_the_same_walk(variants_ad_rgb, corne
     # its own and merges their rasters in subtree order: every pixel must see what one
     # walk sees, the same element (a tie goes to the first subtree, as in one walk) and
     # so the same light to the bit, at camera hits and at the surfels (recorded). Each
-    # lane tests every node but the root once: one loop step fewer than one walk.
+    # lane tests every node but the root once: one loop step fewer than one walk (on a
+    # GPU the two launches' exact casts may visit a node more or fewer where a ray grazes
+    # a box, the kernels' float rounding differing: there the totals agree to 0.1 %).
     host, p, n = cornell_cloud
     cloud = host.device()
     assert len(cloud.subtrees) == 6
@@ -774,4 +776,7 @@ def test21_a_walk_split_per_normal_class_is_the_same_walk(variants_ad_rgb, corne
                              record=True, split=s) for s in (False, True))
         for name in ('radiance', 'occlusion', 'nearness', 'elements'):
             assert np.array_equal(getattr(one, name).numpy(), getattr(split, name).numpy()), name
-        assert np.all(one.cost.numpy() - split.cost.numpy() == 1)
+        steps, split_steps = (np.asarray(r.cost.numpy(), np.int64) for r in (one, split))
+        if mi.variant().startswith('llvm'):
+            assert np.all(steps - split_steps == 1)
+        assert abs(steps.sum() - split_steps.sum() - len(steps)) <= 1e-3 * steps.sum()
