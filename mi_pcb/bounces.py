@@ -111,8 +111,8 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
         if elements is None:
             # (The walk's cut reads the direct light's spread; the pixels keep what
             # they saw for the later bounces' light.)
-            # (On a GPU the walk runs as a lane per normal class: the surfels are fewer
-            # than the lanes it holds.)
+            # (On a GPU the walk runs as a lane per normal class where the surfels are
+            # fewer than the lanes it holds: gather.SPLIT_BELOW_LANES.)
             first = gather(cloud, position, normal, settings, radiance=light, sh_power=power,
                            record=True, rotation=rotation, mirror_tint=mirror_tint,
                            glass_ior=glass_ior, light_spread=direct_spread,

@@ -368,7 +368,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
     the cloud's light alone).
     With `split`, where the lanes are few enough (:func:`_split_walk`), each lane's walk
     runs as one lane per subtree of the root, for a GPU that holds more lanes than there
-    are gathers (the same result, one launch more).
+    are gathers (the same result; two launches more: the inputs evaluated together, and
+    the walk).
     """
     if record and environment is not None:
         raise ValueError('mi_pcb: gather records no environment light (record and '
@@ -448,14 +449,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
             # 2. or tests a node: cull, accept as one disc, or open.
             take_n = active & ~busy & ~take_s & (s['node'] < node_end)
             node = s['node']
-            bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, take_n)
-            bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, take_n)
-            centre = 0.5 * (bmin + bmax)
-            half = 0.5 * (bmax - bmin)
-            nv = centre - p
-            dist_n = dr.norm(nv)
-            radius_n = dr.norm(half)
-            below = dr.dot(nv, n) + dr.dot(half, dr.abs(n)) <= 0
+            centre, half, nv, dist_n, radius_n, below = _node_reach(cloud, node, p, n, take_n)
             outside = dist_n > radius_n
             # Facing away: the angle between the cone axis and the direction to p exceeds
             # pi/2 + cone + spread (spread: the bounding sphere's angular radius), in cosines.
@@ -634,13 +628,26 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
         depth, ids, rim = values[-3:]
         return depth, ids, rim, cost
 
-    if split and _splits(cloud, dr.width(p), raster):
+    if split and _splits(cloud, _lane_count(p, n, rotation, active), raster):
         depth, ids, rim, cost = _split_walk(walk, cloud, p, n, rotation, active, raster)
     else:
         depth, ids, rim, cost = walk(p, n, frame, jitter, active, 0, node_count)
     return _resolve(cloud, radiance, sh_power, raster, settings, p, frame, jitter, depth, ids,
                     rim, lobe, cost, active, record, mirror_tint, environment,
                     min(mirror_bounces, MAX_MIRROR_BOUNCES), glass_ior)
+
+
+def _node_reach(cloud, node, p, n, active):
+    """The walk's first look at a node from p: its box's centre and half size, the
+    offset to the centre and its length, the box's bounding radius, and whether the box
+    lies wholly below p's tangent plane (normal n)."""
+    bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, active)
+    bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, active)
+    centre = 0.5 * (bmin + bmax)
+    half = 0.5 * (bmax - bmin)
+    nv = centre - p
+    below = dr.dot(nv, n) + dr.dot(half, dr.abs(n)) <= 0
+    return centre, half, nv, dr.norm(nv), dr.norm(half), below
 
 
 def _splits(cloud, width, raster):
@@ -652,15 +659,22 @@ def _splits(cloud, width, raster):
         width * parts * raster.size <= MAX_SPLIT_PIXELS
 
 
+def _lane_count(*values):
+    """The width the values (arrays, or None) broadcast to."""
+    return max(dr.width(v) for v in values if v is not None)
+
+
 def _split_walk(walk, cloud, p, n, rotation, active, raster):
     """`walk`'s rasters and costs of lanes (p, n), each walked as one lane per subtree of
     the root (``cloud.subtrees``, the normal classes: no node is walked twice), merged:
     per pixel the nearest core of the subtrees, in their depth-first order (a tie goes to
     the first, as in one walk), and the nearest rim; the costs summed. The rasters of one
-    walk over every node, with as many times the lanes. The subtrees' rasters pass
+    walk over every node, with as many times the lanes. (Where a lane would not open the
+    root, one walk over every node runs in its first part's lane.) The subtrees' rasters pass
     through device memory (pixel-major, the lanes side by side), so the walk is a launch
     of its own."""
-    width, parts, size = dr.width(p), len(cloud.subtrees), raster.size
+    width = _lane_count(p, n, rotation, active)
+    parts, size = len(cloud.subtrees), raster.size
     # (Sizes as kernel inputs: one kernel serves every cloud.)
     lanes, across = opaque_constant(mi.UInt32, width * parts), opaque_constant(mi.UInt32, width)
     # The lanes of one subtree side by side: part-major (their walks are alike).
@@ -677,9 +691,17 @@ def _split_walk(walk, cloud, p, n, rotation, active, raster):
 
     p_s, n_s = per_lane(mi.Point3f, p), per_lane(mi.Vector3f, n)
     turn = None if rotation is None else per_lane(mi.Float, rotation)
-    depth, ids, rim, cost = walk(p_s, n_s, raster_frame(n_s, turn), raster_jitter(turn),
-                                 per_lane(mi.Bool, active), dr.gather(mi.UInt32, first, part),
-                                 dr.gather(mi.UInt32, end, part))
+    # A lane within the root box's bounding sphere, with some of the box above its
+    # tangent plane, opens the root as one walk does (it neither accepts nor culls it
+    # there): its subtrees split. Any other walks every node in its first part's lane.
+    _, _, _, dist, radius, below = _node_reach(cloud, mi.UInt32(0), p_s, n_s, True)
+    opens = ~below & (dist <= radius)
+    depth, ids, rim, cost = walk(
+        p_s, n_s, raster_frame(n_s, turn), raster_jitter(turn),
+        per_lane(mi.Bool, active) & (opens | (part == 0)),
+        dr.select(opens, dr.gather(mi.UInt32, first, part), 0),
+        dr.select(opens, dr.gather(mi.UInt32, end, part),
+                  opaque_constant(mi.UInt32, cloud.node_count)))
     # Each lane's raster out to device memory.
     spilled = tuple(dr.empty(kind, size * width * parts)
                     for kind in (mi.Float, mi.UInt32, mi.Float))

@@ -40,7 +40,8 @@ MAX_DEPTH = MORTON_BITS
 #: Largest layer a surfel may have (the sort key's second digit holds it).
 MAX_LAYER = 7
 
-#: Surfels per block of the per-surfel passes (their temporaries stay in cache).
+#: Surfels per block of the Morton codes and the boundary depths (their temporaries stay
+#: in cache).
 _BLOCK = 1 << 15
 
 # Morton codes by table: _SPREAD[v] holds the 11 bits of v moved to every third bit;
@@ -148,6 +149,10 @@ def build_octree(positions, normals, radii, leaf_size=8, max_depth=MAX_DEPTH, la
     n = len(positions)
     if n == 0:
         raise ValueError('mi_pcb: cannot build an octree of zero surfels')
+    shapes = tuple(np.shape(a) for a in (positions, normals, radii))
+    if shapes != ((n, 3), (n, 3), (n,)):
+        raise ValueError(f'mi_pcb: octree positions, normals and radii must have shapes (N, 3), '
+                         f'(N, 3) and (N,) (got {shapes})')
     if leaf_size < 1:
         raise ValueError(f"mi_pcb: parameter 'leaf_size' must be at least 1 (got {leaf_size})")
     if not 1 <= max_depth <= MORTON_BITS:
@@ -201,7 +206,9 @@ def _blocks(n):
 
 
 class _Surfels:
-    """The input surfels as float32 arrays, and the passes over them in blocks."""
+    """The input surfels as float32 arrays: their Morton codes (in blocks), and their
+    columns in key order (whole: about 88 bytes a surfel live while the leaves' sums and
+    maxima are made)."""
 
     def __init__(self, positions, normals, radii):
         self.positions = np.asarray(positions, np.float32)

@@ -762,21 +762,37 @@ def test21_a_walk_split_per_normal_class_is_the_same_walk(variants_ad_rgb, corne
     # lane tests every node but the root once: one loop step fewer than one walk (on a
     # GPU the two launches' exact casts may visit a node more or fewer where a ray grazes
     # a box, the kernels' float rounding differing: there the totals agree to 0.1 %).
+    # Points outside the cloud, where one walk accepts the root as one cap (clusters up
+    # to 0.5 sr, whatever their light's spread) or culls it, walk every node in one lane:
+    # the same light and steps. One point with many normals broadcasts as in one walk.
     host, p, n = cornell_cloud
     cloud = host.device()
     assert len(cloud.subtrees) == 6
     assert cloud.subtrees[0][0] == 1 and cloud.subtrees[-1][1] == cloud.node_count
     assert all(a[1] == b[0] for a, b in zip(cloud.subtrees, cloud.subtrees[1:]))
     surfels = dr.arange(mi.UInt32, 0, cloud.surfel_count, 7)
-    for points, normals, rotation in (
-            (p, n, None),
-            (dr.gather(mi.Point3f, cloud.positions, surfels),
-             dr.gather(mi.Vector3f, cloud.normals, surfels), index_rotation(surfels))):
-        one, split = (gather(cloud, points, normals, GatherSettings(), rotation=rotation,
+    far = mi.Point3f(0, 0, 8)
+    cases = (
+        (p, n, None, GatherSettings(), 1),
+        (dr.gather(mi.Point3f, cloud.positions, surfels),
+         dr.gather(mi.Vector3f, cloud.normals, surfels), index_rotation(surfels),
+         GatherSettings(), 1),
+        (far, mi.Vector3f([0, 0], [0, 0], [-1, 1]), None,
+         GatherSettings(max_solid_angle=0.5, max_spread_solid_angle=12.0), 0),
+        (mi.Point3f(0, 0.5, 0), dr.normalize(mi.Vector3f([0, 1, 0.3, -1], [1, 0, -1, 0.2],
+                                                         [0, 0.1, 0.4, 0])),
+         None, GatherSettings(), 1))
+    seen = []
+    for points, normals, rotation, settings, fewer in cases:
+        one, split = (gather(cloud, points, normals, settings, rotation=rotation,
                              record=True, split=s) for s in (False, True))
+        seen.append(one.elements.numpy())
         for name in ('radiance', 'occlusion', 'nearness', 'elements'):
             assert np.array_equal(getattr(one, name).numpy(), getattr(split, name).numpy()), name
         steps, split_steps = (np.asarray(r.cost.numpy(), np.int64) for r in (one, split))
         if mi.variant().startswith('llvm'):
-            assert np.all(steps - split_steps == 1)
-        assert abs(steps.sum() - split_steps.sum() - len(steps)) <= 1e-3 * steps.sum()
+            assert np.all(steps - split_steps == fewer)
+        assert abs(steps.sum() - split_steps.sum() - fewer * len(steps)) <= 1e-3 * steps.sum()
+    # The far points' gathers saw the root's cap (facing it) and nothing (facing away).
+    facing, away = seen[2].reshape(2, -1)
+    assert np.any(facing == NODE_FLAG) and np.all(away == 0xFFFFFFFF)

@@ -125,6 +125,11 @@ def test09_single_surfel_and_bad_input():
         build_octree(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
     with pytest.raises(ValueError, match='leaf_size'):
         build_octree(np.zeros((1, 3)), [[0, 0, 1]], [0.1], leaf_size=0)
+    # Arrays of different lengths or shapes (numpy would broadcast some of them).
+    for normals, radii in (([[0, 0, 1]] * 2, [0.1] * 3), ([[0, 0, 1]] * 3, [0.1] * 2),
+                           ([[0, 0, 1, 0]] * 2, [0.1] * 2), ([[0, 0, 1]] * 2, [[0.1]] * 2)):
+        with pytest.raises(ValueError, match='shapes'):
+            build_octree(np.zeros((2, 3)), normals, radii)
     # A layer past the key's digit would spill into the normal class's.
     for layers in ([8], [-1], [0, 1], [0.5]):
         with pytest.raises(ValueError, match='layers'):
