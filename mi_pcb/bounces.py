@@ -116,7 +116,7 @@ def solve_bounces(host_cloud, settings, bounces, tolerance=1e-3, max_bounces=64,
             first = gather(cloud, position, normal, settings, radiance=light, sh_power=power,
                            record=True, rotation=rotation, mirror_tint=mirror_tint,
                            glass_ior=glass_ior, light_spread=direct_spread,
-                           split=dr.backend_v(mi.Float) == dr.JitBackend.CUDA)
+                           split=mi.variant().startswith('cuda'))
             gathered, elements = first.radiance, first.elements
             tints, arrivals = first.tints, first.arrivals
             dr.eval(gathered, elements, tints, arrivals)

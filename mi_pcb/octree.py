@@ -20,8 +20,8 @@ keeps ``skip``, the index just past its subtree, so that a traversal only moves 
 
 Per-surfel work runs over the surfels in key order and accumulates into the leaves
 (``ufunc.at``: a leaf's surfels are neighbours there); sums (area, area-weighted normal)
-and maxima (bounds, largest radius, normal cone) then go up the tree level by level. The nodes' spherical harmonics are
-summed on the device (:mod:`mi_pcb.node_harmonics`).
+and maxima (bounds, largest radius, normal cone) then go up the tree level by level.
+The nodes' spherical harmonics are summed on the device (:mod:`mi_pcb.node_harmonics`).
 """
 
 from dataclasses import dataclass
@@ -334,7 +334,7 @@ class _Topology:
             node_start = np.maximum.accumulate(np.where(opens <= max_depth, index, 0))
             chain += too_full & ((index - node_start) % leaf_size == 0)
         # The chains in Morton order are the nodes in depth-first pre-order.
-        leaf_start = self.leaf_start = np.flatnonzero(chain)
+        leaf_start = np.flatnonzero(chain)
         self.leaf_of_sorted = np.cumsum(chain != 0, dtype=np.int32)
         self.leaf_of_sorted -= 1
         length = chain[leaf_start].astype(np.int64)
@@ -386,7 +386,7 @@ class _Topology:
         the values of the surfels in key order: (K, leaves + 1), the last column the
         ufunc's identity (for reduce)."""
         # (ufunc.at on sorted indices: numpy's reduceat over runs is slower.)
-        out = np.full((len(rows), len(self.leaf_start) + 1),
+        out = np.full((len(rows), len(self.leaves) + 1),
                       0.0 if ufunc is np.add else -np.inf, np.float32)
         for total, values in zip(out, rows):
             ufunc.at(total, self.leaf_of_sorted, values)
