@@ -47,7 +47,8 @@ def check_cloud_arrays(path, arrays):
     nodes = np.arange(m)
     if m == 0 or start[0] != 0 or count[0] != n or skip[0] != m:
         fail('has an octree whose root does not hold every surfel')
-    if np.any(skip <= nodes) or np.any(skip > m) or np.any(~leaf & (skip <= nodes + 1)):
+    # (A node is a leaf exactly where its skip is the next node: the traversals read it so.)
+    if np.any(skip <= nodes) or np.any(skip > m) or np.any(leaf != (skip == nodes + 1)):
         fail('has a corrupted octree: a skip index does not lie past its node')
     if np.any(start < 0) or np.any(count < 0) or np.any(start + count > n):
         fail('has a corrupted octree: a node holds surfels outside the cloud')

@@ -59,11 +59,11 @@ import numpy as np
 
 from .node_harmonics import node_light_spread, node_sums
 from .parameters import parameter
-from .point_cloud import SPREAD_TERMS
+from .point_cloud import NODE_RECORD, SPREAD_TERMS
 from .raster import make_raster
 from .edge_clips import CLIP_ARRAYS
 from .raycast import (BACKFACE_BIAS, CENTRE_BIAS, NO_HIT, PLANE_TOLERANCE, box_span,
-                      opaque_constant,
+                      disc_at, opaque_constant,
                       raycast_brute_force, raycast_octree, within_edges)
 from .sh import SH_COEFFS, sh_basis
 
@@ -433,9 +433,8 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
             # 1. A lane with no pixels pending takes the next queued surfel of a leaf,
             take_s = active & ~busy & (s['j'] < s['j_end'])
             js = s['j']
-            sp = dr.gather(mi.Point3f, cloud.positions, js, take_s)
-            sm = dr.gather(mi.Vector3f, cloud.normals, js, take_s)
-            sr = dr.gather(mi.Float, cloud.radii, js, take_s) * scale
+            sp, sr, sm = disc_at(cloud, js, take_s)
+            sr = sr * scale
             sv = sp - p
             # A disc seen from behind is splatted too: it occludes, as in the exact ray cast
             # (culling it let pixels see through gaps of a solid's near side onto the
@@ -449,13 +448,17 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
             # 2. or tests a node: cull, accept as one disc, or open.
             take_n = active & ~busy & ~take_s & (s['node'] < node_end)
             node = s['node']
-            centre, half, nv, dist_n, radius_n, below = _node_reach(cloud, node, p, n, take_n)
+            # (The node's fields in one packet load: point_cloud.NODE_RECORD.)
+            record = dr.gather(mi.ArrayXf, cloud.nodes, node, take_n,
+                               shape=(NODE_RECORD, width))
+            centre, half, nv, dist_n, radius_n, below = _node_reach(
+                mi.Point3f(record[0], record[1], record[2]),
+                mi.Point3f(record[3], record[4], record[5]), p, n)
             outside = dist_n > radius_n
             # Facing away: the angle between the cone axis and the direction to p exceeds
             # pi/2 + cone + spread (spread: the bounding sphere's angular radius), in cosines.
-            axis = dr.gather(mi.Vector3f, cloud.normal, node, take_n)
-            cone_sin = dr.gather(mi.Float, cloud.cone_sin, node, take_n)
-            cone_cos = dr.gather(mi.Float, cloud.cone_cos, node, take_n)
+            axis = mi.Vector3f(record[8], record[9], record[10])
+            cone_sin, cone_cos = record[11], record[12]
             spread_sin = dr.minimum(radius_n / dr.maximum(dist_n, 1e-30), 1.0)
             spread_cos = dr.safe_sqrt(1.0 - spread_sin * spread_sin)
             sum_sin = cone_sin * spread_cos + cone_cos * spread_sin
@@ -469,8 +472,7 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
             chord = dr.safe_sqrt(2.0 * (1.0 - cone_cos))
             facing_away |= outside & (dr.dot(axis, -nv) + dr.dot(half, dr.abs(axis))
                                       + chord * (dist_n + radius_n) <= 0)
-            solid = dr.gather(mi.Float, cloud.area, node, take_n) / dr.maximum(dist_n * dist_n,
-                                                                               1e-30)
+            solid = record[13] / dr.maximum(dist_n * dist_n, 1e-30)
             small = outside & (solid < max_solid_angle)
             # A node facing away is culled only where it would be accepted as one disc (its
             # back sends nothing, and clusters do not occlude by their back); a larger one is
@@ -500,13 +502,13 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
             accept &= (spread == 0) | (solid * spread < max_spread_solid_angle)
             if holds_mirror is not None:
                 accept &= ~dr.gather(mi.Bool, holds_mirror, node, take_n)
-            leaf = dr.gather(mi.Bool, cloud.is_leaf, node, take_n)
+            skip = dr.reinterpret_array(mi.UInt32, record[7])
+            leaf = skip == node + 1
             open_leaf = take_n & ~cull & ~accept & leaf
-            first = dr.gather(mi.UInt32, cloud.start, node, open_leaf)
+            first = dr.reinterpret_array(mi.UInt32, record[14])
             s['j'] = dr.select(open_leaf, first, s['j'])
-            s['j_end'] = dr.select(open_leaf, first + dr.gather(mi.UInt32, cloud.count, node,
-                                                                open_leaf), s['j_end'])
-            skip = dr.gather(mi.UInt32, cloud.skip, node, take_n)
+            s['j_end'] = dr.select(open_leaf, first + dr.reinterpret_array(mi.UInt32, record[15]),
+                                   s['j_end'])
             s['node'] = dr.select(take_n, dr.select(take_n & ~cull & ~accept & ~leaf, node + 1,
                                                     skip), node)
             # An accepted node's cap: its projected area towards p (area harmonics), about
@@ -637,12 +639,10 @@ def gather(cloud, p, n, settings, radiance=None, sh_power=None, lobe=cosine_lobe
                     min(mirror_bounces, MAX_MIRROR_BOUNCES), glass_ior)
 
 
-def _node_reach(cloud, node, p, n, active):
-    """The walk's first look at a node from p: its box's centre and half size, the
-    offset to the centre and its length, the box's bounding radius, and whether the box
-    lies wholly below p's tangent plane (normal n)."""
-    bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, active)
-    bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, active)
+def _node_reach(bmin, bmax, p, n):
+    """The walk's first look at a node's box (bmin, bmax) from p: its centre and half
+    size, the offset to the centre and its length, the box's bounding radius, and whether
+    the box lies wholly below p's tangent plane (normal n)."""
     centre = 0.5 * (bmin + bmax)
     half = 0.5 * (bmax - bmin)
     nv = centre - p
@@ -694,7 +694,9 @@ def _split_walk(walk, cloud, p, n, rotation, active, raster):
     # A lane within the root box's bounding sphere, with some of the box above its
     # tangent plane, opens the root as one walk does (it neither accepts nor culls it
     # there): its subtrees split. Any other walks every node in its first part's lane.
-    _, _, _, dist, radius, below = _node_reach(cloud, mi.UInt32(0), p_s, n_s, True)
+    _, _, _, dist, radius, below = _node_reach(
+        dr.gather(mi.Point3f, cloud.bbox_min, mi.UInt32(0)),
+        dr.gather(mi.Point3f, cloud.bbox_max, mi.UInt32(0)), p_s, n_s)
     opens = ~below & (dist <= radius)
     depth, ids, rim, cost = walk(
         p_s, n_s, raster_frame(n_s, turn), raster_jitter(turn),

@@ -57,17 +57,14 @@ class DeviceCloud:
     bbox_max: object     # mi.Point3f
     centroid: object     # mi.Point3f: area-weighted mean position of the subtree's surfels
     spread: object       # mi.Float, 6 per node: their covariance (node_moments)
-    skip: object         # mi.UInt32
-    start: object        # mi.UInt32
-    count: object        # mi.UInt32
-    is_leaf: object      # mi.Bool
-    area: object         # mi.Float
-    radius_max: object   # mi.Float
-    normal: object       # mi.Vector3f
-    cone_cos: object     # mi.Float: cosine of the normal cone's half-angle
-    cone_sin: object     # mi.Float: its sine
+    start: object        # mi.UInt32: first surfel of the node's subtree
+    count: object        # mi.UInt32: its surfels
     sh_area: object      # mi.Float, 9 per node
     sh_power: object     # mi.Float, 27 per node (channel-major: c * 9 + k)
+    nodes: object        # mi.Float, NODE_RECORD per node: its test's fields side by side
+                         # (skip, area, largest radius, mean normal, normal cone)
+    discs: object        # mi.Float, DISC_RECORD per surfel: its disc's fields side by side
+                         # (made of positions, radii and normals: rebuild on a change)
     subtrees: tuple = ()  # (first node, node past it) of each child of the root, in order
 
     @property
@@ -89,6 +86,44 @@ def node_ranges(octree):
     import mitsuba as mi
     return (to_device(mi.UInt32, octree.start.astype(np.uint32), 'start'),
             to_device(mi.UInt32, octree.count.astype(np.uint32), 'count'))
+
+
+#: Floats per node in DeviceCloud.nodes, the fields a walk's node test reads side by side
+#: (one packet load, where an array each took a load each): the box's corners, the largest
+#: disc radius and skip (the first half: what a ray cast reads), then the mean normal,
+#: the normal cone's sine and cosine, the area, the first surfel and the surfel count
+#: (the integers as their bits). A node is a leaf where skip is the next node.
+NODE_RECORD = 16
+
+
+def node_records(bbox_min, bbox_max, radius_max, skip, normal, cone_sin, cone_cos, area,
+                 start, count):
+    """The nodes' records (DeviceCloud.nodes) of their device arrays."""
+    import drjit as dr
+    import mitsuba as mi
+    bits = [dr.reinterpret_array(mi.Float, mi.UInt32(a)) for a in (skip, start, count)]
+    fields = (*bbox_min, *bbox_max, radius_max, bits[0], *normal, cone_sin, cone_cos, area,
+              bits[1], bits[2])
+    assert len(fields) == NODE_RECORD
+    return records(*fields)
+
+
+#: Floats per surfel in DeviceCloud.discs, what a disc's test reads (one packet load):
+#: position, radius, normal and a zero.
+DISC_RECORD = 8
+
+
+def records(*fields):
+    """The per-element fields (mi.Float arrays of one width) side by side, one element's
+    after another's (a power of two of them: a packet load reads one)."""
+    import drjit as dr
+    import mitsuba as mi
+    width = dr.width(fields[0])
+    out = dr.empty(mi.Float, len(fields) * width)
+    first = dr.arange(mi.UInt32, width) * len(fields)
+    for k, field in enumerate(fields):
+        dr.scatter(out, field, first + k)
+    return out
 
 
 #: The second moments a node's cap ellipse is drawn from: xx, yy, zz, xy, xz, yz.
@@ -187,20 +222,21 @@ def device_cloud(surfels, octree, sh_area, sh_power, ranges=None):
                                        + octree.bbox_max[0].astype(np.float64))]
     centroid, spread = node_moments(surfels['positions'], surfels['normals'],
                                     surfels['radii'], start, count, origin)
+    boxes = dict(bbox_min=to_device(mi.Point3f, octree.bbox_min, 'bbox_min'),
+                 bbox_max=to_device(mi.Point3f, octree.bbox_max, 'bbox_max'))
+    nodes = node_records(**boxes, start=start, count=count,
+                         radius_max=to_device(mi.Float, octree.radius_max, 'radius_max'),
+                         skip=to_device(mi.UInt32, octree.skip.astype(np.uint32), 'skip'),
+                         normal=to_device(mi.Vector3f, octree.normal, 'normal'),
+                         cone_sin=dr.sin(cone_angle), cone_cos=dr.cos(cone_angle),
+                         area=to_device(mi.Float, octree.area, 'area'))
     return DeviceCloud(
         variant=mi.variant(), surfel_count=len(octree.order), node_count=octree.node_count,
         extent=tuple(float(e) for e in octree.bbox_max[0] - octree.bbox_min[0]), **surfels,
-        bbox_min=to_device(mi.Point3f, octree.bbox_min, 'bbox_min'),
-        bbox_max=to_device(mi.Point3f, octree.bbox_max, 'bbox_max'),
-        centroid=centroid, spread=spread,
-        skip=to_device(mi.UInt32, octree.skip.astype(np.uint32), 'skip'),
-        start=start, count=count,
-        is_leaf=to_device(mi.Bool, octree.is_leaf, 'is_leaf'),
-        area=to_device(mi.Float, octree.area, 'area'),
-        radius_max=to_device(mi.Float, octree.radius_max, 'radius_max'),
-        normal=to_device(mi.Vector3f, octree.normal, 'normal'),
-        cone_cos=dr.cos(cone_angle), cone_sin=dr.sin(cone_angle),
-        sh_area=sh_area, sh_power=sh_power,
+        centroid=centroid, spread=spread, **boxes, start=start, count=count,
+        sh_area=sh_area, sh_power=sh_power, nodes=nodes,
+        discs=records(*surfels['positions'], surfels['radii'], *surfels['normals'],
+                      dr.zeros(mi.Float, dr.width(surfels['radii']))),
         subtrees=tuple((int(c), int(octree.skip[c])) for c in np.flatnonzero(octree.depth == 1)))
 
 

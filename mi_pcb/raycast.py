@@ -13,6 +13,7 @@ import drjit as dr
 import mitsuba as mi
 
 from .edge_clips import CLIP_ARRAYS
+from .point_cloud import DISC_RECORD, NODE_RECORD
 
 #: Marks "no surfel" in hit indices.
 NO_HIT = 0xFFFFFFFF
@@ -79,13 +80,20 @@ def within_edges(q, clips):
     return inside
 
 
+def disc_at(cloud, j, active):
+    """Position (mi.Point3f), radius and normal of surfels j: one packet load of their
+    records (point_cloud.DISC_RECORD)."""
+    disc = dr.gather(mi.ArrayXf, cloud.discs, j, active, shape=(DISC_RECORD, dr.width(j)))
+    return (mi.Point3f(disc[0], disc[1], disc[2]), disc[3],
+            mi.Vector3f(disc[4], disc[5], disc[6]))
+
+
 def disc_hit(cloud, j, o, d, tmin, best_t, radius_scale, active, plane=None):
     """Distance key of surfel j's disc along the ray, and whether it beats best_t.
     With `plane` (the normal of a tangent plane through o), only discs whose centre lies
     above that plane count. A disc stops at the edges of its mesh (see within_edges)."""
-    p = dr.gather(mi.Point3f, cloud.positions, j, active)
-    n = dr.gather(mi.Vector3f, cloud.normals, j, active)
-    r = dr.gather(mi.Float, cloud.radii, j, active) * radius_scale
+    p, r, n = disc_at(cloud, j, active)
+    r = r * radius_scale
     cos = dr.dot(d, n)
     t = dr.dot(p - o, n) / cos
     q = o + t * d - p
@@ -144,17 +152,22 @@ def raycast_octree(cloud, o, d, tmin, tmax, radius_scale=1.0, active=True, plane
         # The other lanes test a node's bounds: skip it, open it, or queue its surfels.
         at_node = ~in_leaf
         # Bounds hold the baked discs; enlarged discs need them grown by the excess.
-        grow = dr.gather(mi.Float, cloud.radius_max, node, at_node) * (radius_scale - 1.0)
-        bmin = dr.gather(mi.Point3f, cloud.bbox_min, node, at_node) - grow
-        bmax = dr.gather(mi.Point3f, cloud.bbox_max, node, at_node) + grow
+        # (The first half of the node's record in one packet load, its surfel range in
+        # another: point_cloud.NODE_RECORD.)
+        box = dr.gather(mi.ArrayXf, cloud.nodes, 2 * node, at_node,
+                        shape=(NODE_RECORD // 2, width))
+        grow = box[6] * (radius_scale - 1.0)
+        bmin = mi.Point3f(box[0], box[1], box[2]) - grow
+        bmax = mi.Point3f(box[3], box[4], box[5]) + grow
         t_near, t_far = box_span(bmin, bmax, o, inv_d)
         enter = at_node & (t_far >= dr.maximum(t_near, tmin)) & (t_near < best_t)
-        leaf = dr.gather(mi.Bool, cloud.is_leaf, node, at_node)
-        skip = dr.gather(mi.UInt32, cloud.skip, node, at_node)
-        first = dr.gather(mi.UInt32, cloud.start, node, enter & leaf)
+        skip = dr.reinterpret_array(mi.UInt32, box[7])
+        leaf = skip == node + 1
+        first, count = (dr.reinterpret_array(mi.UInt32, value) for value in dr.gather(
+            mi.ArrayXf, cloud.nodes, NODE_RECORD // 2 * node + 7, enter & leaf,
+            shape=(2, width)))
         j = dr.select(enter & leaf, first, j)
-        j_end = dr.select(enter & leaf, first + dr.gather(mi.UInt32, cloud.count, node,
-                                                          enter & leaf), j_end)
+        j_end = dr.select(enter & leaf, first + count, j_end)
         node = dr.select(at_node, dr.select(enter & ~leaf, node + 1, skip), node)
         return node, j, j_end, best_t, best, visits + 1
 

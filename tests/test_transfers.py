@@ -20,9 +20,10 @@ from mi_pcb.settings import BakeSettings
 #: node harmonics alike), besides the placement's inputs, made on the host (its lattice
 #: and the meshes' buffers and edge tables; the edge clips are computed on the device), and
 #: the shapes' one-sidedness and opacity, which the test for surfels inside solids reads.
+#: (A node's leaf flag stays on the host: a traversal tells a leaf by its skip.)
 DOWN = {'positions', 'normals', 'radii', 'layers'}
-UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'is_leaf', 'area',
-      'radius_max', 'normal', 'cone_angle'}
+UP = {'order', 'bbox_min', 'bbox_max', 'skip', 'start', 'count', 'area', 'radius_max',
+      'normal', 'cone_angle'}
 PLACEMENT = {'mesh_faces', 'mesh_vertices', 'mesh_texcoords', 'surfel_shape', 'surfel_kind',
              'surfel_sample_0', 'surfel_sample_1', 'surfel_triangle', 'surfel_area',
              'edge_open', 'edge_across', 'one_sided', 'opaque'}
