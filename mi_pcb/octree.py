@@ -68,13 +68,13 @@ def normal_classes(normals):
     x, y, z = np.asarray(normals).T
     ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
     on_x = (ax >= ay) & (ax >= az)
-    on_y = ~on_x & (ay >= az)
-    largest = np.where(on_x, x, np.where(on_y, y, z))
-    classes = on_y.astype(np.uint64)
-    classes[~on_x & ~on_y] = 2
-    classes <<= np.uint64(1)
-    classes |= (largest < 0).astype(np.uint64)
-    return classes
+    on_xy = on_x | (ay >= az)
+    largest = np.where(on_x, x, np.where(on_xy, y, z))
+    # The class's bits in bytes (z: 4, y: 2, negative: 1), widened once.
+    classes = (~on_xy).view(np.uint8) << 2
+    classes |= (on_xy & ~on_x).view(np.uint8) << 1
+    classes |= (largest < 0).view(np.uint8)
+    return classes.astype(np.uint64)
 
 
 def sort_keys(codes, classes, layers=None):

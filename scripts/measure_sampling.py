@@ -104,8 +104,11 @@ def octree():
             lo = cloud[0].min(axis=0).astype(np.float64)
             extent = float((cloud[0].max(axis=0) - lo).max()) * (1 + 1e-6)
             codes = morton_codes(cloud[0], lo, extent)
-            sort = timed(lambda: np.argsort(codes, kind='stable'), 5)
-            build = timed(lambda: build_octree(*cloud, 8), 5)
+            # Alternately, so that a slow spell of the shared host slows both.
+            sort, build = np.inf, np.inf
+            for _ in range(9):
+                sort = min(sort, timed(lambda: np.argsort(codes, kind='stable'), 1))
+                build = min(build, timed(lambda: build_octree(*cloud, 8), 1))
             print(f'octree {len(r)} surfels, {label}: build {build * 1e3:.1f} ms, stable '
                   f'argsort of the keys {sort * 1e3:.1f} ms, ratio {build / sort:.2f}')
 

@@ -289,6 +289,14 @@ def test11_no_node_below_the_root_mixes_facings():
     assert np.all(normal_classes(nrm) != normal_classes(-nrm))
     axis = np.eye(3)[normal_classes(nrm) // 2] * np.where(normal_classes(nrm) % 2, -1, 1)[:, None]
     assert np.all(np.sum(axis * nrm, axis=1) >= 1 / np.sqrt(3) - 1e-6)
+    # The class is the obvious one: twice argmax |n| (ties to the first axis), plus one
+    # where that component is negative; also on exact ties and zero vectors.
+    ties = np.array([[1, 1, 0], [0, 1, 1], [1, 0, 1], [-1, -1, -1], [0, 0, 0], [0, -1, 1],
+                     [-0.0, 0, -1]], np.float32)
+    for normals in (nrm, ties):
+        largest = np.argmax(np.abs(normals), axis=1)
+        negative = np.take_along_axis(normals, largest[:, None], axis=1)[:, 0] < 0
+        assert np.array_equal(normal_classes(normals), 2 * largest + negative)
 
 
 def test12_no_node_below_the_classes_mixes_layers():
