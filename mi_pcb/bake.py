@@ -112,18 +112,23 @@ def _unhidden(scene, placement):
     keep); and the layer of each surfel kept (mi.UInt32: the covers of its own facing
     over it)."""
     hidden, layers = hidden_surfels(scene, placement)
+    dr.eval(hidden, layers)        # one kernel casts the rays of both
     if not bool(dr.any(hidden)) or bool(dr.all(hidden)):
         return placement, layers
     kept = dr.compress(~hidden)
-    return _kept(placement, kept), dr.gather(mi.UInt32, layers, kept)
+    layers = dr.gather(mi.UInt32, layers, kept)
+    return _kept(placement, kept, layers), layers
 
 
-def _kept(placement, kept):
-    """The placement's surfels of indices `kept` (mi.UInt32)."""
-    return dataclasses.replace(placement, **{
-        name: dr.gather(type(value), value, kept)
-        for name, value in ((field.name, getattr(placement, field.name))
-                            for field in dataclasses.fields(placement))})
+def _kept(placement, kept, *with_them):
+    """The placement's surfels of indices `kept` (mi.UInt32), evaluated in one kernel
+    with the arrays `with_them` (a field left unevaluated was gathered from alone later,
+    one kernel per component)."""
+    fields = {field.name: dr.gather(type(value), value, kept)
+              for field, value in ((field, getattr(placement, field.name))
+                                   for field in dataclasses.fields(placement))}
+    dr.eval(*fields.values(), *with_them)
+    return dataclasses.replace(placement, **fields)
 
 
 def _in_order(light, order):

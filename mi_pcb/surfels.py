@@ -907,5 +907,8 @@ def sample_surfels(scene, settings):
     else:
         s = sample_camera(scene, count, settings.frustum_scale, settings.seed)
     if s is not None:
-        dr.eval(s.p, s.n, s.n_geo, s.uv, s.area, s.shape)
+        # Every field in one kernel: each gather of a field left unevaluated traced its
+        # whole computation again (the edge clips: nine kernels, one per component).
+        dr.eval(s.p, s.n, s.n_geo, s.uv, s.area, s.shape,
+                *(getattr(s, name) for name in CLIP_ARRAYS))
     return s
