@@ -101,12 +101,12 @@ class NodeHarmonics:
         self.radii = radii
         # Each node's surfel range [start, start + count) in octree order.
         self.start, self.count = ranges
-        # The area-weighted lobe of each surfel, coefficient-major (k * N + i).
-        self.lobe = dr.zeros(mi.Float, self.surfel_count * SH_COEFFS)
-        surfel = dr.arange(mi.UInt32, self.surfel_count)
-        for k, lobe_k in enumerate(clamped_cosine_sh(normals.x, normals.y, normals.z)):
-            dr.scatter(self.lobe, lobe_k * (dr.pi * radii * radii),
-                       surfel + k * self.surfel_count)
+        # The area-weighted lobe of each surfel, coefficient-major (k * N + i), in one
+        # kernel (a scatter per coefficient ran a kernel each).
+        area = dr.pi * radii * radii
+        self.lobe = dr.ravel(mi.ArrayXf([lobe_k * area for lobe_k in
+                                         clamped_cosine_sh(normals.x, normals.y, normals.z)]),
+                             order='C')
         dr.eval(self.lobe)
 
     def _sum(self, values, width):

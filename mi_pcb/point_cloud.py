@@ -115,15 +115,11 @@ DISC_RECORD = 8
 
 def records(*fields):
     """The per-element fields (mi.Float arrays of one width) side by side, one element's
-    after another's (a power of two of them: a packet load reads one)."""
+    after another's (element i's field k at i * len(fields) + k; a packet load reads a
+    record of a power of two of them), in one kernel (a scatter per field ran one each)."""
     import drjit as dr
     import mitsuba as mi
-    width = dr.width(fields[0])
-    out = dr.empty(mi.Float, len(fields) * width)
-    first = dr.arange(mi.UInt32, width) * len(fields)
-    for k, field in enumerate(fields):
-        dr.scatter(out, field, first + k)
-    return out
+    return dr.ravel(mi.ArrayXf(fields), order='F')
 
 
 #: The second moments a node's cap ellipse is drawn from: xx, yy, zz, xy, xz, yz.
@@ -201,10 +197,8 @@ def node_moments(positions, normals, radii, start, count, origin):
             dr.scatter(t, value, lost)
     # Node-major like the harmonics: node * 6 + term.
     extent = terms[0] + terms[1] + terms[2] > 0.0
-    covariance = dr.zeros(mi.Float, dr.width(start) * len(SPREAD_TERMS))
-    for k, (a, b) in enumerate(SPREAD_TERMS):
-        dr.scatter(covariance, mi.Float(dr.select(extent, terms[k], 1.0 if a == b else 0.0)),
-                   node * len(SPREAD_TERMS) + k)
+    covariance = records(*(mi.Float(dr.select(extent, terms[k], 1.0 if a == b else 0.0))
+                           for k, (a, b) in enumerate(SPREAD_TERMS)))
     centroid = mi.Point3f(*(mi.Float(m + o) for m, o in zip(mean, origin)))
     dr.eval(centroid, covariance)
     return centroid, covariance

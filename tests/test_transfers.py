@@ -107,3 +107,39 @@ def test05_surfels_of_degenerate_geometry_are_left_out(variants_ad_rgb):
     assert len(kept) == 1 and kept.p.numpy().T.tolist() == [[0.0, 0.0, 0.0]]
     with pytest.raises(ValueError, match='1 surfels whose position, normal or radius'):
         build_octree([[0, 0, 0], [nan, 0, 0]], [[0, 0, 1], [0, 0, 1]], [0.1, 0.1])
+
+
+def test06_records_and_lobes_are_laid_out_in_one_kernel_each(variants_ad_rgb):
+    # The device cloud's records (a node's 16 fields, a disc's 8, a node's 6 spread
+    # terms) lie element-major, element i's field k at i * K + k; the surfels' harmonic
+    # lobes coefficient-major, coefficient k of surfel i at k * N + i. Each is one kernel:
+    # a scatter per field ran a kernel each (39 for a bake).
+    from mi_pcb.point_cloud import records
+    from mi_pcb.sh import clamped_cosine_sh
+
+    def jit_kernels(make):
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
+            dr.kernel_history()
+            made = make()
+            dr.eval(made)
+            history = dr.kernel_history()
+        return made, sum(k['type'] == dr.KernelType.JIT for k in history)
+
+    rng = np.random.default_rng(6)
+    for k in (16, 8, 6):
+        fields = rng.random((k, 1001), np.float32)
+        device = [mi.Float(f) for f in fields]
+        dr.eval(device)
+        out, kernels = jit_kernels(lambda: records(*device))
+        assert np.array_equal(out.numpy(), fields.T.ravel()) and kernels == 1
+    normals = rng.normal(size=(1001, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = mi.Vector3f(*normals.T.astype(np.float32))
+    radii = mi.Float(rng.random(1001, np.float32))
+    ranges = (mi.UInt32([0]), mi.UInt32([1001]))
+    dr.eval(normals, radii)
+    harmonics, kernels = jit_kernels(lambda: node_harmonics.NodeHarmonics(normals, radii,
+                                                                           ranges).lobe)
+    expected = np.concatenate([(lobe * (dr.pi * radii * radii)).numpy() for lobe in
+                               clamped_cosine_sh(normals.x, normals.y, normals.z)])
+    assert np.array_equal(harmonics.numpy(), expected) and kernels == 1
