@@ -122,8 +122,7 @@ def _unhidden(scene, placement):
 
 def _kept(placement, kept, *with_them):
     """The placement's surfels of indices `kept` (mi.UInt32), evaluated in one kernel
-    with the arrays `with_them` (a field left unevaluated was gathered from alone later,
-    one kernel per component)."""
+    with the arrays `with_them`, so that later gathers from them trace nothing again."""
     fields = {field.name: dr.gather(type(value), value, kept)
               for field, value in ((field, getattr(placement, field.name))
                                    for field in dataclasses.fields(placement))}

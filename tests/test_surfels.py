@@ -1,5 +1,6 @@
 """Surfel placement (areas) and direct light (analytic cases)."""
 
+import dataclasses
 import math
 import os
 
@@ -425,21 +426,18 @@ def test19_a_bake_without_a_count_chooses_it_from_the_scene(variants_ad_rgb):
 
 
 def test20_the_placement_is_evaluated_in_one_kernel(variants_ad_rgb):
-    # Every field of the placement (and again once the hidden surfels are left out: the
-    # floor under the Cornell box's blocks) is evaluated together, so gathering all of
+    # Every field of the placement, and again once the hidden surfels are left out (the
+    # floor under the Cornell box's blocks), is evaluated together, so gathering all of
     # them runs one kernel. A field left unevaluated was traced again by each gather from
     # it, one kernel per component: the edge clips' nine kernels of the whole placement's
-    # code (a third of the CPU's sampling stage at 200 000 surfels).
-    import dataclasses
+    # code (a third of the CPU's sampling stage at 200 000 surfels); the kept surfels'
+    # fields 23.
     from mi_pcb.bake import _unhidden
     from mi_pcb.scenes import cornell_box
     from mi_pcb.settings import BakeSettings
     from mi_pcb.surfels import sample_surfels
-    scene = cornell_box(8)
-    placement = sample_surfels(scene, BakeSettings(surfels=4000))
-    kept, _ = _unhidden(scene, placement)
-    assert len(kept) < len(placement)
-    for samples in (placement, kept):
+
+    def gather_kernels(samples):
         fields = [getattr(samples, field.name) for field in dataclasses.fields(samples)]
         index = len(samples) - 1 - dr.arange(mi.UInt32, len(samples))    # reversed
         dr.eval(index)
@@ -447,4 +445,11 @@ def test20_the_placement_is_evaluated_in_one_kernel(variants_ad_rgb):
             dr.kernel_history()
             dr.eval(*(dr.gather(type(value), value, index) for value in fields))
             history = dr.kernel_history()
-        assert sum(k['type'] == dr.KernelType.JIT for k in history) == 1
+        return sum(k['type'] == dr.KernelType.JIT for k in history)
+
+    scene = cornell_box(8)
+    placement = sample_surfels(scene, BakeSettings(surfels=4000))
+    assert gather_kernels(placement) == 1
+    kept, _ = _unhidden(scene, placement)
+    assert len(kept) < len(placement)
+    assert gather_kernels(kept) == 1

@@ -110,8 +110,8 @@ def test05_surfels_of_degenerate_geometry_are_left_out(variants_ad_rgb):
 
 
 def test06_records_and_lobes_are_laid_out_in_one_kernel_each(variants_ad_rgb):
-    # The device cloud's records (a node's 16 fields, a disc's 8, a node's 6 spread
-    # terms) lie element-major, element i's field k at i * K + k; the surfels' harmonic
+    # The device cloud's records (`records`: a node's 16 fields, a disc's 8, a node's 6
+    # spread terms) lie element-major, element i's field k at i * K + k; the surfels' harmonic
     # lobes coefficient-major, coefficient k of surfel i at k * N + i. Each is one kernel:
     # a scatter per field ran a kernel each (39 for a bake).
     from mi_pcb.point_cloud import records
@@ -142,4 +142,8 @@ def test06_records_and_lobes_are_laid_out_in_one_kernel_each(variants_ad_rgb):
                                                                            ranges).lobe)
     expected = np.concatenate([(lobe * (dr.pi * radii * radii)).numpy() for lobe in
                                clamped_cosine_sh(normals.x, normals.y, normals.z)])
-    assert np.array_equal(harmonics.numpy(), expected) and kernels == 1
+    # (The same products; on CUDA, ptxas may fuse them into FMAs otherwise in one kernel
+    # than in nine: up to an ulp of the terms, each at most about the disc's area.)
+    assert kernels == 1
+    assert np.allclose(harmonics.numpy(), expected, rtol=0,
+                       atol=2.0 ** -21 * float(dr.max(dr.pi * radii * radii)[0]))
