@@ -5,6 +5,7 @@ way it faces, how much surface it stands for, and which shape it came from (for 
 BSDF and emitter). Lighting is computed afterwards by :mod:`mi_pcb.direct_light`.
 """
 
+import dataclasses
 from dataclasses import dataclass
 import warnings
 
@@ -909,6 +910,5 @@ def sample_surfels(scene, settings):
     if s is not None:
         # Every field in one kernel: each gather of a field left unevaluated traced its
         # whole computation again (the edge clips: nine kernels, one per component).
-        dr.eval(s.p, s.n, s.n_geo, s.uv, s.area, s.shape,
-                *(getattr(s, name) for name in CLIP_ARRAYS))
+        dr.eval(*(getattr(s, field.name) for field in dataclasses.fields(s)))
     return s
